@@ -1,0 +1,35 @@
+"""ament_python build of vehicle_dcc: the package, its ament index marker, package.xml and config."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "vehicle_dcc"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+    ],
+    package_data={PACKAGE: ["py.typed"]},
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="vehicle_dcc maintainers",
+    maintainer_email="maintainers@vehicle-dcc.org",
+    description="Decentralized compliance control of multi-axle heavy-truck suspension on ROS 2",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "vehicle-dcc = vehicle_dcc.cli:main",
+            "plant_sim = vehicle_dcc.nodes.plant_sim:main",
+            "corner_controller = vehicle_dcc.nodes.corner_controller:main",
+            "imu_logger = vehicle_dcc.nodes.imu_logger:main",
+            "mpid_controller = vehicle_dcc.nodes.mpid_controller:main",
+        ],
+    },
+)

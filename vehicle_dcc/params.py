@@ -1,0 +1,443 @@
+"""Validated parameters of the vehicle, actuators, passive suspension, controllers and simulation.
+
+Everything numeric the project uses comes from here: frozen dataclasses checked on construction,
+built by one loader (:func:`load_config`) from node-keyed ROS 2 parameter YAML files in
+``config/``. The nodes and the in-process engine both call the same loader, so a parameter means
+the same thing everywhere. All values are SI; field names carry their unit.
+
+Parameter file layout (as ``--params-file`` expects)::
+
+    /**:
+      ros__parameters:
+        vehicle: {...}       # shared by every node
+        actuator: {...}
+        passive: {...}
+        simulation: {...}
+    corner_controller:
+      ros__parameters:
+        dcc: {...}           # impedance rule, observer, sliding-mode gains
+    mpid_controller:
+      ros__parameters:
+        mpid: {...}
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .corners import MAX_AXLES, MIN_AXLES, CornerGeometry
+from .errors import ConfigError
+
+
+def _param(default: Any, description: str, *, low: float | None = None, high: float | None = None,
+           low_open: bool = False) -> Any:
+    """A dataclass field carrying the parameter's description and numeric bounds."""
+    meta = {"description": description, "low": low, "high": high, "low_open": low_open}
+    if isinstance(default, (list, tuple)):
+        return field(default=tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Sprung body, unsprung masses and tires (paper Table 1; 3-axle defaults)."""
+
+    axle_positions_m: tuple[float, ...] = _param(
+        (1.8875, -1.0625, -2.7125),
+        "x of each axle from the centre of gravity, front first [m]: (la, -lb, -(lb+lc)) for 3 axles")
+    track_width_m: float = _param(2.125, "lateral distance between left and right wheels ld [m]", low=0.5, high=4.0)
+    body_mass_kg: float = _param(33000.0, "sprung mass M [kg]", low=0.0, low_open=True)
+    pitch_inertia_kg_m2: float = _param(78593.0, "pitch moment of inertia Iy [kg m^2]", low=0.0, low_open=True)
+    roll_inertia_kg_m2: float = _param(26506.0, "roll moment of inertia Ix [kg m^2]", low=0.0, low_open=True)
+    corner_static_mass_kg: float = _param(
+        5500.0, "sprung mass carried by each corner at rest m_si [kg]; m_si*g is the force target", low=0.0,
+        low_open=True)
+    unsprung_mass_kg: float = _param(500.0, "unsprung mass per corner m_ui [kg]", low=0.0, low_open=True)
+    tire_stiffness_n_m: float = _param(1.9e6, "vertical tire stiffness k_ti [N/m]", low=0.0, low_open=True)
+    tire_damping_n_s_m: float = _param(15000.0, "vertical tire damping b_ti [N s/m]", low=0.0)
+    gravity_m_s2: float = _param(10.0, "gravity g [m/s^2]; 10 makes m_si*g the paper's 55 000 N", low=1.0,
+                                 high=20.0)
+
+    def __post_init__(self) -> None:
+        axles = len(self.axle_positions_m)
+        if not MIN_AXLES <= axles <= MAX_AXLES:
+            raise ConfigError(
+                f"vehicle.axle_positions_m has {axles} entries: a vehicle has {MIN_AXLES} to {MAX_AXLES} axles")
+        xs = list(self.axle_positions_m)
+        if any(not math.isfinite(x) for x in xs):
+            raise ConfigError(f"vehicle.axle_positions_m = {xs}: every position must be finite")
+        if any(b >= a for a, b in zip(xs, xs[1:])):
+            raise ConfigError(f"vehicle.axle_positions_m = {xs}: axles must be listed front to rear, strictly "
+                              "decreasing")
+        if not xs[0] > 0.0 > xs[-1]:
+            raise ConfigError(f"vehicle.axle_positions_m = {xs}: the centre of gravity must lie between the "
+                              "first and the last axle")
+
+    @property
+    def axles(self) -> int:
+        return len(self.axle_positions_m)
+
+    @property
+    def geometry(self) -> CornerGeometry:
+        return CornerGeometry.from_axles(self.axle_positions_m, self.track_width_m)
+
+    @property
+    def corner_static_force_n(self) -> float:
+        """m_si * g: the static load each corner carries and the DCC's force target."""
+        return self.corner_static_mass_kg * self.gravity_m_s2
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Electro-hydraulic actuator and servo valve of one corner (paper eqs. 2-3, Table 1)."""
+
+    cap_area_m2: float = _param(5.67e-3, "piston (cap-side) area A1 [m^2]", low=0.0, low_open=True)
+    rod_area_m2: float = _param(1.25e-3, "annulus (rod-side) area A2 [m^2]", low=0.0, low_open=True)
+    supply_pressure_pa: float = _param(2.5e7, "supply pressure Ps [Pa]", low=0.0, low_open=True)
+    return_pressure_pa: float = _param(0.0, "return (tank) pressure Pr [Pa]", low=0.0)
+    cap_volume_m3: float = _param(1.1391e-3, "cap chamber volume at zero stroke V01 [m^3]", low=0.0, low_open=True)
+    rod_volume_m3: float = _param(0.1239e-3, "rod chamber volume at zero stroke V02 [m^3]", low=0.0,
+                                  low_open=True)
+    bulk_modulus_pa: float = _param(2.0e8, "effective bulk modulus beta_e [Pa]", low=0.0, low_open=True)
+    leakage_m3_s_pa: float = _param(4.5e-15, "internal leakage coefficient Ct [m^3/(s Pa)]", low=0.0)
+    flow_gain_m3_s_a_sqrt_pa: float = _param(
+        1.019e-4, "lumped valve flow gain kq*kv [m^3/(s A sqrt(Pa))]: Table 1's 1.019e-7 per mA",
+        low=0.0, low_open=True)
+    rated_current_a: float = _param(0.010, "valve rated current; commands saturate at +/- this [A]", low=0.0,
+                                    low_open=True)
+    stroke_min_m: float = _param(-0.18, "retraction end stop [m] (cylinder limit -V01/A1 = -0.201 m)")
+    stroke_max_m: float = _param(0.09, "extension end stop [m] (cylinder limit V02/A2 = +0.099 m)")
+    end_stop_stiffness_n_m: float = _param(5.0e7, "stiffness of the stroke end stops [N/m]", low=0.0,
+                                           low_open=True)
+    end_stop_damping_n_s_m: float = _param(2.0e5, "damping of the stroke end stops [N s/m]", low=0.0)
+    min_pressure_pa: float = _param(1.0e5, "cavitation floor: chamber pressures never fall below [Pa]",
+                                    low=0.0)
+
+    def __post_init__(self) -> None:
+        if self.return_pressure_pa >= self.supply_pressure_pa:
+            raise ConfigError(f"actuator.return_pressure_pa = {self.return_pressure_pa}: must be below "
+                              f"supply_pressure_pa = {self.supply_pressure_pa}")
+        lo_limit = -self.cap_volume_m3 / self.cap_area_m2
+        hi_limit = self.rod_volume_m3 / self.rod_area_m2
+        if not lo_limit < self.stroke_min_m < 0.0:
+            raise ConfigError(f"actuator.stroke_min_m = {self.stroke_min_m}: must lie in ({lo_limit:.4f}, 0) m, "
+                              "inside the cylinder")
+        if not 0.0 < self.stroke_max_m < hi_limit:
+            raise ConfigError(f"actuator.stroke_max_m = {self.stroke_max_m}: must lie in (0, {hi_limit:.4f}) m, "
+                              "inside the cylinder")
+        if self.min_pressure_pa >= self.supply_pressure_pa:
+            raise ConfigError(f"actuator.min_pressure_pa = {self.min_pressure_pa}: must be below the supply "
+                              "pressure")
+
+
+@dataclass(frozen=True)
+class PassiveParams:
+    """The hydro-pneumatic reference suspension, linearised (Table 1 ks, bs)."""
+
+    spring_stiffness_n_m: float = _param(1.5e5, "suspension stiffness k_si [N/m]", low=0.0, low_open=True)
+    damping_n_s_m: float = _param(1.0e5, "suspension damping b_si [N s/m]", low=0.0)
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """Time stepping shared by plant and controllers."""
+
+    control_period_s: float = _param(0.004, "control period Ts [s] (the prototype's 4 ms)", low=1e-4, high=0.1)
+    substeps: int = _param(40, "integration sub-steps per control period (fixed-step RK4)", low=1, high=10000)
+
+    @property
+    def integration_step_s(self) -> float:
+        return self.control_period_s / self.substeps
+
+
+@dataclass(frozen=True)
+class DccParams:
+    """Per-corner DCC: generalized impedance rule (eq. 4/20), FDO (eq. 10) and NFITSMC (eqs. 15-17).
+
+    Defaults are the paper's simulation set. The impedance gains are read with force in N and
+    stroke in mm (``impedance_stroke_unit_m`` = 1e-3); see docs/interpretation.md.
+    """
+
+    stiffness: float = _param(3000.0, "impedance stiffness K_d [N per impedance stroke unit]", low=0.0)
+    damping: float = _param(80.0, "impedance damping B_d [N s per impedance stroke unit]", low=0.0, low_open=True)
+    force_gain: float = _param(5.0, "force-error gain K_f [-]", low=0.0)
+    force_integral_gain: float = _param(1.0, "force-error integral gain K_I [1/s]", low=0.0)
+    impedance_stroke_unit_m: float = _param(1.0e-3, "the stroke unit the impedance gains are written in [m]",
+                                            low=0.0, low_open=True)
+    force_target_n: float = _param(55000.0, "static force target m_si*g of each corner [N]", low=0.0,
+                                   low_open=True)
+    reference_filter_rad_s: float = _param(30.0, "bandwidth of the critically damped x_d prefilter [rad/s]",
+                                           low=0.0, low_open=True)
+    observer_lipschitz: float = _param(10.0, "FDO Lipschitz bound L of f'' [m/s^4]", low=0.0, low_open=True)
+    observer_gains: tuple[float, ...] = _param((4.0, 8.0, 12.0), "FDO gains (lambda0, lambda1, lambda2)")
+    smc_alpha1: float = _param(0.5, "NFITSMC exponent alpha1 in (0, 1); alpha2 = 2 alpha1/(1+alpha1)",
+                               low=0.0, high=1.0, low_open=True)
+    smc_sigma1: float = _param(9.0, "NFITSMC gain sigma1", low=0.0, low_open=True)
+    smc_sigma2: float = _param(6.0, "NFITSMC gain sigma2", low=0.0, low_open=True)
+    smc_k1: float = _param(2.5, "reaching-law gain k1 [1/s]", low=0.0)
+    smc_k2: float = _param(1.6, "reaching-law gain k2 [m/s^2]", low=0.0)
+    smc_b0: float = _param(300.0, "nominal input gain b0 [(m/s^2)/A] (not given by the paper)", low=0.0,
+                           low_open=True)
+    smc_boundary_layer: float = _param(0.01, "width phi of the sat(s/phi) that replaces sign(s) [m/s]",
+                                       low=0.0, low_open=True)
+
+    def __post_init__(self) -> None:
+        if len(self.observer_gains) != 3:
+            raise ConfigError(f"dcc.observer_gains = {list(self.observer_gains)}: needs exactly 3 gains")
+        if any(not (g > 0.0 and math.isfinite(g)) for g in self.observer_gains):
+            raise ConfigError(f"dcc.observer_gains = {list(self.observer_gains)}: every gain must be positive")
+
+    @property
+    def smc_alpha2(self) -> float:
+        return 2.0 * self.smc_alpha1 / (1.0 + self.smc_alpha1)
+
+
+@dataclass(frozen=True)
+class MpidParams:
+    """Centralized attitude PI (M-PID baseline, paper §5.2); integral gains are per control sample."""
+
+    kp_pitch: float = _param(0.2, "pitch proportional gain Kp_theta [-]", low=0.0)
+    ki_pitch: float = _param(0.01, "pitch integral gain KI_theta per sample [-]", low=0.0)
+    kp_roll: float = _param(0.15, "roll proportional gain Kp_phi [-]", low=0.0)
+    ki_roll: float = _param(0.01, "roll integral gain KI_phi per sample [-]", low=0.0)
+
+
+SHARED_SECTIONS: dict[str, type] = {
+    "vehicle": VehicleParams,
+    "actuator": ActuatorParams,
+    "passive": PassiveParams,
+    "simulation": SimulationParams,
+}
+NODE_SECTIONS: dict[str, dict[str, type]] = {
+    "corner_controller": {"dcc": DccParams},
+    "mpid_controller": {"mpid": MpidParams},
+}
+ALL_SECTIONS: dict[str, type] = {**SHARED_SECTIONS, "dcc": DccParams, "mpid": MpidParams}
+
+
+@dataclass(frozen=True)
+class ProjectConfig:
+    """Every parameter section, validated, plus the cross-section checks."""
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    actuator: ActuatorParams = field(default_factory=ActuatorParams)
+    passive: PassiveParams = field(default_factory=PassiveParams)
+    simulation: SimulationParams = field(default_factory=SimulationParams)
+    dcc: DccParams = field(default_factory=DccParams)
+    mpid: MpidParams = field(default_factory=MpidParams)
+
+    @property
+    def axles(self) -> int:
+        return self.vehicle.axles
+
+    def to_flat(self) -> dict[str, Any]:
+        """Dotted ROS parameter names (``vehicle.body_mass_kg``) to values; tuples become lists."""
+        flat: dict[str, Any] = {}
+        for section in ALL_SECTIONS:
+            for f in fields(getattr(self, section)):
+                value = getattr(getattr(self, section), f.name)
+                flat[f"{section}.{f.name}"] = list(value) if isinstance(value, tuple) else value
+        return flat
+
+    def to_nested(self) -> dict[str, dict[str, Any]]:
+        nested: dict[str, dict[str, Any]] = {}
+        for name, value in self.to_flat().items():
+            section, key = name.split(".", 1)
+            nested.setdefault(section, {})[key] = value
+        return nested
+
+    def replace(self, **sections: Mapping[str, Any]) -> "ProjectConfig":
+        """A copy with some fields of some sections changed, validated like a loaded file."""
+        nested = self.to_nested()
+        for section, values in sections.items():
+            if section not in ALL_SECTIONS:
+                raise ConfigError(f"unknown parameter section {section!r} (known: {', '.join(ALL_SECTIONS)})")
+            nested[section].update(values)
+        return config_from_nested(nested, source="overrides")
+
+
+def parameter_schema() -> dict[str, tuple[Any, str]]:
+    """Every dotted parameter name with its default and description, for ROS parameter declaration."""
+    schema = {}
+    for section, cls in ALL_SECTIONS.items():
+        for f in fields(cls):
+            default = f.default
+            schema[f"{section}.{f.name}"] = (list(default) if isinstance(default, tuple) else default,
+                                             f.metadata.get("description", ""))
+    return schema
+
+
+def _coerce(cls: type, key: str, raw: Any, where: str) -> Any:
+    f = next(f for f in fields(cls) if f.name == key)
+    default = f.default
+    name = f"{where}.{key}"
+    if isinstance(default, tuple):
+        if not isinstance(raw, (list, tuple)):
+            raise ConfigError(f"{name} = {raw!r}: expected a list of numbers")
+        values = []
+        for item in raw:
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                raise ConfigError(f"{name} = {raw!r}: entry {item!r} is not a number")
+            values.append(float(item))
+        return tuple(values)
+    if isinstance(default, bool):
+        if not isinstance(raw, bool):
+            raise ConfigError(f"{name} = {raw!r}: expected true or false")
+        return raw
+    if isinstance(default, int):
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise ConfigError(f"{name} = {raw!r}: expected a whole number")
+        value: float = raw
+    else:
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise ConfigError(f"{name} = {raw!r}: expected a number")
+        value = float(raw)
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} = {raw!r}: must be finite")
+    low, high = f.metadata.get("low"), f.metadata.get("high")
+    if low is not None and (value < low or (f.metadata.get("low_open") and value == low)):
+        relation = ">" if f.metadata.get("low_open") else ">="
+        raise ConfigError(f"{name} = {raw!r}: must be {relation} {low}")
+    if high is not None and value > high:
+        raise ConfigError(f"{name} = {raw!r}: must be <= {high}")
+    return value
+
+
+def build_section(cls: type, values: Mapping[str, Any], where: str) -> Any:
+    """Validate one section's mapping into its dataclass; unknown keys are errors, not ignored."""
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{where}: expected a mapping of parameters, got {values!r}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"{where}: unknown parameter(s) {', '.join(map(str, unknown))} "
+                          f"(known: {', '.join(sorted(known))})")
+    kwargs = {key: _coerce(cls, key, raw, where) for key, raw in values.items()}
+    return cls(**kwargs)
+
+
+def config_from_nested(nested: Mapping[str, Mapping[str, Any]], *, source: str = "parameters") -> ProjectConfig:
+    unknown = sorted(set(nested) - set(ALL_SECTIONS))
+    if unknown:
+        raise ConfigError(f"{source}: unknown parameter section(s) {', '.join(map(str, unknown))} "
+                          f"(known: {', '.join(ALL_SECTIONS)})")
+    sections = {name: build_section(cls, nested.get(name, {}), name) for name, cls in ALL_SECTIONS.items()}
+    return ProjectConfig(**sections)
+
+
+def config_from_flat(flat: Mapping[str, Any], *, source: str = "ROS parameters") -> ProjectConfig:
+    """Build from dotted parameter names, as a node reads them; names outside the schema are errors."""
+    nested: dict[str, dict[str, Any]] = {}
+    for name, value in flat.items():
+        section, _, key = name.partition(".")
+        if not key:
+            raise ConfigError(f"{source}: parameter {name!r} is not of the form section.name")
+        nested.setdefault(section, {})[key] = value
+    return config_from_nested(nested, source=source)
+
+
+def default_config_dir() -> Path:
+    """config/ of a source checkout or editable install, else share/vehicle_dcc/config of an install."""
+    here = Path(__file__).resolve().parent.parent / "config"
+    if (here / "vehicle_dcc.yaml").is_file():
+        return here
+    import sys  # noqa: PLC0415
+
+    installed = Path(sys.prefix) / "share" / "vehicle_dcc" / "config"
+    if (installed / "vehicle_dcc.yaml").is_file():
+        return installed
+    raise ConfigError(f"cannot find the built-in parameter file vehicle_dcc.yaml in {here} or {installed}")
+
+
+def default_params_file(axles: int = 3) -> Path:
+    """The built-in parameter file for an axle count (vehicle_dcc.yaml is the paper's 3-axle truck)."""
+    directory = default_config_dir()
+    name = "vehicle_dcc.yaml" if axles == 3 else f"vehicle_dcc_{axles}axle.yaml"
+    path = directory / name
+    if not path.is_file():
+        raise ConfigError(f"axles = {axles}: no built-in parameter file {name} in {directory}")
+    return path
+
+
+class _Yaml12FloatLoader(yaml.SafeLoader):
+    """SafeLoader that reads ``1.9e6`` and ``1e-3`` as floats, as YAML 1.2 and ROS 2's parser do.
+
+    PyYAML follows YAML 1.1, where an exponent needs a sign and a dot, so it would read them as strings.
+    """
+
+
+_Yaml12FloatLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                    |[-+]?\.(?:inf|Inf|INF)
+                    |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."),
+)
+
+
+def load_yaml(text: str, *, where: str) -> Any:
+    """Parse YAML text with the project's float rules; a syntax error names ``where``."""
+    try:
+        return yaml.load(text, Loader=_Yaml12FloatLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{where} is not valid YAML: {err}") from err
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as err:
+        raise ConfigError(f"cannot read parameter file {path}: {err.strerror}") from err
+    return load_yaml(text, where=f"parameter file {path}")
+
+
+def nested_from_params_file(path: Path) -> dict[str, dict[str, Any]]:
+    """Merge the ``/**`` section and every known node's ``ros__parameters`` of one file into sections."""
+    doc = _read_yaml(path)
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: expected node names at the top level, got {type(doc).__name__}")
+    merged: dict[str, dict[str, Any]] = {}
+    known_nodes = {"/**", "plant_sim", "imu_logger", *NODE_SECTIONS}
+    for node, body in doc.items():
+        node_key = str(node).lstrip("/") if node != "/**" else node
+        if node_key not in known_nodes and not node_key.startswith("corner_controller"):
+            raise ConfigError(f"{path}: unknown node key {node!r} (known: {', '.join(sorted(known_nodes))})")
+        if not isinstance(body, dict) or set(body) != {"ros__parameters"}:
+            raise ConfigError(f"{path}: node {node!r} must hold exactly one key, ros__parameters")
+        params = body["ros__parameters"]
+        if not isinstance(params, dict):
+            raise ConfigError(f"{path}: {node}.ros__parameters must be a mapping")
+        for section, values in params.items():
+            if section not in ALL_SECTIONS:
+                raise ConfigError(f"{path}: unknown parameter section {section!r} under {node!r} "
+                                  f"(known: {', '.join(ALL_SECTIONS)})")
+            if not isinstance(values, dict):
+                raise ConfigError(f"{path}: {node}.{section} must be a mapping, got {values!r}")
+            merged.setdefault(section, {}).update(values)
+    return merged
+
+
+def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
+    """The one loader: the built-in file for ``axles`` (default 3), then each of ``paths`` on top."""
+    layers = [default_params_file(axles or 3), *[Path(p) for p in paths]]
+    nested: dict[str, dict[str, Any]] = {}
+    for path in layers:
+        for section, values in nested_from_params_file(path).items():
+            nested.setdefault(section, {}).update(values)
+    return config_from_nested(nested, source=", ".join(str(p) for p in layers))
+
+
+__all__ = [
+    "ActuatorParams", "ConfigError", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
+    "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
+    "default_params_file", "load_config", "parameter_schema",
+]
