@@ -22,7 +22,6 @@ setup(
     maintainer_email="maintainers@vehicle-dcc.org",
     description="Decentralized compliance control of multi-axle heavy-truck suspension on ROS 2",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "vehicle-dcc = vehicle_dcc.cli:main",
