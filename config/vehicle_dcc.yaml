@@ -1,6 +1,8 @@
 # Built-in parameters of the paper's three-axle truck (Yang, Xu, Yan 2025, Table 1 and Section 4).
 # ROS 2 parameter file: pass it to any node with --ros-args --params-file, or to the in-process
-# engine with --params. Every value is SI; names carry their unit. docs/interpretation.md says
+# engine with --params. Every section sits under /** because every node declares the whole
+# schema (vehicle_dcc.params) and corner nodes are named per corner (corner_controller_l1 ...),
+# which a node-name key could not address as one group. Every value is SI; names carry their unit. docs/interpretation.md says
 # where the paper was read rather than copied (units of the gains, the valve's rated current).
 /**:
   ros__parameters:
@@ -37,9 +39,6 @@
     simulation:
       control_period_s: 0.004
       substeps: 40
-
-corner_controller:
-  ros__parameters:
     dcc:
       stiffness: 3000.0            # K_d (simulation set, Section 4)
       damping: 80.0                # B_d
@@ -57,9 +56,6 @@ corner_controller:
       smc_k2: 1.6
       smc_b0: 300.0
       smc_boundary_layer: 0.01
-
-mpid_controller:
-  ros__parameters:
     mpid:
       kp_pitch: 0.2
       ki_pitch: 0.01

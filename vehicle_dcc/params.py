@@ -9,16 +9,16 @@ Parameter file layout (as ``--params-file`` expects)::
 
     /**:
       ros__parameters:
-        vehicle: {...}       # shared by every node
+        vehicle: {...}       # every node declares the whole schema
         actuator: {...}
         passive: {...}
         simulation: {...}
-    corner_controller:
-      ros__parameters:
         dcc: {...}           # impedance rule, observer, sliding-mode gains
-    mpid_controller:
-      ros__parameters:
         mpid: {...}
+
+Node-name keys (``corner_controller:``, ``mpid_controller:`` ...) are accepted by the loader as
+well and merged in file order; the orchestrator hands every node one resolved ``/**`` file, so a
+node run by ``vehicle-dcc`` sees exactly what the in-process engine sees.
 """
 from __future__ import annotations
 
