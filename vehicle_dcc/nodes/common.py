@@ -1,0 +1,116 @@
+"""What every node of the graph shares: parameter declaration from the one schema, QoS, the
+executor loop, time stamps of control steps, and the start-up/shut-down frame of ``main()``.
+
+Nodes declare every parameter of :func:`vehicle_dcc.params.parameter_schema` (the built-in
+values as defaults, with their descriptions), let rclpy apply ``--params-file``/``-p``
+overrides, and hand the values to :func:`vehicle_dcc.params.config_from_flat`: the same loader
+the in-process engine uses.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..errors import VehicleDccError
+from ..params import ProjectConfig, config_from_flat, load_config, parameter_schema
+
+# Control traffic is reliable with a deep history: a lockstep step must never lose a sample, and
+# the recorder must keep up with 250 Hz bursts without the writer overwriting unacknowledged data.
+CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+def declare_project_parameters(node: Node) -> ProjectConfig:
+    """Declare the whole schema on ``node`` and return the validated configuration it resolves to."""
+    builtin = load_config().to_flat()
+    schema = parameter_schema()
+    for name, (_, description) in schema.items():
+        node.declare_parameter(name, builtin[name], ParameterDescriptor(description=description))
+    flat = {name: node.get_parameter(name).value for name in schema}
+    return config_from_flat(flat, source=f"parameters of node {node.get_name()}")
+
+
+def declare(node: Node, name: str, default, description: str):
+    """Declare one node-specific parameter and return its value."""
+    node.declare_parameter(name, default, ParameterDescriptor(description=description))
+    return node.get_parameter(name).value
+
+
+def step_stamp(step: int, period_ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of control step ``step``, exact in integer nanoseconds."""
+    total = step * period_ns
+    return total // 1_000_000_000, total % 1_000_000_000
+
+
+def sample_step(stamp, period_ns: int) -> int:
+    """The control step a message stamp falls on (inverse of :func:`step_stamp`)."""
+    return (stamp.sec * 1_000_000_000 + stamp.nanosec) // period_ns
+
+
+def period_ns(config: ProjectConfig) -> int:
+    return round(config.simulation.control_period_s * 1e9)
+
+
+def make_executor():
+    """The EventsExecutor where this rclpy has it (about 3x faster on this machine), else single-threaded.
+
+    With these wheels the EventsExecutor's spin() without a timeout burns a core and runs no
+    callbacks, so the nodes always spin with spin_once(timeout_sec=...) in a loop.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    except ImportError:
+        return SingleThreadedExecutor()
+
+
+def spin_until_shutdown(node: Node, executor, *, tick: Callable[[], None] | None = None,
+                        period_s: float = 0.1) -> None:
+    executor.add_node(node)
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=period_s)
+        if tick is not None:
+            tick()
+
+
+def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
+             loop: Callable[[Node, object], None] | None = None) -> int:
+    """The frame of every node's ``main()``: init, build, spin, and a clean shutdown on any exit path.
+
+    SIGTERM is turned into a normal shutdown, so an orchestrator's terminate() finishes recordings
+    exactly as Ctrl-C does. A :class:`VehicleDccError` (bad parameter) is one log line and exit 2.
+    """
+    rclpy.init(args=sys.argv if args is None else args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = make_executor()
+        if loop is None:
+            spin_until_shutdown(node, executor)
+        else:
+            loop(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except VehicleDccError as err:
+        print(f"error: {err}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,140 @@
+"""corner_controller: one corner's servo module (the prototype's STM32 board) as a ROS 2 node.
+
+In ``dcc`` mode it subscribes only to its own corner's pressure and stroke topics and publishes
+its own valve current and telemetry: nothing from other corners. In ``servo`` mode (the
+centralized M-PID scheme) it also tracks the stroke reference the central node sends it.
+
+Each answer is tagged with the step of the sensor sample it answers. A repeated sample of a step
+already answered (the plant re-sends step 0 until the graph is up) gets the same answer again, so
+the law runs exactly once per step, as in the in-process engine.
+
+Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehicle_dcc.yaml
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+
+from rclpy.node import Node
+from vehicle_dcc_msgs.msg import ChamberPressures, CornerTelemetry, StrokeReference, StrokeState, ValveCommand
+
+from .. import topics
+from ..control import CornerController
+from ..corners import corner_index
+from ..errors import ConfigError
+from .common import CONTROL_QOS, declare, declare_project_parameters, period_ns, run_node, sample_step
+from .convert import (measurement_from_messages, reference_from_message, telemetry_message,
+                      valve_message)
+
+MODES = ("dcc", "servo")
+
+
+class CornerControllerNode(Node):
+    def __init__(self, corner_hint: str | None = None) -> None:
+        super().__init__(topics.node_name_corner(corner_hint) if corner_hint else "corner_controller")
+        self.config = declare_project_parameters(self)
+        self.corner = declare(self, "corner", corner_hint or "l1", "corner id this module controls (l1, r1, l2 ...)")
+        self.mode = declare(self, "mode", "dcc", "dcc: compliance control; servo: track central stroke references")
+        self.reference_timeout_s = declare(
+            self, "reference_timeout_s", 0.5,
+            "[s] wall time a servo-mode step waits for its stroke reference before holding the valve at null")
+        corner_index(self.corner, self.config.axles)
+        if self.mode not in MODES:
+            raise ConfigError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
+        if not self.reference_timeout_s > 0.0:
+            raise ConfigError(f"reference_timeout_s = {self.reference_timeout_s!r}: must be > 0")
+        self.law = CornerController(self.corner, self.config, self.mode)
+        self._pressures: dict[int, ChamberPressures] = {}
+        self._strokes: dict[int, StrokeState] = {}
+        self._references: dict[int, StrokeReference] = {}
+        self._waiting_since: dict[int, float] = {}
+        self._last_step = -1
+        self._last_answer: tuple[ValveCommand, CornerTelemetry] | None = None
+        self._period_ns = period_ns(self.config)
+        self.valve_pub = self.create_publisher(ValveCommand, topics.corner_valve_current(self.corner), CONTROL_QOS)
+        self.telemetry_pub = self.create_publisher(CornerTelemetry, topics.corner_telemetry(self.corner),
+                                                   CONTROL_QOS)
+        self.create_subscription(ChamberPressures, topics.corner_pressure(self.corner), self._on_pressure,
+                                 CONTROL_QOS)
+        self.create_subscription(StrokeState, topics.corner_stroke(self.corner), self._on_stroke, CONTROL_QOS)
+        self.reference_sub = None
+        if self.mode == "servo":
+            self.reference_sub = self.create_subscription(
+                StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
+            self.create_timer(0.01, self._check_reference_timeouts)
+        self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
+
+    def _on_pressure(self, msg: ChamberPressures) -> None:
+        self._pressures[int(msg.step)] = msg
+        self._try_answer(int(msg.step))
+
+    def _on_stroke(self, msg: StrokeState) -> None:
+        self._strokes[int(msg.step)] = msg
+        self._try_answer(int(msg.step))
+
+    def _on_reference(self, msg: StrokeReference) -> None:
+        self._references[int(msg.step)] = msg
+        self._try_answer(int(msg.step))
+
+    def _check_reference_timeouts(self) -> None:
+        now = time.monotonic()
+        for step, since in list(self._waiting_since.items()):
+            if now - since >= self.reference_timeout_s:
+                self._try_answer(step, give_up_on_reference=True)
+
+    def _try_answer(self, step: int, *, give_up_on_reference: bool = False) -> None:
+        if step <= self._last_step:
+            if step == self._last_step and self._last_answer is not None:
+                self._resend(step)
+            return
+        if step not in self._pressures or step not in self._strokes:
+            return
+        reference = None
+        if self.mode == "servo":
+            ref_msg = self._references.get(step)
+            if ref_msg is None:
+                central_gone = self.reference_sub.get_publisher_count() == 0
+                if not (give_up_on_reference or central_gone):
+                    self._waiting_since.setdefault(step, time.monotonic())
+                    return
+            else:
+                reference = reference_from_message(ref_msg)
+        pressures, strokes = self._pressures[step], self._strokes[step]
+        # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
+        # shows up as a step that stops advancing; the answer carries the lockstep step it answers.
+        sampled = min(sample_step(pressures.header.stamp, self._period_ns),
+                      sample_step(strokes.header.stamp, self._period_ns))
+        measurement = replace(measurement_from_messages(pressures, strokes), step=sampled)
+        command = self.law.update(measurement, reference)
+        valve = valve_message(command, self.corner, pressures.header.stamp)
+        valve.step = step
+        telemetry = telemetry_message(command, self.corner, pressures.header.stamp)
+        telemetry.step = step
+        self.valve_pub.publish(valve)
+        self.telemetry_pub.publish(telemetry)
+        self._last_step = step
+        self._last_answer = (valve, telemetry)
+        for buffer in (self._pressures, self._strokes, self._references, self._waiting_since):
+            for old in [k for k in buffer if k <= step]:
+                del buffer[old]
+
+    def _resend(self, step: int) -> None:
+        self.valve_pub.publish(self._last_answer[0])
+
+
+def _corner_from_args(argv: list[str]) -> str | None:
+    """The ``corner:=X`` of ``-p corner:=X`` on the command line, to name the node after its corner."""
+    for arg in argv:
+        if arg.startswith("corner:="):
+            return arg.split(":=", 1)[1]
+    return None
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = sys.argv if args is None else args
+    return run_node(lambda: CornerControllerNode(_corner_from_args(argv)), args=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

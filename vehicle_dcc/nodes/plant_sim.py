@@ -1,0 +1,334 @@
+"""plant_sim: the truck and its six (2N) electro-hydraulic actuators as a ROS 2 node.
+
+It integrates the core :class:`vehicle_dcc.plant.Plant`, publishes ``/clock``, the body IMU
+(``sensor_msgs/Imu`` at the centre of mass) and each corner's pressures and stroke, and applies
+the valve currents the corner controllers answer.
+
+Timing modes:
+
+- ``lockstep`` (default): publish step k, wait until every expected corner answered step k, then
+  integrate to k+1. Results do not depend on machine speed. A corner that does not answer within
+  ``step_timeout_s`` (or whose controller left the graph) is a fault: its valve is held at null
+  (0 A: the critically-centred spool blocks both chambers, the actuator holds its stroke) and the
+  plant stops waiting for it until it answers again.
+- ``realtime``: step every control period on the wall clock with whatever current each corner
+  last sent; reports deadline misses and sensor-to-command latency percentiles.
+
+At the end it writes the run record (``result_path`` + ``.npz``, the core RunRecord) and a JSON
+summary of faults and timing (``result_path`` + ``.json``), which the orchestrator turns into the
+same metrics the in-process engine computes.
+
+Run alone:  plant_sim --ros-args -p scenario:=convex10 -p controller:=hps
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+from vehicle_dcc_msgs.msg import ChamberPressures, StrokeState, ValveCommand
+
+from .. import topics
+from ..engine import RunRecorder, check_controller
+from ..errors import ConfigError
+from ..faults import SENSOR_KINDS, parse_faults
+from ..plant import Plant
+from ..scenarios import load_scenario
+from ..signals import CornerCommand, CornerMeasurement
+from .common import CLOCK_QOS, CONTROL_QOS, declare, declare_project_parameters, period_ns, run_node, step_stamp
+from .convert import imu_message, measurement_messages, stamp
+
+TIMINGS = ("lockstep", "realtime")
+STARTUP_RESEND_S = 0.1
+
+
+def command_from_valve(msg: ValveCommand) -> CornerCommand:
+    """What the plant learns from a valve message; controller-internal telemetry is not on this link."""
+    nan = math.nan
+    return CornerCommand(step=int(msg.step), current_a=msg.current, saturated=msg.saturated, fallback=msg.fallback,
+                         mode=-1, actuator_force_n=nan, force_error_n=nan, stroke_reference_m=nan,
+                         stroke_reference_rate_m_s=nan, sliding_variable=nan, disturbance_estimate=nan,
+                         faults=int(msg.faults))
+
+
+def null_command(step: int) -> CornerCommand:
+    """The plant's fallback for a corner that did not answer: valve at null."""
+    nan = math.nan
+    return CornerCommand(step=step, current_a=0.0, saturated=False, fallback=True, mode=-1, actuator_force_n=nan,
+                         force_error_n=nan, stroke_reference_m=nan, stroke_reference_rate_m_s=nan,
+                         sliding_variable=nan, disturbance_estimate=nan, faults=0)
+
+
+class SensorFaults:
+    """Applies nan/inf/stale/drop sensor faults to the measurements the plant publishes."""
+
+    def __init__(self, specs, corners: tuple[str, ...]) -> None:
+        self.specs = [s for s in specs if s.kind in SENSOR_KINDS]
+        self.corners = corners
+        self._frozen: dict[str, tuple[CornerMeasurement, int]] = {}
+
+    def apply(self, corner: str, m: CornerMeasurement, time_s: float) -> tuple[CornerMeasurement | None, int]:
+        """(measurement to publish or None to drop, step whose stamp it carries)."""
+        for spec in self.specs:
+            if spec.target != corner or time_s < spec.time_s:
+                continue
+            if spec.kind == "drop":
+                return None, m.step
+            if spec.kind == "nan":
+                return replace(m, cap_pressure_pa=math.nan), m.step
+            if spec.kind == "inf":
+                return replace(m, cap_pressure_pa=math.inf), m.step
+            if spec.kind == "stale":
+                frozen, frozen_step = self._frozen.setdefault(corner, (m, m.step))
+                return replace(frozen, step=m.step), frozen_step
+        return m, m.step
+
+
+class PlantSimNode(Node):
+    def __init__(self) -> None:
+        super().__init__(topics.PLANT_NODE)
+        self.config = declare_project_parameters(self)
+        scenario_name = declare(self, "scenario", "convex10", "built-in scenario name or path of a scenario YAML")
+        self.controller = check_controller(declare(self, "controller", "hps",
+                                                   "hps (passive, no controllers), dcc or mpid"))
+        self.timing = declare(self, "timing", "lockstep", "lockstep (deterministic) or realtime (wall clock)")
+        self.step_timeout_s = declare(self, "step_timeout_s", 2.0,
+                                      "[s] wall time to wait for a corner's answer before its fallback")
+        self.startup_timeout_s = declare(self, "startup_timeout_s", 120.0,
+                                         "[s] wall time to wait for every controller to answer step 0")
+        self.result_path = declare(self, "result_path", "", "write the run record to this path + .npz/.json")
+        fault_specs = declare(self, "faults", [""], "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)")
+        if self.timing not in TIMINGS:
+            raise ConfigError(f"timing = {self.timing!r}: one of {', '.join(TIMINGS)}")
+        for name in ("step_timeout_s", "startup_timeout_s"):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
+        self.scenario = load_scenario(scenario_name)
+        self.plant = Plant(self.config, self.scenario,
+                           suspension="passive" if self.controller == "hps" else "active")
+        self.corners = self.config.vehicle.geometry.ids
+        self.sensor_faults = SensorFaults(parse_faults([f for f in fault_specs if f], self.config.axles),
+                                          self.corners)
+        self.period_ns = period_ns(self.config)
+        self.recorder = RunRecorder(self.corners, self.config.simulation.control_period_s)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
+        self.imu_pub = self.create_publisher(Imu, topics.IMU, CONTROL_QOS)
+        self.pressure_pubs = [self.create_publisher(ChamberPressures, topics.corner_pressure(c), CONTROL_QOS)
+                              for c in self.corners]
+        self.stroke_pubs = [self.create_publisher(StrokeState, topics.corner_stroke(c), CONTROL_QOS)
+                            for c in self.corners]
+        self.expects_answers = self.controller != "hps"
+        self.valve_subs = []
+        if self.expects_answers:
+            self.valve_subs = [self.create_subscription(ValveCommand, topics.corner_valve_current(c),
+                                                        lambda msg, i=i: self._on_valve(i, msg), CONTROL_QOS)
+                               for i, c in enumerate(self.corners)]
+        self._answers: list[ValveCommand | None] = [None] * len(self.corners)
+        self._answer_wall: list[float] = [math.nan] * len(self.corners)
+        self._latest_current = np.zeros(len(self.corners))
+        self._lost = [False] * len(self.corners)
+        self._published_at = 0.0
+        self.faults: list[dict] = []
+        self.latencies_s: list[float] = []
+        self.deadline_misses = 0
+        self.late_answers = 0
+
+    # -- messages ---------------------------------------------------------------------------------
+    def _on_valve(self, index: int, msg: ValveCommand) -> None:
+        step = int(msg.step)
+        if step == self.plant.step and self._answers[index] is None:
+            self._answers[index] = msg
+            self._answer_wall[index] = time.monotonic()
+            if self.timing == "realtime":
+                self.latencies_s.append(self._answer_wall[index] - self._published_at)
+            if self._lost[index]:
+                self._lost[index] = False
+                self._fault("recovered", self.corners[index], "answered again; its law is back in control")
+        elif step < self.plant.step and self.timing == "realtime":
+            self.late_answers += 1
+        if self.timing == "realtime" and math.isfinite(msg.current):
+            self._latest_current[index] = msg.current
+
+    def _fault(self, kind: str, where: str, detail: str) -> None:
+        entry = {"kind": kind, "where": where, "step": self.plant.step, "time_s": self.plant.time_s,
+                 "detail": detail}
+        self.faults.append(entry)
+        self.get_logger().warning(f"{kind} at {where}, t = {self.plant.time_s:.3f} s: {detail}")
+
+    def _publish_step(self) -> None:
+        k = self.plant.step
+        t = stamp(step_stamp(k, self.period_ns))
+        self.clock_pub.publish(Clock(clock=t))
+        self.imu_pub.publish(imu_message(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, t))
+        for i, (corner, m) in enumerate(zip(self.corners, self.plant.corner_measurements())):
+            published, sample_step_index = self.sensor_faults.apply(corner, m, self.plant.time_s)
+            if published is None:
+                continue
+            sample_t = t if sample_step_index == k else stamp(step_stamp(sample_step_index, self.period_ns))
+            pressures, stroke = measurement_messages(published, corner, sample_t)
+            self.pressure_pubs[i].publish(pressures)
+            self.stroke_pubs[i].publish(stroke)
+        self._published_at = time.monotonic()
+
+    # -- lockstep ---------------------------------------------------------------------------------
+    def _pending(self) -> list[int]:
+        return [i for i, a in enumerate(self._answers) if a is None and not self._lost[i]]
+
+    def wait_for_graph(self, executor) -> None:
+        """Block until every subscriber and publisher this run needs is matched (no sleeping)."""
+        deadline = time.monotonic() + self.startup_timeout_s
+        while rclpy.ok():
+            sensors_matched = all(p.get_subscription_count() > 0 for p in self.pressure_pubs + self.stroke_pubs) \
+                if self.expects_answers else True
+            valves_matched = all(s.get_publisher_count() > 0 for s in self.valve_subs)
+            imu_matched = self.controller != "mpid" or self.imu_pub.get_subscription_count() > 0
+            if sensors_matched and valves_matched and imu_matched:
+                return
+            if time.monotonic() > deadline:
+                raise ConfigError(f"startup_timeout_s = {self.startup_timeout_s}: the graph did not complete "
+                                  "(a controller is missing)")
+            executor.spin_once(timeout_sec=0.05)
+
+    def _run_first_step(self, executor) -> None:
+        """Step 0 is re-sent until every controller answered: a matched count on our side does not
+        prove the controllers' writers have matched ours, so early answers may be lost."""
+        deadline = time.monotonic() + self.startup_timeout_s
+        next_send = 0.0
+        while rclpy.ok() and self._pending():
+            now = time.monotonic()
+            if now >= next_send:
+                self._publish_step()
+                next_send = now + STARTUP_RESEND_S
+            if now > deadline:
+                raise ConfigError(f"startup_timeout_s = {self.startup_timeout_s}: corners "
+                                  f"{[self.corners[i] for i in self._pending()]} never answered step 0")
+            executor.spin_once(timeout_sec=0.01)
+
+    def _collect_answers(self, executor) -> None:
+        deadline = time.monotonic() + self.step_timeout_s
+        while rclpy.ok():
+            pending = self._pending()
+            if not pending:
+                return
+            for i in pending:
+                if self.valve_subs[i].get_publisher_count() == 0:
+                    self._lost[i] = True
+                    self._fault("corner_lost", self.corners[i], "its controller left the graph; valve held at null")
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                for i in self._pending():
+                    self._lost[i] = True
+                    self._fault("timeout", self.corners[i],
+                                f"no answer within step_timeout_s = {self.step_timeout_s} s; valve held at null")
+                return
+            executor.spin_once(timeout_sec=min(remaining, 0.05))
+
+    def _commands_of_step(self) -> list[CornerCommand]:
+        return [command_from_valve(a) if a is not None else null_command(self.plant.step) for a in self._answers]
+
+    def run_lockstep(self, executor) -> None:
+        executor.add_node(self)
+        if self.expects_answers:
+            self.wait_for_graph(executor)
+        first = True
+        while rclpy.ok() and not self.plant.finished:
+            if self.expects_answers:
+                if first:
+                    self._run_first_step(executor)
+                    first = False
+                else:
+                    self._publish_step()
+                    self._collect_answers(executor)
+                commands = self._commands_of_step()
+                currents = np.array([c.current_a for c in commands])
+                self.recorder.add(self.plant.log_row(), commands)
+            else:
+                self._publish_step()
+                executor.spin_once(timeout_sec=0.0)
+                currents = np.zeros(len(self.corners))
+                self.recorder.add(self.plant.log_row(), None)
+            self._answers = [None] * len(self.corners)
+            self.plant.advance(currents)
+
+    # -- real time --------------------------------------------------------------------------------
+    def run_realtime(self, executor) -> None:
+        executor.add_node(self)
+        if self.expects_answers:
+            self.wait_for_graph(executor)
+        period = self.config.simulation.control_period_s
+        start = time.monotonic()
+        while rclpy.ok() and not self.plant.finished:
+            step_deadline = start + (self.plant.step + 1) * period
+            if time.monotonic() > step_deadline:
+                self.deadline_misses += 1
+            self._publish_step()
+            while rclpy.ok():
+                remaining = step_deadline - time.monotonic()
+                if remaining <= 0.0 or (self.expects_answers and not self._pending()):
+                    break
+                executor.spin_once(timeout_sec=remaining)
+            if self.expects_answers:
+                missed = [i for i, a in enumerate(self._answers) if a is None]
+                if missed and self.plant.step > 0:
+                    self.deadline_misses += 1
+                commands = [command_from_valve(a) if a is not None else
+                            replace(null_command(self.plant.step), current_a=float(self._latest_current[i]),
+                                    fallback=False)
+                            for i, a in enumerate(self._answers)]
+                self.recorder.add(self.plant.log_row(), commands)
+                currents = self._latest_current.copy()
+            else:
+                self.recorder.add(self.plant.log_row(), None)
+                currents = np.zeros(len(self.corners))
+            self._answers = [None] * len(self.corners)
+            while time.monotonic() < step_deadline:
+                executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
+            self.plant.advance(currents)
+
+    def run(self, executor) -> None:
+        started = time.monotonic()
+        try:
+            if self.timing == "lockstep":
+                self.run_lockstep(executor)
+            else:
+                self.run_realtime(executor)
+        finally:
+            self.wall_time_s = time.monotonic() - started
+            self.write_result()
+
+    def write_result(self) -> None:
+        if not self.result_path or len(self.recorder) == 0:
+            return
+        path = Path(self.result_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.recorder.finish().save_npz(path.with_suffix(".npz"))
+        lat = np.array(self.latencies_s) if self.latencies_s else np.array([math.nan])
+        summary = {
+            "steps": len(self.recorder),
+            "completed": self.plant.finished,
+            "wall_time_s": self.wall_time_s,
+            "timing": self.timing,
+            "faults": self.faults,
+            "realtime": None if self.timing != "realtime" else {
+                "deadline_misses": self.deadline_misses,
+                "late_answers": self.late_answers,
+                "latency_s": {f"p{q}": float(np.nanpercentile(lat, q)) for q in (50, 90, 99, 100)},
+            },
+        }
+        path.with_suffix(".json").write_text(json.dumps(summary, indent=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(PlantSimNode, args=args, loop=lambda node, executor: node.run(executor))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
