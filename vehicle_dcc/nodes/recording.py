@@ -1,0 +1,274 @@
+"""Recording ROS 2 topics into a bag as rosbag2 does: raw subscriptions, bytes straight to the writer.
+
+:class:`RawTopicRecorder` is the glue the ``imu_logger`` node is a shell over: it subscribes with
+``raw=True`` (the serialized CDR bytes, never deserialized), stamps each message with the node clock
+at reception (rosbag2's ``recv_timestamp``), writes it into a :class:`vehicle_dcc.bag.BagWriter`, and
+counts per topic what arrived and what was written. Offered QoS profiles are taken from the graph
+when a topic's first message arrives, so the channel metadata says what the publishers offered.
+
+``python -m vehicle_dcc.nodes.recording OUTPUT [--topics ...] [--regex R]`` runs a standalone
+recorder process (tests, bench, and anyone without ros2cli); SIGTERM and Ctrl-C finish the bag.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import signal
+import sys
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .. import topics as topic_names
+from ..bag import BagWriter, QosProfile, TopicSelection, canonical_type_name, split_type_name
+from ..corners import corner_ids
+from ..errors import BagError
+
+# What each recorded topic carries (the lead's topics.py names them; these are their types).
+CORNER_ROLE_TYPES = {
+    "pressure": "vehicle_dcc_msgs/msg/ChamberPressures",
+    "stroke": "vehicle_dcc_msgs/msg/StrokeState",
+    "valve_current": "vehicle_dcc_msgs/msg/ValveCommand",
+    "telemetry": "vehicle_dcc_msgs/msg/CornerTelemetry",
+    "stroke_reference": "vehicle_dcc_msgs/msg/StrokeReference",
+}
+GLOBAL_TOPIC_TYPES = {
+    topic_names.IMU: "sensor_msgs/msg/Imu",
+    topic_names.CLOCK: "rosgraph_msgs/msg/Clock",
+    topic_names.BUS_STATISTICS: "vehicle_dcc_msgs/msg/BusStatistics",
+}
+
+
+def message_class(type_name: str) -> type:
+    """The generated Python class of ``pkg/msg/Type`` (rosidl_runtime_py is not among the wheels)."""
+    package, name = split_type_name(type_name)
+    try:
+        return getattr(importlib.import_module(f"{package}.msg"), name)
+    except (ImportError, AttributeError) as err:
+        raise BagError(f"message type {type_name!r} is not installed in this environment ({err})") from err
+
+
+def default_record_topics(axles: int = 3) -> dict[str, str]:
+    """The default recording: IMU, clock, bus statistics and every topic of every corner, with types."""
+    chosen = dict(GLOBAL_TOPIC_TYPES)
+    for corner in corner_ids(axles):
+        for role, topic in topic_names.corner_topics(corner).items():
+            chosen[topic] = CORNER_ROLE_TYPES[role]
+    return chosen
+
+
+def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
+    """rclpy's QoSProfile (as the graph reports a publisher's offer) in rosbag2's vocabulary."""
+    def duration(d) -> tuple[int, int]:
+        return divmod(int(d.nanoseconds), 1_000_000_000)
+
+    return QosProfile(
+        history=profile.history.name.lower(), depth=int(profile.depth),
+        reliability=profile.reliability.name.lower(), durability=profile.durability.name.lower(),
+        deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration=duration(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
+    """What to request so every offer matches (rosbag2's adapt_request_to_offers): reliable only if all
+    publishers are, transient-local only if all are. With no publisher yet: reliable, volatile."""
+    reliable = all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    transient = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+class RawTopicRecorder:
+    """Records topics of ``node``'s graph into ``writer`` without deserializing a single message.
+
+    ``topics``: topic names to record; ``type_names`` maps topic -> type (``pkg/msg/Type``) for those
+    known in advance, which are subscribed at once. Topics without a type, and, with ``discover=True``,
+    every graph topic ``writer.selection`` selects, are subscribed as soon as the graph shows them
+    (checked every ``discovery_period_s``). ``depth`` is the subscription history: deep, so a
+    250 Hz burst never overruns the reader while the executor is busy.
+    ``message_info=True`` stores the publisher's source timestamp as publish time and its sequence
+    number; it needs an executor that passes message info (SingleThreadedExecutor, not EventsExecutor
+    of this rclpy); without it publish time = receive time, as rosbag2 before Jazzy wrote.
+    """
+
+    def __init__(self, node: Node, writer: BagWriter, topics: Iterable[str] = (),
+                 type_names: Mapping[str, str] | None = None, *, depth: int = 1000, discover: bool = False,
+                 discovery_period_s: float = 0.5, message_info: bool = False) -> None:
+        self.node = node
+        self.writer = writer
+        self.depth = depth
+        self.message_info = message_info
+        self.type_names = {t: canonical_type_name(ty) for t, ty in (type_names or {}).items()}
+        self.wanted = [t for t in topics]
+        for topic in self.type_names:
+            if topic not in self.wanted:
+                self.wanted.append(topic)
+        self.received: dict[str, int] = {}
+        self.written: dict[str, int] = {}
+        self.failed: dict[str, int] = {}
+        self._subscriptions: dict[str, object] = {}
+        self._declared: set[str] = set()
+        self._discover = discover
+        for topic in self.wanted:
+            if topic in self.type_names:
+                self._subscribe(topic, self.type_names[topic])
+        if discover or any(t not in self.type_names for t in self.wanted):
+            self._discover_timer = node.create_timer(discovery_period_s, self.discover_topics)
+            self.discover_topics()
+
+    @property
+    def subscribed_topics(self) -> list[str]:
+        return sorted(self._subscriptions)
+
+    def discover_topics(self) -> None:
+        """Subscribe to graph topics that are wanted (or selected, with discover=True) and not yet recorded."""
+        for topic, types in self.node.get_topic_names_and_types():
+            if topic in self._subscriptions or not types:
+                continue
+            if topic in self.wanted or (self._discover and self.writer.selection.selects(topic)):
+                self._subscribe(topic, canonical_type_name(types[0]))
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        if not self.writer.selection.selects(topic):
+            return
+        msg_type = message_class(type_name)
+        offers = [info.qos_profile for info in self.node.get_publishers_info_by_topic(topic)]
+        self.type_names[topic] = type_name
+        self.received[topic] = 0
+        self.written[topic] = 0
+        self.failed[topic] = 0
+        clock = self.node.get_clock()
+        writer = self.writer
+
+        def declare_once() -> None:
+            if topic not in self._declared:
+                offered = [qos_from_rclpy(info.qos_profile)
+                           for info in self.node.get_publishers_info_by_topic(topic)] or [
+                    qos_from_rclpy(o) for o in offers]
+                writer.add_topic(topic, type_name, offered_qos=offered or (QosProfile(),))
+                self._declared.add(topic)
+
+        def store(data: bytes, publish_ns: int | None, sequence: int) -> None:
+            self.received[topic] += 1
+            try:
+                declare_once()
+                writer.write(topic, data, clock.now().nanoseconds, publish_ns, sequence)
+            except BagError as err:
+                self.failed[topic] += 1
+                self.node.get_logger().error(f"lost a message on {topic}: {err}")
+                return
+            self.written[topic] += 1
+
+        if self.message_info:
+            def callback(data: bytes, info: dict) -> None:
+                store(data, info.get("source_timestamp"), info.get("publication_sequence_number") or 0)
+        else:
+            def callback(data: bytes) -> None:
+                store(data, None, self.received[topic])
+
+        self._subscriptions[topic] = self.node.create_subscription(
+            msg_type, topic, callback, subscription_qos(offers, self.depth), raw=True)
+
+    def publisher_counts(self) -> dict[str, int]:
+        return {t: self.node.count_publishers(t) for t in self._subscriptions}
+
+    def stats(self) -> dict[str, dict[str, int]]:
+        """Per topic: messages received by the subscription, written to the bag, lost in the writer."""
+        return {t: {"received": self.received[t], "written": self.written[t], "failed": self.failed[t]}
+                for t in sorted(self._subscriptions)}
+
+    def close(self) -> None:
+        """Stop receiving (destroy the subscriptions) and finish the bag."""
+        for sub in self._subscriptions.values():
+            self.node.destroy_subscription(sub)
+        self.writer.close()
+
+
+# --------------------------------------------------------------------------- standalone recorder process
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m vehicle_dcc.nodes.recording", description=__doc__)
+    parser.add_argument("output", type=Path, help="bag directory (a new <name>_<i>.mcap per start) or file.mcap")
+    parser.add_argument("--topics", nargs="*", default=None,
+                        help="topics to record (default: IMU, clock, bus statistics, every corner topic)")
+    parser.add_argument("--regex", default=None, help="also record every graph topic whose name fully matches")
+    parser.add_argument("--exclude-regex", default=None, help="never record topics whose name fully matches")
+    parser.add_argument("--axles", type=int, default=3, help="axle count for the default topics")
+    parser.add_argument("--executor", choices=("single", "events"), default="single",
+                        help="single: SingleThreadedExecutor with message info (publish times); "
+                             "events: rclpy's EventsExecutor (faster, publish time = receive time)")
+    parser.add_argument("--stats-file", type=Path, default=None,
+                        help="write per-topic received/written counts as JSON here on exit")
+    parser.add_argument("--metadata-json", default=None, help="run metadata (JSON object of strings)")
+    parser.add_argument("--ready-file", type=Path, default=None,
+                        help="created once every typed topic is subscribed (for scripts that wait on it)")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args_all = sys.argv[1:] if argv is None else argv
+    ros_args = []
+    if "--ros-args" in args_all:
+        i = args_all.index("--ros-args")
+        args_all, ros_args = args_all[:i], args_all[i:]
+    args = _parse(args_all)
+    rclpy.init(args=["recording", *ros_args])
+    # SIGTERM ends the spin like Ctrl-C does, so the finally-block below finishes the bag.
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    if args.topics is None:
+        type_names = default_record_topics(args.axles)
+        wanted = list(type_names)
+    else:
+        known = default_record_topics(args.axles)
+        wanted = list(args.topics)
+        type_names = {t: known[t] for t in wanted if t in known}
+    metadata = json.loads(args.metadata_json) if args.metadata_json else None
+    node = rclpy.create_node("recorder")
+    recorder = None
+    code = 0
+    try:
+        writer = BagWriter(args.output, run_metadata=metadata,
+                           selection=TopicSelection(names=tuple(wanted) if args.regex else (),
+                                                    regex=args.regex, exclude_regex=args.exclude_regex))
+        recorder = RawTopicRecorder(node, writer, wanted, type_names, discover=args.regex is not None,
+                                    message_info=args.executor == "single")
+        if args.executor == "events":
+            from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+
+            executor = EventsExecutor()
+        else:
+            from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if args.ready_file is not None:
+            args.ready_file.write_text(" ".join(recorder.subscribed_topics))
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BagError as err:
+        print(f"recording: error: {err}", file=sys.stderr)
+        code = 2
+    finally:
+        if recorder is not None:
+            recorder.close()
+            if args.stats_file is not None:
+                args.stats_file.write_text(json.dumps({"file": str(recorder.writer.file_path),
+                                                       "topics": recorder.stats()}, indent=1))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
