@@ -38,7 +38,7 @@
       damping_n_s_m: 1.0e5                            # b_si
     simulation:
       control_period_s: 0.004
-      substeps: 40
+      substeps: 10                                    # RK4 step 0.4 ms; convergence in docs/physics.md
     dcc:
       stiffness: 3000.0            # K_d (simulation set, Section 4)
       damping: 80.0                # B_d

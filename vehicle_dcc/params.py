@@ -148,7 +148,8 @@ class SimulationParams:
     """Time stepping shared by plant and controllers."""
 
     control_period_s: float = _param(0.004, "control period Ts [s] (the prototype's 4 ms)", low=1e-4, high=0.1)
-    substeps: int = _param(40, "integration sub-steps per control period (fixed-step RK4)", low=1, high=10000)
+    substeps: int = _param(10, "integration sub-steps per control period (fixed-step RK4; 10 = 0.4 ms, "
+                                   "halving it changes the metrics < 0.05 %, docs/physics.md)", low=1, high=10000)
 
     @property
     def integration_step_s(self) -> float:
