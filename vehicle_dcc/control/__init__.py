@@ -1,0 +1,10 @@
+"""Controllers: the per-corner DCC / servo cascade and the centralized M-PID (pure Python, no ROS).
+
+:class:`CornerController` takes one corner's measurement and returns its valve command;
+:class:`MpidController` takes the IMU sample and returns every corner's stroke reference. The ROS
+nodes are thin wrappers over exactly these classes.
+"""
+from .corner import CornerController
+from .mpid import MpidController
+
+__all__ = ["CornerController", "MpidController"]

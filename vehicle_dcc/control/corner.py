@@ -1,0 +1,129 @@
+"""One corner's cascade controller: the unit that runs in each corner's servo module.
+
+Mode "dcc" (paper Fig. 4): the corner's own pressures give its actuator force, the generalized
+impedance rule (eq. 20) turns the force error into a compliant stroke set-point, a critically
+damped prefilter gives its rate and acceleration, and the FDO-based NFITSMC (eqs. 10, 15-17)
+tracks it with the valve current. Mode "servo": the same inner loop tracks a stroke reference
+sent by a central controller (M-PID), so the baselines differ only in architecture.
+
+Inputs are one corner's :class:`CornerMeasurement` (and, in servo mode, its
+:class:`StrokeReferenceSample`); nothing from other corners. The stroke rate x2 is the measured
+``stroke_rate_m_s`` the plant publishes (a displacement sensor with a rate output, or a
+differentiator in the sensor front end), not differenced here.
+
+Safe output: non-finite input, a measurement whose step does not increase, a missing (servo)
+or non-finite reference all give current 0 A (valve at null, which hydraulically locks the
+actuator), ``fallback=True`` and the matching FAULT_* bits, for that step only. On the next good
+measurement the loop resumes with its sliding integral re-initialized so s = 0 (bumpless).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from ..corners import corner_index
+from ..errors import ConfigError
+from ..params import ProjectConfig
+from ..signals import (
+    FAULT_NONFINITE_INPUT,
+    FAULT_REFERENCE_LOST,
+    FAULT_REFERENCE_REJECTED,
+    FAULT_STALE_INPUT,
+    MODE_DCC,
+    MODE_SERVO,
+    CornerCommand,
+    CornerMeasurement,
+    StrokeReferenceSample,
+)
+from .impedance import GeneralizedImpedanceRule, stroke_limits_m
+from .observer import FiniteTimeDisturbanceObserver
+from .prefilter import CriticallyDampedPrefilter
+from .smc import TerminalSlidingModeLaw
+
+MODES = {"dcc": MODE_DCC, "servo": MODE_SERVO}
+
+_isfinite = math.isfinite
+
+
+class CornerController:
+    """Cascade compliance (dcc) or stroke servo (servo) controller of one corner."""
+
+    def __init__(self, corner: str, config: ProjectConfig, mode: str = "dcc") -> None:
+        if mode not in MODES:
+            raise ConfigError(f"mode = {mode!r}: a corner controller runs in one of {', '.join(MODES)}")
+        corner_index(corner, config.axles)  # rejects an id this vehicle lacks
+        self.corner = corner
+        self.mode = mode
+        self._mode_code = MODES[mode]
+        self._dcc = mode == "dcc"
+        dcc, actuator = config.dcc, config.actuator
+        self._cap_area = actuator.cap_area_m2
+        self._rod_area = actuator.rod_area_m2
+        self._force_target = dcc.force_target_n
+        self._stroke_low, self._stroke_high = stroke_limits_m(config)
+        self.impedance = GeneralizedImpedanceRule(config)
+        self.prefilter = CriticallyDampedPrefilter(dcc.reference_filter_rad_s, config.simulation.control_period_s)
+        self.observer = FiniteTimeDisturbanceObserver(dcc.observer_gains, dcc.observer_lipschitz, dcc.smc_b0,
+                                                      config.simulation.control_period_s)
+        self.sliding_mode = TerminalSlidingModeLaw(config)
+        self._last_step: int | None = None
+        self._resume = True  # (re)initialize observer and sliding integral on the next good sample
+        self._last_command: CornerCommand | None = None
+
+    def update(self, m: CornerMeasurement, reference: StrokeReferenceSample | None = None) -> CornerCommand:
+        """One control step: this corner's measurement (and servo reference) -> its valve command."""
+        faults = 0
+        step = m.step
+        if self._last_step is not None and step <= self._last_step:
+            faults |= FAULT_STALE_INPUT
+        else:
+            self._last_step = step
+        p1, p2, x1, x2 = m.cap_pressure_pa, m.rod_pressure_pa, m.stroke_m, m.stroke_rate_m_s
+        if not (_isfinite(p1) and _isfinite(p2) and _isfinite(x1) and _isfinite(x2)):
+            faults |= FAULT_NONFINITE_INPUT
+        if not self._dcc:
+            if reference is None:
+                faults |= FAULT_REFERENCE_LOST
+            elif not (_isfinite(reference.stroke_m) and _isfinite(reference.stroke_rate_m_s)
+                      and _isfinite(reference.stroke_acceleration_m_s2)):
+                faults |= FAULT_REFERENCE_REJECTED
+        if faults:
+            return self._hold(step, faults)
+
+        force = p1 * self._cap_area - p2 * self._rod_area
+        force_error = force - self._force_target  # e_f of eq. 20
+        if self._dcc:
+            target = self.impedance.update(force_error)
+            xd, xd_rate, xd_acc = self.prefilter.update(target)
+        else:
+            xd = reference.stroke_m
+            xd_rate = reference.stroke_rate_m_s
+            xd_acc = reference.stroke_acceleration_m_s2
+            if xd < self._stroke_low:
+                xd, xd_rate, xd_acc = self._stroke_low, 0.0, 0.0
+            elif xd > self._stroke_high:
+                xd, xd_rate, xd_acc = self._stroke_high, 0.0, 0.0
+
+        error = x1 - xd
+        error_rate = x2 - xd_rate
+        observer = self.observer
+        smc = self.sliding_mode
+        if self._resume:
+            observer.reset(x2)
+            smc.reset(error_rate)
+            self._resume = False
+        disturbance = observer.z1
+        current = smc.update(error, error_rate, xd_acc, disturbance)
+        observer.update(x2, current)
+        command = CornerCommand(step, current, smc.saturated, False, self._mode_code, force, force_error, xd,
+                                xd_rate, smc.sliding_variable, disturbance, 0)
+        self._last_command = command
+        return command
+
+    def _hold(self, step: int, faults: int) -> CornerCommand:
+        """Valve to null and report; telemetry repeats the last good values (never NaN)."""
+        self._resume = True
+        last = self._last_command
+        if last is None:
+            return CornerCommand(step, 0.0, False, True, self._mode_code, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, faults)
+        return replace(last, step=step, current_a=0.0, saturated=False, fallback=True, faults=faults)

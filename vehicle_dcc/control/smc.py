@@ -1,0 +1,72 @@
+"""Nonsingular fast integral terminal sliding-mode position law of one corner (paper eqs. 15-17).
+
+    e = x1 - x_d,   e' = x2 - x_d'
+    s = e' + integral( s2 |e'|^a2 sign(e') + s1 |e|^a1 sign(e) ) dt,   a2 = 2 a1 / (1 + a1)   (15)
+    u = ( -k1 s - k2 sat(s/phi) + x_d'' - z1 - s2 |e'|^a2 sign(e') - s1 |e|^a1 sign(e) ) / b0  (17)
+
+Discretization choices (docs/interpretation.md "Controllers"):
+- the integral starts at -e'(0) so that s(0) = 0: no reaching phase at start or after a fallback;
+- sign(s) of the reaching law is replaced by sat(s/phi) (boundary layer phi in m/s), because an
+  explicit sign chatters u by +-k2/b0 every 4 ms step;
+- u saturates at the valve's rated current [A]; while it is saturated the integral is frozen
+  (anti-windup), otherwise it is advanced by explicit Euler after u is computed;
+- |x|^a sign(x) is copysign(|x|^a, x): NaN-free and 0 at 0.
+b0 is the nominal current-to-acceleration gain [(m/s^2)/A], not given by the paper.
+"""
+from __future__ import annotations
+
+import math
+
+from ..params import ProjectConfig
+
+
+class TerminalSlidingModeLaw:
+    """Stroke tracking error + disturbance estimate -> valve current [A] (eq. 17)."""
+
+    __slots__ = ("_a1", "_a2", "_s1", "_s2", "_k1", "_k2", "_inv_phi", "_b0", "_limit", "_period",
+                 "integral", "initialized", "sliding_variable", "saturated")
+
+    def __init__(self, config: ProjectConfig) -> None:
+        dcc = config.dcc
+        self._a1 = dcc.smc_alpha1
+        self._a2 = dcc.smc_alpha2
+        self._s1 = dcc.smc_sigma1
+        self._s2 = dcc.smc_sigma2
+        self._k1 = dcc.smc_k1
+        self._k2 = dcc.smc_k2
+        self._inv_phi = 1.0 / dcc.smc_boundary_layer
+        self._b0 = dcc.smc_b0
+        self._limit = config.actuator.rated_current_a
+        self._period = config.simulation.control_period_s
+        self.integral = 0.0
+        self.initialized = False
+        self.sliding_variable = 0.0
+        self.saturated = False
+
+    def reset(self, error_rate: float) -> None:
+        """Put the state on the surface: s = e' + integral = 0."""
+        self.integral = -error_rate
+        self.initialized = True
+
+    def update(self, error: float, error_rate: float, reference_acceleration: float,
+               disturbance_estimate: float) -> float:
+        if not self.initialized:
+            self.reset(error_rate)
+        shaping = (self._s2 * math.copysign(abs(error_rate) ** self._a2, error_rate)
+                   + self._s1 * math.copysign(abs(error) ** self._a1, error))
+        s = error_rate + self.integral
+        reach = s * self._inv_phi
+        reach = 1.0 if reach > 1.0 else (-1.0 if reach < -1.0 else reach)
+        u = (-self._k1 * s - self._k2 * reach + reference_acceleration - disturbance_estimate - shaping) / self._b0
+        limit = self._limit
+        if u > limit:
+            u = limit
+            self.saturated = True
+        elif u < -limit:
+            u = -limit
+            self.saturated = True
+        else:
+            self.saturated = False
+            self.integral += self._period * shaping
+        self.sliding_variable = s
+        return u
