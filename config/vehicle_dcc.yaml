@@ -56,6 +56,7 @@
       smc_k2: 1.6
       smc_b0: 300.0
       smc_boundary_layer: 0.01
+      stroke_margin_m: 0.01
     mpid:
       kp_pitch: 0.2
       ki_pitch: 0.01

@@ -186,6 +186,8 @@ class DccParams:
                            low_open=True)
     smc_boundary_layer: float = _param(0.01, "width phi of the sat(s/phi) that replaces sign(s) [m/s]",
                                        low=0.0, low_open=True)
+    stroke_margin_m: float = _param(0.01, "stroke set-points stay this far inside the actuator end stops [m]",
+                                    low=0.0, high=0.05)
 
     def __post_init__(self) -> None:
         if len(self.observer_gains) != 3:
