@@ -1,0 +1,64 @@
+"""Shared plumbing of ``simulate`` and ``compare``: loading, engine dispatch, progress, JSON output."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+
+ENGINES = ("inproc", "ros")
+
+
+def load_run_inputs(params: list[str] | None, scenario_name: str):
+    from ..params import load_config  # noqa: PLC0415
+    from ..scenarios import load_scenario  # noqa: PLC0415
+
+    config = load_config(*(params or []))
+    return config, load_scenario(scenario_name)
+
+
+def progress_printer(label: str):
+    """A progress callback printing one stderr line per call: sim time / total and real-time factor."""
+    def report(sim_s: float, total_s: float, wall_s: float) -> None:
+        rtf = sim_s / wall_s if wall_s > 0 else float("inf")
+        print(f"{label}: {sim_s:7.2f} / {total_s:.2f} s simulated, {rtf:6.1f}x real time", file=sys.stderr,
+              flush=True)
+    return report
+
+
+def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
+            faults: list[str] | None = None):
+    """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
+    progress = progress_printer(f"{engine} {controller} {scenario.name}")
+    if engine == "ros":
+        from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
+
+        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress)
+    if engine != "inproc":
+        raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    if faults:
+        raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
+                          "graph)")
+    from ..engine import run_inproc  # noqa: PLC0415
+
+    result = run_inproc(config, scenario, controller, progress=progress)
+    if record:
+        path = Path(record)
+        if path.suffix != ".npz":
+            raise ConfigError(f"--record {record!r}: the in-process engine records a NumPy archive; name it *.npz")
+        try:
+            result.record.save_npz(path)
+        except OSError as err:
+            raise ConfigError(f"--record {record!r}: cannot write: {err.strerror}") from err
+    return result
+
+
+def write_json(path: str | None, payload: dict[str, Any]) -> None:
+    if not path:
+        return
+    try:
+        Path(path).write_text(json.dumps(payload, indent=2, sort_keys=False) + "\n")
+    except OSError as err:
+        raise ConfigError(f"--json {path!r}: cannot write: {err.strerror}") from err

@@ -1,0 +1,96 @@
+"""Run HPS, M-PID and DCC on one scenario and print a Table 2-style comparison.
+
+Body vertical acceleration PTP and RMS (with % change against HPS), pitch and roll PTP, and the
+actuator force PTP of each front corner. --plots writes PNG figures like the paper's Figures 6, 7
+and 11-14; --json writes {"scenario", "engine", "results": {"hps", "mpid", "dcc"}}.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..engine import CONTROLLERS
+from ..errors import ConfigError
+from ._runner import ENGINES, load_run_inputs, run_one, write_json
+
+NAME = "compare"
+HELP = "run hps, mpid and dcc on one scenario and print the paper-style comparison table"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", required=True, help="built-in scenario name or a scenario YAML path")
+    parser.add_argument("--engine", choices=ENGINES, default="inproc", help="where to run (default: inproc)")
+    parser.add_argument("--params", action="append", metavar="FILE",
+                        help="parameter file layered over the built-in one (repeatable, later wins)")
+    parser.add_argument("--json", metavar="FILE", help="write the comparison JSON here")
+    parser.add_argument("--plots", metavar="DIR", help="write comparison PNG figures into this directory")
+    parser.add_argument("--record", metavar="DIR", help="record every run into this directory")
+
+
+def _pct(value: float, base: float) -> str:
+    if base == 0.0:
+        return ""
+    change = 100.0 * (value - base) / base
+    return f" ({'-' if change < 0 else '+'}{abs(change):.1f}%)"
+
+
+def format_table(scenario: str, results: dict) -> str:
+    """The comparison table as text: one row per quantity, one column per controller."""
+    names = [c for c in CONTROLLERS if c in results]
+    m = {c: results[c].metrics for c in names}
+    base = m.get("hps")
+    corners = results[names[0]].record.corners[:2]
+    rows = [("body accel PTP [m/s^2]", "body_accel_ptp", True, 1.0, "{:.3f}"),
+            ("body accel RMS [m/s^2]", "body_accel_rms", True, 1.0, "{:.3f}"),
+            ("pitch PTP [deg]", "pitch_ptp_deg", False, 1.0, "{:.3f}"),
+            ("roll PTP [deg]", "roll_ptp_deg", False, 1.0, "{:.3f}")]
+    header = ["quantity"] + [{"hps": "HPS", "mpid": "M-PID", "dcc": "DCC"}[c] for c in names]
+    table = []
+    for label, key, pct, scale, fmt in rows:
+        cells = [label]
+        for c in names:
+            v = m[c][key] * scale
+            cell = fmt.format(v)
+            if pct and base is not None and c != "hps":
+                cell += _pct(m[c][key], base[key])
+            cells.append(cell)
+        table.append(cells)
+    for corner in corners:
+        cells = [f"actuator force PTP {corner} [kN]"]
+        for c in names:
+            v = m[c]["actuator_force_ptp_n"][corner]
+            cell = f"{v / 1e3:.2f}"
+            if base is not None and c != "hps":
+                cell += _pct(v, base["actuator_force_ptp_n"][corner])
+            cells.append(cell)
+        table.append(cells)
+    widths = [max(len(r[i]) for r in [header, *table]) for i in range(len(header))]
+    lines = [f"scenario {scenario}", "  ".join(h.ljust(w) for h, w in zip(header, widths)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) for r in table]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    config, scenario = load_run_inputs(args.params, args.scenario)
+    record_dir = Path(args.record) if args.record else None
+    if record_dir is not None:
+        try:
+            record_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ConfigError(f"--record {args.record!r}: cannot create directory: {err.strerror}") from err
+    suffix = ".npz" if args.engine == "inproc" else ".mcap"
+    results = {}
+    for controller in CONTROLLERS:
+        record = str(record_dir / f"{scenario.name}_{controller}{suffix}") if record_dir else None
+        results[controller] = run_one(args.engine, config, scenario, controller, record=record)
+    print(format_table(scenario.name, results))
+    write_json(args.json, {"scenario": scenario.name, "engine": args.engine,
+                           "results": {c: r.to_json() for c, r in results.items()}})
+    if args.plots:
+        from ..plots import write_comparison_plots  # noqa: PLC0415
+
+        records = {c: r.record for c, r in results.items()}
+        for path in write_comparison_plots(records, args.plots, scenario.name):
+            print(f"wrote {path}")
+    return 0
