@@ -105,6 +105,8 @@ class PlantSimNode(Node):
         self.startup_timeout_s = declare(self, "startup_timeout_s", 120.0,
                                          "[s] wall time to wait for every controller to answer step 0")
         self.result_path = declare(self, "result_path", "", "write the run record to this path + .npz/.json")
+        self.logger_attached = declare(self, "logger_attached", False,
+                                       "wait for a recorder on every sensor topic before the first step")
         fault_specs = declare(self, "faults", [""], "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)")
         if self.timing not in TIMINGS:
             raise ConfigError(f"timing = {self.timing!r}: one of {', '.join(TIMINGS)}")
@@ -186,10 +188,13 @@ class PlantSimNode(Node):
         """Block until every subscriber and publisher this run needs is matched (no sleeping)."""
         deadline = time.monotonic() + self.startup_timeout_s
         while rclpy.ok():
-            sensors_matched = all(p.get_subscription_count() > 0 for p in self.pressure_pubs + self.stroke_pubs) \
-                if self.expects_answers else True
+            recorder = 1 if self.logger_attached else 0
+            sensor_readers = (1 if self.expects_answers else 0) + recorder
+            imu_readers = (1 if self.controller == "mpid" else 0) + recorder
+            sensors_matched = all(p.get_subscription_count() >= sensor_readers
+                                  for p in self.pressure_pubs + self.stroke_pubs)
             valves_matched = all(s.get_publisher_count() > 0 for s in self.valve_subs)
-            imu_matched = self.controller != "mpid" or self.imu_pub.get_subscription_count() > 0
+            imu_matched = self.imu_pub.get_subscription_count() >= imu_readers
             if sensors_matched and valves_matched and imu_matched:
                 return
             if time.monotonic() > deadline:
@@ -236,8 +241,7 @@ class PlantSimNode(Node):
 
     def run_lockstep(self, executor) -> None:
         executor.add_node(self)
-        if self.expects_answers:
-            self.wait_for_graph(executor)
+        self.wait_for_graph(executor)
         first = True
         while rclpy.ok() and not self.plant.finished:
             if self.expects_answers:
@@ -261,8 +265,7 @@ class PlantSimNode(Node):
     # -- real time --------------------------------------------------------------------------------
     def run_realtime(self, executor) -> None:
         executor.add_node(self)
-        if self.expects_answers:
-            self.wait_for_graph(executor)
+        self.wait_for_graph(executor)
         period = self.config.simulation.control_period_s
         start = time.monotonic()
         while rclpy.ok() and not self.plant.finished:

@@ -1,0 +1,56 @@
+"""imu_logger: the PC104 monitor stand-in. It records the IMU, every corner topic, the clock and
+the telemetry into an MCAP bag (rosbag2 layout) from raw subscriptions, as rosbag2 records.
+
+The bag's run metadata (scenario, controller, every parameter, project version) lets
+``vehicle-dcc report`` and ``replay --verify-controller`` rebuild the run from the bag alone.
+SIGTERM and Ctrl-C finish the file; a restarted logger starts a new ``<name>_<i>.mcap`` in the
+same bag directory instead of overwriting.
+
+Run alone:  imu_logger --ros-args -p output:=out/bag -p scenario:=convex10 -p controller:=dcc
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from rclpy.node import Node
+
+from .. import topics
+from ..bag import BagWriter, TopicSelection, run_metadata
+from ..errors import ConfigError
+from .common import declare, declare_project_parameters, run_node
+from .recording import RawTopicRecorder, default_record_topics
+
+
+class ImuLoggerNode(Node):
+    def __init__(self) -> None:
+        super().__init__(topics.LOGGER_NODE)
+        self.config = declare_project_parameters(self)
+        output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
+        scenario = declare(self, "scenario", "", "scenario of the run, stored in the bag's metadata")
+        controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
+        regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
+        self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
+        if not output:
+            raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
+        selection = TopicSelection(regex=regex) if regex else TopicSelection()
+        metadata = run_metadata(scenario=scenario, controller=controller, parameters=self.config.to_nested())
+        self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection)
+        self.recorder = RawTopicRecorder(self, self.writer, type_names=default_record_topics(self.config.axles))
+        self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
+                               f"{self.writer.file_path}")
+
+    def close(self) -> None:
+        stats = self.recorder.stats()
+        self.recorder.close()
+        if self.stats_path:
+            Path(self.stats_path).write_text(json.dumps(stats, indent=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ImuLoggerNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

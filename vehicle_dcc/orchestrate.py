@@ -1,0 +1,372 @@
+"""Starts, watches and stops the ROS 2 node graph of one run: the importable orchestration API.
+
+``run_ros(config, scenario, controller, ...)`` is what ``vehicle-dcc simulate --engine ros``
+calls, and what a user scripts::
+
+    from vehicle_dcc.orchestrate import run_ros
+    result = run_ros(load_config(), load_scenario("convex10"), "dcc", record="out/bag")
+    print(result.metrics["body_accel_rms"], result.extra["graph"])
+
+Every node is its own OS process with its own log file. The run gets its own DDS domain with
+localhost-only discovery. The orchestrator waits on the ROS graph (nodes discovered, their
+subscriptions up), never on sleeps; it follows ``/clock`` for progress and for the times of
+injected kill faults; it reads the graph of every node while the plant runs; and on the end of
+the run, an error or Ctrl-C it stops every process it started (SIGTERM, which finishes
+recordings, then SIGKILL for a process that does not leave): no orphans.
+
+No physics runs here: the plant node writes the core RunRecord, from which the same
+:func:`vehicle_dcc.metrics.compute_metrics` as in-process gives the metrics.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import yaml
+
+from . import topics
+from .engine import RunRecord, RunResult, check_controller
+from .errors import GraphError
+from .faults import FaultSpec, parse_faults
+from .params import ProjectConfig
+from .ros_env import isolated_environment, pick_domain_id, validate_domain_id
+
+STOP_GRACE_S = 10.0
+GRAPH_TIMEOUT_S = 120.0
+
+
+@dataclass
+class NodeProcess:
+    """One node of the run: how to start it and, once started, its process."""
+
+    name: str            # ROS node name
+    kind: str            # "plant" | "corner" | "mpid" | "logger"
+    target: str          # corner id for corners, else the kind
+    argv: list[str]
+    log_path: Path
+    expected_subscriptions: tuple[str, ...] = ()
+    process: subprocess.Popen | None = None
+    restarts: int = 0
+    killed_by_fault: bool = False
+
+    def start(self, env: dict[str, str]) -> None:
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        log = open(self.log_path, "ab")  # noqa: SIM115 - handed to the child; closed below
+        try:
+            self.process = subprocess.Popen(self.argv, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                            stdin=subprocess.DEVNULL, start_new_session=True)
+        finally:
+            log.close()
+
+    @property
+    def alive(self) -> bool:
+        return self.process is not None and self.process.poll() is None
+
+    def log_tail(self, lines: int = 15) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return "(no log)"
+
+
+def _node_argv(module: str, node_name: str, params_file: Path, *extra_params: str, use_sim_time: bool) -> list[str]:
+    argv = [sys.executable, "-m", f"vehicle_dcc.nodes.{module}", "--ros-args", "-r", f"__node:={node_name}",
+            "--params-file", str(params_file), "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+    for p in extra_params:
+        argv += ["-p", p]
+    return argv
+
+
+def write_params_file(config: ProjectConfig, path: Path) -> Path:
+    """The one resolved parameter file every node of the run reads (all sections under ``/**``)."""
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": config.to_nested()}}, sort_keys=False))
+    return path
+
+
+def scenario_to_mapping(scenario) -> dict:
+    """A scenario as the YAML document ``load_scenario`` reads back into an equal Scenario."""
+    from .road import COMPONENT_TYPES  # noqa: PLC0415
+
+    kinds = {cls: kind for kind, cls in COMPONENT_TYPES.items()}
+    components = [{"type": kinds[type(c)], **dataclasses.asdict(c)} for c in scenario.road.components]
+    return {"name": scenario.name, "description": scenario.description, "speed_m_s": scenario.speed_m_s,
+            "duration_s": scenario.duration_s,
+            "road": {"resolution_m": scenario.road.resolution_m, "components": components}}
+
+
+def write_scenario_file(scenario, path: Path) -> Path:
+    """The run's scenario as a file the plant node loads: what the caller passed, edits included."""
+    from .scenarios import load_scenario  # noqa: PLC0415
+
+    path.write_text(yaml.safe_dump(scenario_to_mapping(scenario), sort_keys=False))
+    if replace(load_scenario(path), source=scenario.source) != scenario:
+        raise GraphError(f"scenario {scenario.name!r} does not survive being written to {path}")
+    return path
+
+
+def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_dir: Path, *,
+               record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec]
+               ) -> list[NodeProcess]:
+    """The processes of one run, in start order (the plant last)."""
+    params = write_params_file(config, run_dir / "params.yaml")
+    logs = run_dir / "logs"
+    corners = config.vehicle.geometry.ids
+    nodes: list[NodeProcess] = []
+    if record:
+        nodes.append(NodeProcess(
+            topics.LOGGER_NODE, "logger", "logger",
+            _node_argv("imu_logger", topics.LOGGER_NODE, params, f"output:={Path(record).resolve()}",
+                       f"scenario:={scenario_arg}", f"controller:={controller}",
+                       f"stats_file:={(run_dir / 'logger_stats.json').resolve()}", use_sim_time=True),
+            logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=(topics.IMU,)))
+    if controller != "hps":
+        mode = "servo" if controller == "mpid" else "dcc"
+        for corner in corners:
+            name = topics.node_name_corner(corner)
+            subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]
+            if mode == "servo":
+                subs.append(topics.corner_stroke_reference(corner))
+            nodes.append(NodeProcess(name, "corner", corner,
+                                     _node_argv("corner_controller", name, params, f"corner:={corner}",
+                                                f"mode:={mode}", use_sim_time=True),
+                                     logs / f"{name}.log", expected_subscriptions=tuple(subs)))
+    if controller == "mpid":
+        nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
+                                 _node_argv("mpid_controller", topics.MPID_NODE, params, use_sim_time=True),
+                                 logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
+    fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
+    nodes.append(NodeProcess(
+        topics.PLANT_NODE, "plant", "plant",
+        _node_argv("plant_sim", topics.PLANT_NODE, params, f"scenario:={scenario_arg}", f"controller:={controller}",
+                   f"timing:={timing}", f"step_timeout_s:={float(step_timeout_s)}",
+                   f"result_path:={(run_dir / 'result').resolve()}", f"faults:={fault_list}",
+                   f"logger_attached:={'true' if record else 'false'}", use_sim_time=False),
+        logs / f"{topics.PLANT_NODE}.log"))
+    return nodes
+
+
+@dataclass
+class _Watcher:
+    """The orchestrator's own ROS node: follows /clock and reads the graph."""
+
+    domain_id: int
+    sim_time_s: float = 0.0
+    clock_messages: int = 0
+    context: object = None
+    node: object = None
+    executor: object = None
+    graph: dict = field(default_factory=dict)
+
+    def __enter__(self) -> "_Watcher":
+        import rclpy  # noqa: PLC0415
+        from rclpy.context import Context  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+        from .nodes.common import CLOCK_QOS  # noqa: PLC0415
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.node = rclpy.create_node("vehicle_dcc_orchestrator", context=self.context,
+                                      enable_rosout=False, start_parameter_services=False)
+        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, CLOCK_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy  # noqa: PLC0415
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.clock_messages += 1
+
+    def spin(self, timeout_s: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def node_names(self) -> set[str]:
+        return {name for name, ns in self.node.get_node_names_and_namespaces()}
+
+    def subscriptions_of(self, name: str) -> list[str]:
+        try:
+            return sorted(t for t, _ in self.node.get_subscriber_names_and_types_by_node(name, "/"))
+        except Exception:  # noqa: BLE001 - the node left the graph between the two calls
+            return []
+
+    def publications_of(self, name: str) -> list[str]:
+        try:
+            return sorted(t for t, _ in self.node.get_publisher_names_and_types_by_node(name, "/"))
+        except Exception:  # noqa: BLE001
+            return []
+
+    def read_graph(self, names: Sequence[str]) -> dict:
+        hidden = {"/rosout", "/parameter_events"}
+        graph = {}
+        for name in names:
+            graph[name] = {"subscriptions": [t for t in self.subscriptions_of(name) if t not in hidden],
+                           "publications": [t for t in self.publications_of(name) if t not in hidden]}
+        return graph
+
+
+def _stop(nodes: Sequence[NodeProcess]) -> None:
+    """SIGTERM every live process (nodes finish recordings on it), SIGKILL what is left after the grace."""
+    for n in nodes:
+        if n.alive:
+            try:
+                os.killpg(n.process.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + STOP_GRACE_S
+    for n in nodes:
+        if n.process is None:
+            continue
+        try:
+            n.process.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(n.process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            n.process.wait()
+
+
+def load_record(path: Path) -> RunRecord:
+    with np.load(path, allow_pickle=False) as data:
+        corners = tuple(str(c) for c in data["corners"])
+        period = float(data["control_period_s"])
+        signals = {k: data[k] for k in data.files if k not in ("corners", "control_period_s")}
+    return RunRecord(corners, period, signals)
+
+
+def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
+            faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
+            timing: str = "lockstep", step_timeout_s: float = 2.0, run_dir: str | os.PathLike | None = None,
+            domain_id: int | None = None) -> RunResult:
+    """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
+
+    ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
+    specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
+    parameter file, the logs and the plant's record go (default: a new temporary folder).
+    ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a random one).
+    """
+    from .metrics import compute_metrics  # noqa: PLC0415
+
+    check_controller(controller)
+    specs = parse_faults(list(faults), config.axles)
+    run_path = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="vehicle_dcc_run_"))
+    run_path.mkdir(parents=True, exist_ok=True)
+    if domain_id is None:
+        domain_id = int(os.environ["ROS_DOMAIN_ID"]) if os.environ.get("ROS_DOMAIN_ID") else pick_domain_id()
+    domain_id = validate_domain_id(domain_id)
+    env = isolated_environment(domain_id)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
+    nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
+                       timing=timing, step_timeout_s=step_timeout_s,
+                       sensor_faults=[s for s in specs if s.is_sensor_fault])
+    kill_faults = sorted((s for s in specs if s.kind == "kill"), key=lambda s: s.time_s)
+    by_target = {n.target: n for n in nodes}
+    plant = by_target["plant"]
+    events: list[dict] = []
+    graph: dict = {}
+    started = time.monotonic()
+    try:
+        with _Watcher(domain_id) as watcher:
+            for n in nodes[:-1]:
+                n.start(env)
+            _wait_for_nodes(watcher, nodes[:-1])
+            plant.start(env)
+            graph_due = True
+            pending_restarts: list[tuple[float, NodeProcess]] = []
+            next_progress = time.monotonic() + 1.0
+            while plant.alive:
+                watcher.spin(0.05)
+                now = time.monotonic()
+                sim_t = watcher.sim_time_s
+                if graph_due and watcher.clock_messages > 25:
+                    graph = watcher.read_graph([n.name for n in nodes])
+                    graph_due = False
+                while kill_faults and sim_t >= kill_faults[0].time_s:
+                    spec = kill_faults.pop(0)
+                    victim = by_target[spec.target] if spec.target in by_target else None
+                    if victim is None or not victim.alive:
+                        events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t,
+                                       "detail": f"{spec}: no such live process in this run"})
+                        continue
+                    os.killpg(victim.process.pid, signal.SIGKILL)
+                    victim.process.wait()
+                    victim.killed_by_fault = True
+                    events.append({"kind": "killed", "where": spec.target, "time_s": sim_t,
+                                   "detail": f"{spec}: SIGKILL {victim.name}"})
+                    if spec.restart_after_s is not None:
+                        pending_restarts.append((now + spec.restart_after_s, victim))
+                for due, victim in list(pending_restarts):
+                    if now >= due:
+                        pending_restarts.remove((due, victim))
+                        victim.restarts += 1
+                        victim.killed_by_fault = False
+                        victim.start(env)
+                        events.append({"kind": "restarted", "where": victim.target, "time_s": watcher.sim_time_s,
+                                       "detail": f"{victim.name} started again"})
+                for n in nodes[:-1]:
+                    if n.process is not None and not n.alive and not n.killed_by_fault and \
+                            not any(v is n for _, v in pending_restarts) and \
+                            not any(e.get("where") == n.target and e["kind"] == "exited" for e in events):
+                        events.append({"kind": "exited", "where": n.target, "time_s": sim_t,
+                                       "detail": f"{n.name} exited with code {n.process.returncode}"})
+                if progress is not None and now >= next_progress:
+                    progress(sim_t, float(scenario.duration_s), now - started)
+                    next_progress = now + 1.0
+    finally:
+        _stop(nodes)
+    if plant.process.returncode != 0 and not plant.killed_by_fault:
+        raise GraphError(f"plant_sim exited with code {plant.process.returncode}; its log "
+                         f"({plant.log_path}) ends:\n{plant.log_tail()}")
+    summary_path = run_path / "result.json"
+    record_path = run_path / "result.npz"
+    if not record_path.exists():
+        raise GraphError(f"plant_sim left no run record in {record_path}; faults so far: {events}")
+    summary = json.loads(summary_path.read_text())
+    run_record = load_record(record_path)
+    all_faults = sorted(summary["faults"] + events, key=lambda e: e["time_s"])
+    extra = {"graph": graph, "faults": all_faults, "completed": bool(summary["completed"]),
+             "domain_id": domain_id, "run_dir": str(run_path), "timing": timing}
+    if summary.get("realtime"):
+        extra["realtime"] = summary["realtime"]
+    if record:
+        extra["record"] = str(record)
+    return RunResult(controller=controller, scenario=scenario.name, engine="ros", axles=config.axles,
+                     control_period_s=run_record.control_period_s, steps=run_record.steps,
+                     wall_time_s=float(summary["wall_time_s"]), record=run_record,
+                     metrics=compute_metrics(run_record), extra=extra)
+
+
+def _wait_for_nodes(watcher: _Watcher, nodes: Sequence[NodeProcess]) -> None:
+    """Block until every node is in the graph with its expected subscriptions, or fail naming it."""
+    deadline = time.monotonic() + GRAPH_TIMEOUT_S
+    waiting = list(nodes)
+    while waiting:
+        for n in list(waiting):
+            if not n.alive:
+                raise GraphError(f"{n.name} exited with code {n.process.returncode} during start-up; its log "
+                                 f"({n.log_path}) ends:\n{n.log_tail()}")
+            if n.name in watcher.node_names() and set(n.expected_subscriptions) <= set(watcher.subscriptions_of(n.name)):
+                waiting.remove(n)
+        if time.monotonic() > deadline:
+            raise GraphError(f"the graph did not complete within {GRAPH_TIMEOUT_S} s: still waiting for "
+                             f"{', '.join(n.name for n in waiting)}")
+        watcher.spin(0.05)
