@@ -26,7 +26,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import topics as topic_names
-from ..bag import BagWriter, QosProfile, TopicSelection, canonical_type_name, split_type_name
+from ..bag import (PLANT_STATE_TOPIC, PLANT_STATE_TYPE, BagWriter, QosProfile, TopicSelection, canonical_type_name,
+                   pack_record_row, split_type_name)
 from ..corners import corner_ids
 from ..errors import BagError
 
@@ -42,6 +43,7 @@ GLOBAL_TOPIC_TYPES = {
     topic_names.IMU: "sensor_msgs/msg/Imu",
     topic_names.CLOCK: "rosgraph_msgs/msg/Clock",
     topic_names.BUS_STATISTICS: "vehicle_dcc_msgs/msg/BusStatistics",
+    PLANT_STATE_TOPIC: PLANT_STATE_TYPE,  # the plant's per-step record (log row + applied commands)
 }
 
 
@@ -55,12 +57,25 @@ def message_class(type_name: str) -> type:
 
 
 def default_record_topics(axles: int = 3) -> dict[str, str]:
-    """The default recording: IMU, clock, bus statistics and every topic of every corner, with types."""
+    """The default recording: IMU, clock, bus statistics, plant state and every corner topic, with types."""
     chosen = dict(GLOBAL_TOPIC_TYPES)
     for corner in corner_ids(axles):
         for role, topic in topic_names.corner_topics(corner).items():
             chosen[topic] = CORNER_ROLE_TYPES[role]
     return chosen
+
+
+def plant_state_message(step: int, row, commands):
+    """The ``/plant/state`` message of one step: the plant's log row and applied commands, packed by
+    :func:`vehicle_dcc.bag.pack_record_row` into a std_msgs/Float64MultiArray (see docs/recording.md)."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: PLC0415
+
+    labels, data = pack_record_row(step, row, commands)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size if is_array else 0)
+                      for label, size, is_array in labels]
+    msg.data = data
+    return msg
 
 
 def qos_from_rclpy(profile: QoSProfile) -> QosProfile:

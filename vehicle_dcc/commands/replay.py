@@ -1,0 +1,238 @@
+"""Replay a recorded bag onto the ROS graph, or re-run one corner's controller against it.
+
+Replay publishes every selected message's stored bytes unchanged (same topics, same types, QoS
+reliability/durability as the recording's publishers offered) at the recorded log-time spacing,
+scaled by --rate. --clock also publishes /clock (rosgraph_msgs/Clock) carrying each message's
+log time, as `ros2 bag play --clock` does; a recorded /clock topic is then not replayed.
+The ROS domain is the environment's ROS_DOMAIN_ID (validated, never changed).
+
+--verify-controller CORNER publishes nothing: it feeds that corner's recorded pressure and stroke
+messages (and stroke references in servo mode) in step order into a fresh in-process
+vehicle_dcc.control.CornerController built from the parameters stored in the bag, exactly as the
+corner_controller node converts them, and compares each valve current with the recorded
+/corner/<c>/valve_current bit for bit. Exit 0 when every answered step matches, 1 otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import struct
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..bag import BagReader, load_run_config
+from ..errors import BagError
+
+NAME = "replay"
+HELP = "republish a bag with its original timing, or verify a corner controller against it"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("path", type=Path, help="bag directory or .mcap file")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
+    parser.add_argument("--loop", action="store_true", help="play again from the start when done (Ctrl-C stops)")
+    parser.add_argument("--topics", nargs="+", metavar="T", help="replay only these topics (each must be in the bag)")
+    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                        help="skip the first S seconds of the bag (log time)")
+    parser.add_argument("--clock", action="store_true", help="publish /clock from the messages' log times")
+    parser.add_argument("--delay", type=float, default=0.5, metavar="S",
+                        help="wait S seconds after creating publishers so subscribers can match (default 0.5)")
+    parser.add_argument("--verify-controller", metavar="CORNER",
+                        help="re-run this corner's controller on its recorded inputs and compare valve currents")
+
+
+# --------------------------------------------------------------------------- replay
+
+def _check_args(args: argparse.Namespace) -> None:
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise BagError(f"--rate {args.rate}: must be a finite number > 0")
+    if not (math.isfinite(args.start_offset) and args.start_offset >= 0):
+        raise BagError(f"--start-offset {args.start_offset}: must be >= 0 seconds")
+    if not (math.isfinite(args.delay) and args.delay >= 0):
+        raise BagError(f"--delay {args.delay}: must be >= 0 seconds")
+    domain = os.environ.get("ROS_DOMAIN_ID")
+    if domain:
+        from ..ros_env import validate_domain_id  # noqa: PLC0415
+
+        validate_domain_id(domain)
+
+
+def _publisher_qos(offered_yaml: str):
+    import yaml  # noqa: PLC0415
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+
+    offers = yaml.safe_load(offered_yaml) if offered_yaml else []
+    offers = offers or []
+    reliable = all(o.get("reliability") != "best_effort" for o in offers)
+    transient = bool(offers) and all(o.get("durability") == "transient_local" for o in offers)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def replay(args: argparse.Namespace) -> int:
+    _check_args(args)
+    reader = BagReader(args.path, topics=args.topics)
+    topics = sorted(reader.selected if reader.selected is not None else reader.topics)
+    if args.clock and "/clock" in topics:
+        topics.remove("/clock")  # our /clock replaces the recorded one; two clock sources would fight
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    from ..nodes.common import CLOCK_QOS  # noqa: PLC0415
+    from ..nodes.recording import message_class  # noqa: PLC0415
+
+    rclpy.init(args=["replay"])
+    node = rclpy.create_node("bag_replay")
+    published = 0
+    try:
+        publishers = {t: node.create_publisher(message_class(reader.topics[t].type_name), t,
+                                               _publisher_qos(reader.topics[t].offered_qos_yaml))
+                      for t in topics}
+        clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
+        time.sleep(args.delay)
+        offset_ns = int(args.start_offset * 1e9)
+        while True:
+            start_log = None
+            wall0 = 0.0
+            for msg in BagReader(args.path, topics=topics).messages():
+                if start_log is None:
+                    start_log = msg.log_time_ns + offset_ns
+                    wall0 = time.monotonic()
+                if msg.log_time_ns < start_log:
+                    continue
+                due = wall0 + (msg.log_time_ns - start_log) / 1e9 / args.rate
+                while (wait := due - time.monotonic()) > 0:
+                    time.sleep(min(wait, 0.05))
+                    if not rclpy.ok():
+                        return 130
+                if clock_pub is not None:
+                    clock = Clock()
+                    clock.clock.sec, clock.clock.nanosec = divmod(msg.log_time_ns, 1_000_000_000)
+                    clock_pub.publish(clock)
+                publishers[msg.topic].publish(msg.data)  # the stored CDR bytes, unchanged
+                published += 1
+            if not args.loop:
+                break
+        print(f"replayed {published} messages on {len(topics)} topics from {args.path}")
+        time.sleep(0.2)  # let reliable writers hand over the last samples before the node goes away
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f"replay stopped after {published} messages", file=sys.stderr)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# --------------------------------------------------------------------------- controller regression
+
+@dataclass
+class VerifyResult:
+    corner: str
+    mode: str
+    compared: int = 0
+    matches: int = 0
+    mismatches: list[dict] = field(default_factory=list)
+    unanswered_steps: list[int] = field(default_factory=list)
+    inconsistent_duplicates: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.compared > 0 and not self.mismatches and not self.inconsistent_duplicates
+
+
+def _bits(x: float) -> bytes:
+    return struct.pack("<d", x)
+
+
+def verify_controller(path: Path | str, corner: str) -> VerifyResult:
+    """Re-run ``corner``'s controller on its recorded inputs; compare valve currents bit for bit.
+
+    The conversion from messages is the corner_controller node's own (nodes.convert and
+    nodes.common.sample_step), the law a fresh :class:`vehicle_dcc.control.CornerController`.
+    """
+    from rclpy.serialization import deserialize_message  # noqa: PLC0415
+    from vehicle_dcc_msgs.msg import ChamberPressures, StrokeReference, StrokeState, ValveCommand  # noqa: PLC0415
+
+    from .. import topics as names  # noqa: PLC0415
+    from ..control import CornerController  # noqa: PLC0415
+    from ..nodes.common import period_ns, sample_step  # noqa: PLC0415
+    from ..nodes.convert import measurement_from_messages, reference_from_message  # noqa: PLC0415
+
+    reader = BagReader(path)
+    metadata = reader.run_metadata
+    if not metadata:
+        raise BagError(f"bag {path} has no vehicle_dcc run metadata: the controller's parameters are unknown")
+    config = load_run_config(metadata)
+    if corner not in config.vehicle.geometry.ids:
+        raise BagError(f"--verify-controller {corner!r}: not a corner of this {config.axles}-axle run "
+                       f"({', '.join(config.vehicle.geometry.ids)})")
+    controller = metadata.get("controller", "")
+    mode = metadata.get("corner_mode") or {"dcc": "dcc", "mpid": "servo"}.get(controller)
+    if mode is None:
+        raise BagError(f"the bag's run used controller {controller!r}: it has no corner controller to verify")
+    wanted = {names.corner_pressure(corner): ChamberPressures, names.corner_stroke(corner): StrokeState,
+              names.corner_valve_current(corner): ValveCommand}
+    if mode == "servo":
+        wanted[names.corner_stroke_reference(corner)] = StrokeReference
+    missing = [t for t in wanted if t not in reader.topics]
+    if missing:
+        raise BagError(f"bag {path} lacks {', '.join(missing)}: cannot verify corner {corner}")
+    by_topic: dict[str, dict[int, tuple[bytes, object]]] = {t: {} for t in wanted}
+    result = VerifyResult(corner, mode)
+    for msg in BagReader(path, topics=list(wanted)).messages():
+        table = by_topic[msg.topic]
+        decoded = deserialize_message(msg.data, wanted[msg.topic])
+        step = int(decoded.step)
+        if step in table:
+            # The plant re-sends step 0 at start-up, a controller re-sends an answer: copies must agree.
+            if table[step][0] != msg.data and msg.topic == names.corner_valve_current(corner):
+                result.inconsistent_duplicates += 1
+            continue
+        table[step] = (msg.data, decoded)
+    pressures = by_topic[names.corner_pressure(corner)]
+    strokes = by_topic[names.corner_stroke(corner)]
+    valves = by_topic[names.corner_valve_current(corner)]
+    references = by_topic.get(names.corner_stroke_reference(corner), {})
+    law = CornerController(corner, config, mode)
+    step_ns = period_ns(config)
+    for step in sorted(set(pressures) & set(strokes)):
+        p, s = pressures[step][1], strokes[step][1]
+        sampled = min(sample_step(p.header.stamp, step_ns), sample_step(s.header.stamp, step_ns))
+        measurement = replace(measurement_from_messages(p, s), step=sampled)
+        reference = reference_from_message(references[step][1]) if step in references else None
+        command = law.update(measurement, reference)
+        if step not in valves:
+            result.unanswered_steps.append(step)
+            continue
+        recorded = valves[step][1]
+        result.compared += 1
+        same = (_bits(command.current_a) == _bits(recorded.current) and command.saturated == recorded.saturated
+                and command.fallback == recorded.fallback
+                and (not hasattr(recorded, "faults") or command.faults == recorded.faults))
+        if same:
+            result.matches += 1
+        else:
+            result.mismatches.append({"step": step, "recomputed_a": command.current_a, "recorded_a": recorded.current,
+                                      "recomputed_flags": (command.saturated, command.fallback, command.faults),
+                                      "recorded_flags": (recorded.saturated, recorded.fallback,
+                                                         getattr(recorded, "faults", None))})
+    return result
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.verify_controller:
+        result = verify_controller(args.path, args.verify_controller)
+        print(f"corner {result.corner} ({result.mode} mode), fresh in-process CornerController vs recorded "
+              f"valve currents: {result.compared} steps compared, {result.matches} bit-identical, "
+              f"{len(result.mismatches)} mismatched, {len(result.unanswered_steps)} steps without a recorded "
+              f"answer, {result.inconsistent_duplicates} inconsistent duplicate answers")
+        for m in result.mismatches[:10]:
+            print(f"  mismatch at step {m['step']}: recomputed {m['recomputed_a']!r} A, recorded {m['recorded_a']!r} A,"
+                  f" flags (saturated, fallback, faults) {m['recomputed_flags']} vs {m['recorded_flags']}")
+        return 0 if result.ok else 1
+    return replay(args)
