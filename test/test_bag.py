@@ -1,0 +1,297 @@
+"""Bags: what vehicle_dcc writes is read back by readers no one here wrote (rosbags, mcap_ros2),
+killed recordings are recovered, bad input fails with a message that says what could be read,
+and a run's metrics and valve currents are reproduced from its bag alone.
+
+The synthetic run below steps the core plant and corner controllers exactly as the engine does
+and stores real CDR messages built by the nodes' own conversion functions, as the graph would.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader as Rosbag2Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosgraph_msgs.msg import Clock
+
+from vehicle_dcc import topics
+from vehicle_dcc.bag import (PLANT_STATE_TOPIC, BagReader, BagWriter, TopicSelection, message_definition_text,
+                             read_bag, record_from_bag, recover, run_metadata)
+from vehicle_dcc.commands.replay import verify_controller
+from vehicle_dcc.control import CornerController
+from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.errors import BagError
+from vehicle_dcc.metrics import compute_metrics
+from vehicle_dcc.nodes.common import period_ns, step_stamp
+from vehicle_dcc.nodes.convert import imu_message, measurement_messages, stamp, telemetry_message, valve_message
+from vehicle_dcc.nodes.recording import plant_state_message
+from vehicle_dcc.params import load_config
+from vehicle_dcc.plant import Plant
+from vehicle_dcc.scenarios import load_scenario
+
+TYPES = {"pressure": "vehicle_dcc_msgs/msg/ChamberPressures", "stroke": "vehicle_dcc_msgs/msg/StrokeState",
+         "valve_current": "vehicle_dcc_msgs/msg/ValveCommand", "telemetry": "vehicle_dcc_msgs/msg/CornerTelemetry"}
+JAZZY = get_typestore(Stores.ROS2_JAZZY)
+
+
+def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: int | None = None):
+    """Step plant + DCC corner controllers like engine.run_inproc and store every message a graph run
+    would publish (plus /plant/state). Returns (config, scenario, what was published per topic)."""
+    config = load_config()
+    scenario = dataclasses.replace(load_scenario("bump10"), duration_s=duration_s)
+    plant = Plant(config, scenario, suspension="active")
+    corners = config.vehicle.geometry.ids
+    laws = [CornerController(c, config, "dcc") for c in corners]
+    step_ns = period_ns(config)
+    published: dict[str, list] = {}
+    meta = run_metadata(scenario=scenario.name, controller="dcc", parameters=config.to_nested())
+    with BagWriter(path, run_metadata=meta) as writer:
+        for c in corners:
+            for role, type_name in TYPES.items():
+                writer.add_topic(topics.corner_topics(c)[role], type_name)
+        writer.add_topic(topics.IMU, "sensor_msgs/msg/Imu")
+        writer.add_topic(topics.CLOCK, "rosgraph_msgs/msg/Clock")
+        writer.add_topic(PLANT_STATE_TOPIC, "std_msgs/msg/Float64MultiArray")
+
+        def put(topic, msg, t_ns):
+            published.setdefault(topic, []).append(msg)
+            writer.write(topic, serialize_message(msg), t_ns)
+
+        while not plant.finished:
+            k = plant.step
+            t = stamp(step_stamp(k, step_ns))
+            t_ns = 1_700_000_000_000_000_000 + k * step_ns
+            put(topics.CLOCK, Clock(clock=t), t_ns)
+            put(topics.IMU, imu_message(plant.imu_sample(), config.vehicle.gravity_m_s2, t), t_ns + 1)
+            measurements = plant.corner_measurements()
+            commands = [law.update(m) for law, m in zip(laws, measurements)]
+            for i, (c, m, cmd) in enumerate(zip(corners, measurements, commands)):
+                p_msg, s_msg = measurement_messages(m, c, t)
+                put(topics.corner_pressure(c), p_msg, t_ns + 2 + i)
+                put(topics.corner_stroke(c), s_msg, t_ns + 2 + i)
+                valve = valve_message(cmd, c, t)
+                valve.step = k
+                if tamper_step == k and c == "l1":
+                    valve.current = float(np.nextafter(valve.current, np.inf))  # one ulp off
+                put(topics.corner_valve_current(c), valve, t_ns + 20 + i)
+                telemetry = telemetry_message(cmd, c, t)
+                telemetry.step = k
+                put(topics.corner_telemetry(c), telemetry, t_ns + 20 + i)
+            put(PLANT_STATE_TOPIC, plant_state_message(k, plant.log_row(), commands), t_ns + 40)
+            plant.advance(np.array([cmd.current_a for cmd in commands]))
+    return config, scenario, published
+
+
+@pytest.fixture(scope="module")
+def run_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bags") / "run"
+    config, scenario, published = record_synthetic_run(path)
+    return path, config, scenario, published
+
+
+def test_layout_is_a_rosbag2_directory(run_bag):
+    path, *_ = run_bag
+    assert sorted(p.name for p in path.iterdir()) == ["metadata.yaml", "run_0.mcap"]
+
+
+def test_rosbags_reads_types_counts_and_values(run_bag):
+    path, config, _, published = run_bag
+    with AnyReader([path], default_typestore=JAZZY) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert counts == {t: len(v) for t, v in published.items()}
+        assert types[topics.IMU] == "sensor_msgs/msg/Imu"
+        assert types[topics.corner_pressure("l1")] == TYPES["pressure"]
+        pressures = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                     if c.topic == topics.corner_pressure("r2")]
+        imu = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == topics.IMU]
+    sent = published[topics.corner_pressure("r2")]
+    assert [m.step for m in pressures] == [m.step for m in sent]
+    assert [m.cap_pressure for m in pressures] == [m.cap_pressure for m in sent]
+    assert [m.rod_pressure for m in pressures] == [m.rod_pressure for m in sent]
+    assert [m.header.frame_id for m in pressures] == ["r2"] * len(sent)
+    assert [m.linear_acceleration.z for m in imu] == [m.linear_acceleration.z for m in published[topics.IMU]]
+    assert [m.orientation.y for m in imu] == [m.orientation.y for m in published[topics.IMU]]
+    # The rosbag2 metadata.yaml path of rosbags (not the MCAP summary) agrees on the total.
+    with Rosbag2Reader(path) as plain:
+        assert plain.message_count == sum(len(v) for v in published.values())
+
+
+def test_mcap_ros2_decodes_from_the_stored_schemas(run_bag):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    path, _, _, published = run_bag
+    decoded: dict[str, list] = {}
+    with open(path / "run_0.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        for schema, channel, _, ros_msg in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append(ros_msg)
+            assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+            assert "offered_qos_profiles" in channel.metadata
+    assert {t: len(v) for t, v in decoded.items()} == {t: len(v) for t, v in published.items()}
+    valves = decoded[topics.corner_valve_current("l2")]
+    assert [v.current for v in valves] == [v.current for v in published[topics.corner_valve_current("l2")]]
+    clocks = decoded[topics.CLOCK]
+    assert [(c.clock.sec, c.clock.nanosec) for c in clocks] == [
+        (c.clock.sec, c.clock.nanosec) for c in published[topics.CLOCK]]
+
+
+def test_schema_text_carries_every_dependency_once_and_parses_like_jazzy():
+    text = message_definition_text("sensor_msgs/msg/Imu")
+    for dep in ("geometry_msgs/Quaternion", "geometry_msgs/Vector3", "std_msgs/Header", "builtin_interfaces/Time"):
+        assert text.count(f"\nMSG: {dep}\n") == 1, dep
+    assert text.count("=" * 80) == 4
+    parsed = get_types_from_msg(text, "sensor_msgs/msg/Imu")
+    assert set(parsed) == {"sensor_msgs/msg/Imu", "geometry_msgs/msg/Quaternion", "geometry_msgs/msg/Vector3",
+                           "std_msgs/msg/Header", "builtin_interfaces/msg/Time"}
+    # Field names and types as rosbags' own Jazzy store knows them (an independent source).
+    ours = [name for name, _ in parsed["sensor_msgs/msg/Imu"][1]]
+    theirs = [name for name, _ in JAZZY.fielddefs["sensor_msgs/msg/Imu"][1]]
+    assert ours == theirs
+
+
+def test_report_from_bag_equals_live_metrics(run_bag):
+    path, config, scenario, _ = run_bag
+    record, _, metadata = record_from_bag(path)
+    live = run_inproc(config, scenario, "dcc")
+    assert metadata["controller"] == "dcc" and metadata["scenario"] == "bump10"
+    assert compute_metrics(record) == live.metrics
+    for key, values in live.record.signals.items():
+        assert np.array_equal(record.signals[key], values, equal_nan=True), key
+
+
+def test_verify_controller_reproduces_valve_currents_bit_for_bit(run_bag):
+    path, *_ = run_bag
+    result = verify_controller(path, "l1")
+    assert result.ok and result.compared == 250 and result.matches == 250 and not result.unanswered_steps
+
+
+def test_verify_controller_catches_one_ulp(tmp_path):
+    record_synthetic_run(tmp_path / "run", duration_s=0.2, tamper_step=20)
+    result = verify_controller(tmp_path / "run", "l1")
+    # The law runs on the recorded inputs, so only the tampered answer differs.
+    assert not result.ok
+    assert [m["step"] for m in result.mismatches] == [20] and result.matches == 49
+
+
+def test_truncated_bag_says_how_many_messages_and_recovers(run_bag, tmp_path):
+    path, *_ = run_bag
+    damaged = tmp_path / "damaged"
+    shutil.copytree(path, damaged)
+    file = damaged / "run_0.mcap"
+    size = file.stat().st_size
+    with open(file, "r+b") as f:
+        f.truncate(int(size * 0.6))
+    with pytest.raises(BagError, match=r"truncated or corrupt .*: (\d+) messages can be read") as err:
+        BagReader(damaged)
+    import re
+
+    readable = int(re.search(r"(\d+) messages can be read", str(err.value)).group(1))
+    total = BagReader(path).message_count
+    assert 0 < readable < total
+    reports = recover(damaged)
+    assert [r.messages for r in reports] == [readable]
+    assert (damaged / "run_0.mcap.truncated").is_file()
+    recovered = list(read_bag(damaged))
+    assert len(recovered) == readable
+    original = {(m.topic, m.log_time_ns): m.data for m in read_bag(path)}
+    assert all(original[(m.topic, m.log_time_ns)] == m.data for m in recovered)
+    assert BagReader(damaged).run_metadata["controller"] == "dcc"  # written first, survives
+    with AnyReader([damaged], default_typestore=JAZZY) as reader:
+        assert sum(c.msgcount for c in reader.connections) == readable
+
+
+def test_hard_killed_writer_is_recoverable(tmp_path):
+    script = f"""
+import os, signal
+from rclpy.serialization import serialize_message
+from vehicle_dcc_msgs.msg import ChamberPressures
+from vehicle_dcc.bag import BagWriter
+w = BagWriter({str(tmp_path / 'bag')!r}, chunk_size_bytes=8192)
+w.add_topic('/p', 'vehicle_dcc_msgs/msg/ChamberPressures')
+for k in range(5000):
+    w.write('/p', serialize_message(ChamberPressures(step=k)), k)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+    proc = subprocess.run([sys.executable, "-c", script], timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    with pytest.raises(BagError, match="messages can be read"):
+        BagReader(tmp_path / "bag")
+    (report,) = recover(tmp_path / "bag")
+    steps = [m.log_time_ns for m in read_bag(tmp_path / "bag")]
+    # Every finished chunk survives: all but the last partial chunk (< 8 KiB of ~50-byte messages).
+    assert report.messages == len(steps) and 5000 - 200 < len(steps) < 5000
+    assert steps == list(range(len(steps)))
+
+
+def test_restarted_writer_appends_a_file_and_readers_see_both(tmp_path):
+    for start in (0, 1000):
+        with BagWriter(tmp_path / "run") as w:
+            w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+            for k in range(10):
+                w.write("/clock", serialize_message(Clock()), start + k)
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["metadata.yaml", "run_0.mcap", "run_1.mcap"]
+    assert [m.log_time_ns for m in read_bag(tmp_path / "run")] == [*range(10), *range(1000, 1010)]
+    with Rosbag2Reader(tmp_path / "run") as reader:
+        assert reader.message_count == 20
+
+
+def test_not_mcap_unknown_topic_and_bad_arguments_are_clear_errors(tmp_path, run_bag):
+    path, *_ = run_bag
+    text = tmp_path / "notes.mcap"
+    text.write_text("just text")
+    with pytest.raises(BagError, match="is not an MCAP file"):
+        BagReader(text)
+    with pytest.raises(BagError, match=r"topic\(s\) /nope not in bag"):
+        BagReader(path, topics=["/nope"])
+    with pytest.raises(BagError, match="no bag at"):
+        BagReader(tmp_path / "missing")
+    with pytest.raises(BagError, match="compression 'gzip' unknown"):
+        BagWriter(tmp_path / "x", compression="gzip")
+    with BagWriter(tmp_path / "y") as w:
+        with pytest.raises(BagError, match="was not declared"):
+            w.write("/undeclared", b"\x00\x01\x00\x00", 0)
+    with pytest.raises(BagError, match="not a valid regular expression"):
+        TopicSelection(regex="(")
+    with pytest.raises(BagError, match="has no corner controller"):
+        record = tmp_path / "hps"
+        with BagWriter(record, run_metadata=run_metadata(scenario="bump10", controller="hps",
+                                                         parameters=load_config().to_nested())) as w:
+            pass
+        verify_controller(record, "l1")
+
+
+def test_topic_selection_by_name_and_regex(tmp_path):
+    selection = TopicSelection(names=("/imu",), regex=r"/corner/l1/.*", exclude_regex=r".*/telemetry")
+    with BagWriter(tmp_path / "sel", selection=selection) as w:
+        declared = {t: w.add_topic(t, ty) for t, ty in [
+            ("/imu", "sensor_msgs/msg/Imu"), ("/corner/l1/pressure", TYPES["pressure"]),
+            ("/corner/l1/telemetry", TYPES["telemetry"]), ("/corner/r1/pressure", TYPES["pressure"])]}
+    assert declared == {"/imu": True, "/corner/l1/pressure": True, "/corner/l1/telemetry": False,
+                        "/corner/r1/pressure": False}
+
+
+def test_cli_report_and_bag_info(run_bag, tmp_path):
+    path, *_ = run_bag
+    out = tmp_path / "m.json"
+    env = dict(os.environ)
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "report", str(path), "--json", str(out)],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr
+    import json
+
+    assert json.loads(out.read_text())["engine"] == "bag"
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "replay", str(tmp_path / "nothing")],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "no bag at" in proc.stderr and "Traceback" not in proc.stderr
