@@ -56,6 +56,8 @@
       smc_k2: 1.6
       smc_b0: 300.0
       smc_boundary_layer: 0.01
+      smc_linear_zone_m: 0.0
+      smc_linear_zone_m_s: 0.0
       stroke_margin_m: 0.01
     mpid:
       kp_pitch: 0.2

@@ -186,6 +186,12 @@ class DccParams:
                            low_open=True)
     smc_boundary_layer: float = _param(0.01, "width phi of the sat(s/phi) that replaces sign(s) [m/s]",
                                        low=0.0, low_open=True)
+    smc_linear_zone_m: float = _param(
+        0.0, "|e| below which |e|^a1 sign(e) is replaced by its secant (bounded gain at 0); 0 = paper's law [m]",
+        low=0.0, high=0.05)
+    smc_linear_zone_m_s: float = _param(
+        0.0, "|e'| below which |e'|^a2 sign(e') is replaced by its secant; 0 = paper's law [m/s]", low=0.0,
+        high=1.0)
     stroke_margin_m: float = _param(0.01, "stroke set-points stay this far inside the actuator end stops [m]",
                                     low=0.0, high=0.05)
 

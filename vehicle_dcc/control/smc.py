@@ -10,7 +10,9 @@ Discretization choices (docs/interpretation.md "Controllers"):
   explicit sign chatters u by +-k2/b0 every 4 ms step;
 - u saturates at the valve's rated current [A]; while it is saturated the integral is frozen
   (anti-windup), otherwise it is advanced by explicit Euler after u is computed;
-- |x|^a sign(x) is copysign(|x|^a, x): NaN-free and 0 at 0.
+- |x|^a sign(x) is copysign(|x|^a, x): NaN-free and 0 at 0. Optionally (``smc_linear_zone_m`` and
+  ``smc_linear_zone_m_s`` > 0) it is replaced by its secant x * eps^(a-1) inside |x| < eps, which bounds
+  the otherwise infinite gain at 0 that makes a 4 ms loop limit-cycle; 0 keeps the paper's law.
 b0 is the nominal current-to-acceleration gain [(m/s^2)/A], not given by the paper.
 """
 from __future__ import annotations
@@ -24,7 +26,8 @@ class TerminalSlidingModeLaw:
     """Stroke tracking error + disturbance estimate -> valve current [A] (eq. 17)."""
 
     __slots__ = ("_a1", "_a2", "_s1", "_s2", "_k1", "_k2", "_inv_phi", "_b0", "_limit", "_period",
-                 "integral", "initialized", "sliding_variable", "saturated")
+                 "_zone_e", "_zone_de", "_lin_e", "_lin_de", "integral", "initialized", "sliding_variable",
+                 "saturated")
 
     def __init__(self, config: ProjectConfig) -> None:
         dcc = config.dcc
@@ -38,6 +41,10 @@ class TerminalSlidingModeLaw:
         self._b0 = dcc.smc_b0
         self._limit = config.actuator.rated_current_a
         self._period = config.simulation.control_period_s
+        self._zone_e = dcc.smc_linear_zone_m
+        self._zone_de = dcc.smc_linear_zone_m_s
+        self._lin_e = self._zone_e ** (self._a1 - 1.0) if self._zone_e > 0.0 else 0.0
+        self._lin_de = self._zone_de ** (self._a2 - 1.0) if self._zone_de > 0.0 else 0.0
         self.integral = 0.0
         self.initialized = False
         self.sliding_variable = 0.0
@@ -52,8 +59,15 @@ class TerminalSlidingModeLaw:
                disturbance_estimate: float) -> float:
         if not self.initialized:
             self.reset(error_rate)
-        shaping = (self._s2 * math.copysign(abs(error_rate) ** self._a2, error_rate)
-                   + self._s1 * math.copysign(abs(error) ** self._a1, error))
+        if abs(error_rate) < self._zone_de:
+            rate_term = error_rate * self._lin_de
+        else:
+            rate_term = math.copysign(abs(error_rate) ** self._a2, error_rate)
+        if abs(error) < self._zone_e:
+            error_term = error * self._lin_e
+        else:
+            error_term = math.copysign(abs(error) ** self._a1, error)
+        shaping = self._s2 * rate_term + self._s1 * error_term
         s = error_rate + self.integral
         reach = s * self._inv_phi
         reach = 1.0 if reach > 1.0 else (-1.0 if reach < -1.0 else reach)

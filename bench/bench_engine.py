@@ -1,0 +1,32 @@
+"""Print the in-process real-time factor of 20 s convex10 for DCC, M-PID and HPS (controllers included).
+
+Run alone: ``.venv/bin/python bench/bench_engine.py [--params FILE] [--repeat N]``; best of N runs,
+after one warm-up run so numba's cached kernel load is not counted.
+"""
+from __future__ import annotations
+
+import argparse
+
+from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.params import load_config
+from vehicle_dcc.scenarios import load_scenario
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--params", action="append", default=[], help="parameter overlay (default: the tuned set)")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    config = load_config(*(args.params or ["config/dcc_tuned.yaml"]))
+    scenario = load_scenario("convex10")
+    run_inproc(config, scenario, "hps")  # warm-up: kernel load / compile
+    for controller in ("dcc", "mpid", "hps"):
+        best = min((run_inproc(config, scenario, controller) for _ in range(args.repeat)),
+                   key=lambda r: r.wall_time_s)
+        print(f"inproc {controller:4s} convex10 {best.sim_time_s:.0f} s: wall {best.wall_time_s:.3f} s, "
+              f"{best.real_time_factor:.1f}x real time")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""The in-process engine, the metrics and the commands: finite, bounded, deterministic, clear errors."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vehicle_dcc.engine import CONTROLLERS, RunRecorder, run_inproc
+from vehicle_dcc.errors import ConfigError
+from vehicle_dcc.params import load_config
+from vehicle_dcc.scenarios import list_scenarios, load_scenario
+
+CFG = load_config()
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    from pathlib import Path  # noqa: PLC0415
+
+    return load_config(Path(__file__).resolve().parent.parent / "config" / "dcc_tuned.yaml")
+
+
+def short(name: str, seconds: float = 6.0):
+    """A built-in scenario cut to ``seconds`` (long enough for every wheel to cross the obstacles at 7 km/h)."""
+    scenario = load_scenario(name)
+    return dataclasses.replace(scenario, duration_s=min(scenario.duration_s, seconds))
+
+
+@pytest.mark.parametrize("scenario", list_scenarios())
+@pytest.mark.parametrize("which", ["paper", "tuned"])
+def test_every_controller_stays_finite_and_inside_the_current_limit(scenario, which, tuned):
+    config = CFG if which == "paper" else tuned
+    for controller in CONTROLLERS:
+        result = run_inproc(config, short(scenario), controller)
+        signals = result.record.signals
+        for key, values in signals.items():
+            assert np.all(np.isfinite(values)), f"{controller} {scenario}: {key} not finite"
+        assert np.max(np.abs(signals["current_a"])) <= config.actuator.rated_current_a
+        if controller == "hps":
+            assert np.all(signals["current_a"] == 0.0)
+        m = result.metrics
+        assert all(math.isfinite(v) for v in m["actuator_force_ptp_n"].values())
+
+
+def test_reruns_give_identical_metrics(tuned):
+    scenario = short("convex10", 4.0)
+    for controller in ("mpid", "dcc"):
+        a = run_inproc(tuned, scenario, controller).to_json()
+        b = run_inproc(tuned, scenario, controller).to_json()
+        assert a["metrics"] == b["metrics"]
+        assert a["steps"] == 1000 and a["sim_time_s"] == pytest.approx(4.0)
+
+
+def test_metrics_of_a_known_record():
+    """The metrics are plain PTP/RMS of the logged signals: check on a hand-made record."""
+    recorder = RunRecorder(("l1", "r1", "l2", "r2"), 0.004)
+    for k in range(4):
+        a = (-1.0) ** k  # +-1 m/s^2: PTP 2, RMS 1
+        recorder.add({"time_s": k * 0.004, "heave_m": 0.01 * k, "pitch_rad": math.radians(k), "roll_rad": 0.0,
+                      "body_accel_m_s2": a, "actuator_force_n": np.full(4, 1000.0 * k),
+                      "tire_force_n": np.full(4, 5.0), "stroke_m": np.arange(4) * k}, None)
+    from vehicle_dcc.metrics import compute_metrics  # noqa: PLC0415
+
+    m = compute_metrics(recorder.finish())
+    assert m["body_accel_ptp"] == 2.0 and m["body_accel_rms"] == 1.0
+    assert m["pitch_ptp_deg"] == pytest.approx(3.0) and m["heave_ptp_m"] == pytest.approx(0.03)
+    assert m["actuator_force_ptp_n"] == {c: 3000.0 for c in ("l1", "r1", "l2", "r2")}
+    assert m["tire_force_ptp_n"]["r2"] == 0.0 and m["stroke_ptp_m"]["r2"] == 9.0
+    assert m["max_abs_current_a"] == 0.0
+
+
+def test_unknown_controller_is_a_config_error():
+    with pytest.raises(ConfigError, match="pid"):
+        run_inproc(CFG, short("convex10", 0.1), "pid")
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["simulate", "--controller", "dcc", "--scenario", "nowhere"], "nowhere"),
+    (["simulate", "--controller", "dcc", "--scenario", "convex10", "--params", "/no/such.yaml"], "/no/such.yaml"),
+    (["simulate", "--controller", "dcc", "--scenario", "convex10", "--inject-fault", "kill:l1@2.0"], "--engine ros"),
+    (["compare", "--scenario", "nowhere"], "nowhere"),
+])
+def test_bad_cli_input_gives_a_one_line_error(args, needle):
+    """Exit status 2 and exactly one stderr line naming the bad value; no traceback."""
+    proc = cli(*args)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_simulate_writes_the_documented_json(tmp_path):
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text("speed_km_h: 10.0\nduration_s: 0.4\nroad: {components: []}\n")
+    out = tmp_path / "run.json"
+    proc = cli("simulate", "--controller", "dcc", "--scenario", str(scenario), "--json", str(out))
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    assert set(doc) == {"controller", "scenario", "engine", "axles", "sim_time_s", "control_period_s", "steps",
+                        "wall_time_s", "real_time_factor", "metrics"}
+    assert doc["controller"] == "dcc" and doc["engine"] == "inproc" and doc["steps"] == 100
+    for key in ("body_accel_ptp", "body_accel_rms", "pitch_ptp_deg", "roll_ptp_deg", "heave_ptp_m"):
+        assert isinstance(doc["metrics"][key], float)
+    assert set(doc["metrics"]["actuator_force_ptp_n"]) == {"l1", "r1", "l2", "r2", "l3", "r3"}
