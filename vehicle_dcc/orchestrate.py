@@ -255,13 +255,18 @@ def load_record(path: Path) -> RunRecord:
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 2.0, run_dir: str | os.PathLike | None = None,
-            domain_id: int | None = None) -> RunResult:
+            domain_id: int | None = None, process_env: Mapping[str, str] | None = None,
+            process_prefix: Callable[[str, str], Sequence[str]] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
 
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
     specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
     parameter file, the logs and the plant's record go (default: a new temporary folder).
     ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a random one).
+    ``process_env``: extra environment of every node process, applied over the run's isolation
+    settings (e.g. a Fast DDS profile and a discovery range for wire measurements).
+    ``process_prefix(kind, target)``: a command prefix per node process (e.g. ``ip netns exec NS``
+    to run a corner in its own network namespace); kind and target as in :class:`NodeProcess`.
     """
     from .metrics import compute_metrics  # noqa: PLC0415
 
@@ -273,11 +278,15 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
         domain_id = int(os.environ["ROS_DOMAIN_ID"]) if os.environ.get("ROS_DOMAIN_ID") else pick_domain_id()
     domain_id = validate_domain_id(domain_id)
     env = isolated_environment(domain_id)
+    env.update(process_env or {})
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
                        sensor_faults=[s for s in specs if s.is_sensor_fault])
+    if process_prefix is not None:
+        for n in nodes:
+            n.argv = [*process_prefix(n.kind, n.target), *n.argv]
     kill_faults = sorted((s for s in specs if s.kind == "kill"), key=lambda s: s.time_s)
     by_target = {n.target: n for n in nodes}
     plant = by_target["plant"]
