@@ -150,7 +150,9 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         _node_argv("plant_sim", topics.PLANT_NODE, params, f"scenario:={scenario_arg}", f"controller:={controller}",
                    f"timing:={timing}", f"step_timeout_s:={float(step_timeout_s)}",
                    f"result_path:={(run_dir / 'result').resolve()}", f"faults:={fault_list}",
-                   f"logger_attached:={'true' if record else 'false'}", use_sim_time=False),
+                   f"logger_attached:={'true' if record else 'false'}",
+                   # every other node follows /clock (use_sim_time), and so does the orchestrator
+                   f"clock_subscribers:={len(nodes) + 1}", use_sim_time=False),
         logs / f"{topics.PLANT_NODE}.log"))
     return nodes
 
@@ -196,7 +198,13 @@ class _Watcher:
         self.clock_messages += 1
 
     def spin(self, timeout_s: float) -> None:
+        """Wait up to ``timeout_s`` for work, then run whatever else is ready (clock bursts)."""
         self.executor.spin_once(timeout_sec=timeout_s)
+        for _ in range(1000):
+            before = self.clock_messages
+            self.executor.spin_once(timeout_sec=0.0)
+            if self.clock_messages == before:
+                break
 
     def node_names(self) -> set[str]:
         return {name for name, ns in self.node.get_node_names_and_namespaces()}
@@ -306,7 +314,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                 watcher.spin(0.05)
                 now = time.monotonic()
                 sim_t = watcher.sim_time_s
-                if graph_due and watcher.clock_messages > 25:
+                # Step 1 on /clock means every controller answered step 0: the graph is complete.
+                if graph_due and sim_t > 0.0:
                     graph = watcher.read_graph([n.name for n in nodes])
                     graph_due = False
                 while kill_faults and sim_t >= kill_faults[0].time_s:

@@ -16,6 +16,7 @@ import sys
 import time
 from dataclasses import replace
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from vehicle_dcc_msgs.msg import ChamberPressures, CornerTelemetry, StrokeReference, StrokeState, ValveCommand
 
@@ -62,7 +63,9 @@ class CornerControllerNode(Node):
         if self.mode == "servo":
             self.reference_sub = self.create_subscription(
                 StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
-            self.create_timer(0.01, self._check_reference_timeouts)
+            # Wall clock, not /clock: simulated time stands still while the plant waits for this answer,
+            # and a SIGKILLed central node stays in the graph until its DDS lease runs out.
+            self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
 
     def _on_pressure(self, msg: ChamberPressures) -> None:

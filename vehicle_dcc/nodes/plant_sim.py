@@ -107,6 +107,8 @@ class PlantSimNode(Node):
         self.result_path = declare(self, "result_path", "", "write the run record to this path + .npz/.json")
         self.logger_attached = declare(self, "logger_attached", False,
                                        "wait for a recorder on every sensor topic before the first step")
+        self.clock_subscribers = declare(self, "clock_subscribers", 0,
+                                         "wait until /clock has this many subscribers before the first step")
         fault_specs = declare(self, "faults", [""], "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)")
         if self.timing not in TIMINGS:
             raise ConfigError(f"timing = {self.timing!r}: one of {', '.join(TIMINGS)}")
@@ -195,7 +197,8 @@ class PlantSimNode(Node):
                                   for p in self.pressure_pubs + self.stroke_pubs)
             valves_matched = all(s.get_publisher_count() > 0 for s in self.valve_subs)
             imu_matched = self.imu_pub.get_subscription_count() >= imu_readers
-            if sensors_matched and valves_matched and imu_matched:
+            clock_matched = self.clock_pub.get_subscription_count() >= self.clock_subscribers
+            if sensors_matched and valves_matched and imu_matched and clock_matched:
                 return
             if time.monotonic() > deadline:
                 raise ConfigError(f"startup_timeout_s = {self.startup_timeout_s}: the graph did not complete "

@@ -1,0 +1,133 @@
+"""The distributed node graph for real: every node its own process over DDS, lockstep results
+bit-identical to the in-process engine, the graph as read from ROS, and faults survived."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vehicle_dcc import topics
+from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.errors import ConfigError
+from vehicle_dcc.orchestrate import run_ros
+from vehicle_dcc.params import load_config
+from vehicle_dcc.scenarios import load_scenario
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config()
+
+
+def short(name: str, duration_s: float):
+    return replace(load_scenario(name), duration_s=duration_s)
+
+
+@pytest.mark.parametrize("controller", ["hps", "dcc", "mpid"])
+def test_lockstep_graph_gives_bit_identical_metrics_to_inproc(config, controller, tmp_path):
+    scenario = short("convex10", 1.2)
+    inproc = run_inproc(config, scenario, controller)
+    ros = run_ros(config, scenario, controller, run_dir=tmp_path)
+    assert ros.steps == inproc.steps == 300
+    assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
+    for key in ("body_accel_m_s2", "stroke_m", "current_a"):
+        np.testing.assert_array_equal(ros.record.signals[key], inproc.record.signals[key])
+    assert ros.extra["faults"] == []
+    assert ros.extra["completed"] is True
+
+
+def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path)
+    graph = result.extra["graph"]
+    corners = config.vehicle.geometry.ids
+    assert set(graph) == {topics.PLANT_NODE} | {topics.node_name_corner(c) for c in corners}
+    for corner in corners:
+        node = graph[topics.node_name_corner(corner)]
+        own = {topics.corner_pressure(corner), topics.corner_stroke(corner)}
+        assert set(node["subscriptions"]) - {topics.CLOCK} == own
+        assert set(node["publications"]) == {topics.corner_valve_current(corner), topics.corner_telemetry(corner)}
+    assert set(graph[topics.PLANT_NODE]["subscriptions"]) == {topics.corner_valve_current(c) for c in corners}
+
+
+def test_mpid_graph_has_the_central_node_and_servo_corners(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "mpid", run_dir=tmp_path)
+    graph = result.extra["graph"]
+    corners = config.vehicle.geometry.ids
+    assert graph[topics.MPID_NODE]["subscriptions"] == [topics.CLOCK, topics.IMU]
+    assert set(graph[topics.MPID_NODE]["publications"]) == {topics.corner_stroke_reference(c) for c in corners}
+    for corner in corners:
+        assert topics.corner_stroke_reference(corner) in graph[topics.node_name_corner(corner)]["subscriptions"]
+
+
+def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffected(config, tmp_path):
+    scenario = short("convex10", 3.0)
+    result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=1.0)
+    assert result.extra["completed"] is True and result.steps == 750
+    kinds = [(f["kind"], f["where"]) for f in result.extra["faults"]]
+    assert ("killed", "l1") in kinds
+    assert any(k in (("corner_lost", "l1"), ("timeout", "l1")) for k in kinds)
+    lost = next(f for f in result.extra["faults"] if f["where"] == "l1" and f["kind"] in ("corner_lost", "timeout"))
+    l1 = config.vehicle.geometry.ids.index("l1")
+    after = int(lost["step"]) + 1
+    assert np.all(result.record.signals["current_a"][after:, l1] == 0.0)
+    assert np.all(result.record.signals["fallback"][after:, l1])
+    others = [i for i in range(6) if i != l1]
+    assert not np.any(result.record.signals["fallback"][:, others])
+    assert np.all(np.isfinite(result.record.signals["stroke_m"]))
+
+
+def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(config, tmp_path):
+    result = run_ros(config, short("convex10", 2.0), "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"],
+                     step_timeout_s=1.0)
+    assert result.extra["completed"] is True
+    assert ("killed", "mpid") in [(f["kind"], f["where"]) for f in result.extra["faults"]]
+    # every corner lost its references and held its valve at null, reporting the fault
+    late = result.record.signals["faults"][-50:]
+    assert np.all(late & 4)  # FAULT_REFERENCE_LOST on every corner
+    assert np.all(result.record.signals["current_a"][-50:] == 0.0)
+
+
+@pytest.mark.parametrize("kind", ["nan", "inf", "stale"])
+def test_bad_sensor_values_never_reach_a_valve(config, tmp_path, kind):
+    result = run_ros(config, short("convex10", 1.5), "dcc", run_dir=tmp_path, faults=[f"{kind}:r2@0.5"])
+    currents = result.record.signals["current_a"]
+    assert np.all(np.isfinite(currents))
+    r2 = config.vehicle.geometry.ids.index("r2")
+    onset = int(0.5 / config.simulation.control_period_s) + 1
+    assert np.all(result.record.signals["fallback"][onset:, r2])
+    assert np.all(currents[onset:, r2] == 0.0)
+
+
+def test_bad_fault_spec_is_rejected_before_anything_starts(config, tmp_path):
+    with pytest.raises(ConfigError, match="kill:x9@1"):
+        run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:x9@1"])
+    assert not (tmp_path / "logs").exists()
+
+
+def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.nodes.corner_controller", "--ros-args",
+                           "-p", "corner:=z9"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "corner = 'z9'" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
+    script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
+              "from vehicle_dcc.scenarios import load_scenario; from vehicle_dcc.orchestrate import run_ros;"
+              f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
+        time.sleep(0.2)
+    assert (tmp_path / "logs" / "plant_sim.log").exists()
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+    assert leftovers == []
