@@ -16,7 +16,8 @@ Model (paper Section 2, reading.md §1; docs/physics.md has every equation and i
   55 kN corner loads do not balance the 3-axle truck's pitch moment about its stated CG.
 * Corner i: stroke dz_i = Z + x_i theta + y_i phi - z_ui (extension positive, 0 at rest), and an
   unsprung mass m_u z_ui'' = F_tire,i - (m_s + m_u) g - dF_i. The tire is a spring-damper that
-  cannot pull: F_tire = max(0, (m_s + m_u) g + k_t (q_i - z_ui) + b_t (q_i' - z_ui')).
+  cannot pull: with the spring force S = (m_s + m_u) g + k_t (q_i - z_ui), F_tire = 0 while S <= 0
+  (wheel off the road) and max(0, S + b_t (q_i' - z_ui')) in contact.
 * Active corner: EHA eqs. (2)-(3): chamber volumes V01 + A1 dz and V02 - A2 dz, bulk modulus,
   leakage Ct (P1 - P2), critically-centred valve with the sign function and xv = kv u lumped into
   the flow gain (current u in A, saturated at the rated current); F = P1 A1 - P2 A2. Pressures stay
@@ -276,9 +277,10 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
         deviation = force + stop - static_force   # dF_i = F_ui - m_si g (eq. 1)
         q, q_rate = _road_input(t, speed * t + geo[GEO_ROAD_OFFSET, i], int(geo[GEO_TRACK, i]),
                                 tables, ramps, road_x0, road_dx, speed)
-        # Tire: spring-damper that cannot pull (zero force once the wheel leaves the road).
-        tire = tire_static + tire_k * (q - wheel) + tire_b * (q_rate - wheel_rate)
-        tire = max(tire, 0.0)
+        # Tire: a spring-damper in contact only while its spring is compressed, and never pulling:
+        # zero force once the wheel leaves the road (no damper force before touch-down either).
+        tire_spring = tire_static + tire_k * (q - wheel)
+        tire = max(tire_spring + tire_b * (q_rate - wheel_rate), 0.0) if tire_spring > 0.0 else 0.0
         out[wheel0 + i] = wheel_rate
         out[wheel_rate0 + i] = (tire - tire_static - deviation) * inv_unsprung
         force_sum += deviation
