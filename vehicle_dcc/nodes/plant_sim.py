@@ -48,6 +48,7 @@ from .convert import imu_message, measurement_messages, stamp
 
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
+GRAPH_CHECK_AFTER_S = 0.05
 
 
 def command_from_valve(msg: ValveCommand) -> CornerCommand:
@@ -221,15 +222,21 @@ class PlantSimNode(Node):
             executor.spin_once(timeout_sec=0.01)
 
     def _collect_answers(self, executor) -> None:
-        deadline = time.monotonic() + self.step_timeout_s
+        started = time.monotonic()
+        deadline = started + self.step_timeout_s
+        graph_checked = False
         while rclpy.ok():
             pending = self._pending()
             if not pending:
                 return
-            for i in pending:
-                if self.valve_subs[i].get_publisher_count() == 0:
-                    self._lost[i] = True
-                    self._fault("corner_lost", self.corners[i], "its controller left the graph; valve held at null")
+            # Graph queries cost more than a whole step, so ask only once an answer is overdue.
+            if not graph_checked and time.monotonic() - started > GRAPH_CHECK_AFTER_S:
+                graph_checked = True
+                for i in pending:
+                    if self.valve_subs[i].get_publisher_count() == 0:
+                        self._lost[i] = True
+                        self._fault("corner_lost", self.corners[i],
+                                    "its controller left the graph; valve held at null")
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 for i in self._pending():
