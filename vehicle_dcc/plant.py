@@ -505,9 +505,11 @@ class Plant:
         """What each corner's pressure and stroke sensors read at step k (canonical order)."""
         _, aux = self._evaluate()
         p1, p2 = self._pressures()
-        return [CornerMeasurement(step=self.step, cap_pressure_pa=float(p1[i]), rod_pressure_pa=float(p2[i]),
-                                  stroke_m=float(aux[AUX_STROKE, i]), stroke_rate_m_s=float(aux[AUX_STROKE_RATE, i]))
-                for i in range(self.corners)]
+        step = self.step
+        return [CornerMeasurement(step=step, cap_pressure_pa=cap, rod_pressure_pa=rod, stroke_m=stroke,
+                                  stroke_rate_m_s=rate)
+                for cap, rod, stroke, rate in zip(p1.tolist(), p2.tolist(), aux[AUX_STROKE].tolist(),
+                                                  aux[AUX_STROKE_RATE].tolist())]
 
     def imu_sample(self) -> ImuSample:
         """The body IMU at the CG (REP 103 body axes), at step k.
