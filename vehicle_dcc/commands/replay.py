@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clock", action="store_true", help="publish /clock from the messages' log times")
     parser.add_argument("--delay", type=float, default=0.5, metavar="S",
                         help="wait S seconds after creating publishers so subscribers can match (default 0.5)")
+    parser.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                        help="before playing, wait (up to 30 s) until every replayed topic has N subscribers, "
+                             "then --delay more seconds for their readers to match too")
     parser.add_argument("--verify-controller", metavar="CORNER",
                         help="re-run this corner's controller on its recorded inputs and compare valve currents")
 
@@ -94,6 +97,14 @@ def replay(args: argparse.Namespace) -> int:
                                                _publisher_qos(reader.topics[t].offered_qos_yaml))
                       for t in topics}
         clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
+        if args.wait_for_subscribers > 0:
+            deadline = time.monotonic() + 30.0
+            while any(p.get_subscription_count() < args.wait_for_subscribers for p in publishers.values()):
+                if time.monotonic() > deadline:
+                    short = [t for t, p in publishers.items() if p.get_subscription_count() < args.wait_for_subscribers]
+                    raise BagError(f"--wait-for-subscribers {args.wait_for_subscribers}: after 30 s, topics "
+                                   f"{', '.join(short)} still have fewer subscribers")
+                time.sleep(0.02)
         time.sleep(args.delay)
         offset_ns = int(args.start_offset * 1e9)
         while True:
