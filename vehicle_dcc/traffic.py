@@ -45,29 +45,38 @@ class TopicCount:
             raise ConfigError(f"traffic count {self}: counts cannot be negative")
 
 
-def topic_traffic(counts: Mapping[str, TopicCount], architecture: str, duration_s: float) -> dict[str, dict]:
-    """Per topic: link class, counts and rates over ``duration_s`` (simulated seconds)."""
-    if not (duration_s > 0.0 and math.isfinite(duration_s)):
-        raise ConfigError(f"traffic window = {duration_s!r} s: must be positive and finite")
+def topic_traffic(counts: Mapping[str, TopicCount], architecture: str, duration_s: float,
+                  topic_windows_s: Mapping[str, float] | None = None) -> dict[str, dict]:
+    """Per topic: link class, counts and rates over ``duration_s`` (simulated seconds).
+
+    ``topic_windows_s`` gives a shorter window for a topic the meter joined late: its rate is its
+    count over the part of the window it was subscribed for.
+    """
+    windows = dict(topic_windows_s or {})
+    for name, window in [("traffic window", duration_s), *windows.items()]:
+        if not (window > 0.0 and math.isfinite(window)):
+            raise ConfigError(f"{name} = {window!r} s: must be positive and finite")
     return {
         topic: {
             "link": classify(topic, architecture),
             "messages": c.messages,
             "payload_bytes": c.payload_bytes,
-            "messages_per_s": c.messages / duration_s,
-            "bytes_per_s": c.payload_bytes / duration_s,
+            "window_s": windows.get(topic, duration_s),
+            "messages_per_s": c.messages / windows.get(topic, duration_s),
+            "bytes_per_s": c.payload_bytes / windows.get(topic, duration_s),
         }
         for topic, c in sorted(counts.items())
     }
 
 
-def summarize(counts: Mapping[str, TopicCount], architecture: str, duration_s: float) -> dict:
+def summarize(counts: Mapping[str, TopicCount], architecture: str, duration_s: float,
+              topic_windows_s: Mapping[str, float] | None = None) -> dict:
     """The traffic part of one run entry: bus sums (control and monitoring) plus ``per_topic``.
 
     ``bus_*`` is everything on the shared vehicle bus (control + monitoring);
     ``control_bus_bytes_per_s`` is the part a control loop depends on.
     """
-    per_topic = topic_traffic(counts, architecture, duration_s)
+    per_topic = topic_traffic(counts, architecture, duration_s, topic_windows_s)
 
     def total(key: str, links: tuple[str, ...]) -> float:
         return sum(t[key] for t in per_topic.values() if t["link"] in links)

@@ -229,14 +229,16 @@ def run_entry(axles: int, architecture: str, measured: dict, *, cycle_s: float, 
         raise GraphError(f"run axles={axles} {architecture} simulated no steps")
     entry = {"axles": axles, "architecture": architecture}
     # Message rates over the meter's window (after the warm-up); wire bytes over the whole run.
-    summary = summarize(counts_from_json(graph["topics"]), architecture, graph["window_s"])
-    late = sorted(t for t, c in graph["topics"].items()
-                  if c.get("first_stamp_s") is not None and c["first_stamp_s"] > sim_s - graph["window_s"] + 1e-9
-                  and c["messages"] > 0)
+    # A topic the meter matched only after the window opened (DDS discovery under CPU load) is
+    # rated over the part of the window it was subscribed for: from its first stamp to the end.
+    window_start = sim_s - graph["window_s"]
+    late = {t: sim_s - c["first_stamp_s"] for t, c in graph["topics"].items()
+            if c.get("first_stamp_s") is not None and c["messages"] > 0 and c["first_stamp_s"] > window_start + 1e-9}
+    summary = summarize(counts_from_json(graph["topics"]), architecture, graph["window_s"], late)
     if late:
-        print(f"bus-traffic: warning: axles={axles} {architecture}: the meter joined {', '.join(late)} after the "
-              "window opened; their counts are short (raise --warmup)", file=sys.stderr)
-    entry["meter_late_topics"] = late
+        print(f"bus-traffic: note: axles={axles} {architecture}: the meter matched {len(late)} topic(s) after the "
+              f"window opened; rated over their shorter windows (min {min(late.values()):.2f} s)", file=sys.stderr)
+    entry["meter_late_topics"] = sorted(late)
     entry.update({k: v for k, v in summary.items() if k not in ("architecture", "duration_s", "per_topic")})
     wire = measured["wire"]
     entry["wire_bytes_per_s"] = wire["tx_bytes"] / sim_s if wire else None
