@@ -4,8 +4,8 @@ One publisher process publishes, per 4 ms period, the 6 corners' pressure, strok
 telemetry, the IMU and /clock (26 topics, 6500 msg/s); the recorder process under test records them
 from raw subscriptions. Afterwards the bag is read back and counted. Prints one line per figure.
 
-    .venv/bin/python bench/bench_bag.py                      # 60 s, standalone recorder, SingleThreaded
-    .venv/bin/python bench/bench_bag.py --executor events    # rclpy EventsExecutor (no publish times)
+    .venv/bin/python bench/bench_bag.py                      # 60 s, standalone recorder, EventsExecutor
+    .venv/bin/python bench/bench_bag.py --executor single    # SingleThreadedExecutor with publish times
     .venv/bin/python bench/bench_bag.py --recorder imu_logger --duration 20
 """
 from __future__ import annotations
@@ -79,8 +79,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of publishing (default 60)")
     parser.add_argument("--rate", type=float, default=250.0, help="Hz per topic (default 250)")
-    parser.add_argument("--executor", choices=("single", "events"), default="single",
-                        help="standalone recorder's executor (default single: stores publish times)")
+    parser.add_argument("--executor", choices=("single", "events"), default="events",
+                        help="standalone recorder executor (default events; single stores publish times, drops at full rate)")
     parser.add_argument("--recorder", choices=("recording", "imu_logger"), default="recording",
                         help="recording: python -m vehicle_dcc.nodes.recording; imu_logger: the graph's logger node")
     parser.add_argument("--keep", type=Path, default=None, help="record into this directory and keep it")

@@ -218,9 +218,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--regex", default=None, help="also record every graph topic whose name fully matches")
     parser.add_argument("--exclude-regex", default=None, help="never record topics whose name fully matches")
     parser.add_argument("--axles", type=int, default=3, help="axle count for the default topics")
-    parser.add_argument("--executor", choices=("single", "events"), default="single",
-                        help="single: SingleThreadedExecutor with message info (publish times); "
-                             "events: rclpy's EventsExecutor (faster, publish time = receive time)")
+    parser.add_argument("--executor", choices=("single", "events"), default="events",
+                        help="events (default): rclpy EventsExecutor, zero drops at 6500 msg/s here, publish time = receive time; "
+                             "single: SingleThreadedExecutor with message info (publisher source timestamps), dropped ~3 %% at full rate")
     parser.add_argument("--stats-file", type=Path, default=None,
                         help="write per-topic received/written counts as JSON here on exit")
     parser.add_argument("--metadata-json", default=None, help="run metadata (JSON object of strings)")
