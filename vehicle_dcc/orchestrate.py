@@ -39,6 +39,7 @@ from .engine import RunRecord, RunResult, check_controller
 from .errors import GraphError
 from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
+from .secoc import KEY_ENV, new_run_key
 from .ros_env import isolated_environment, pick_domain_id, validate_domain_id
 
 STOP_GRACE_S = 10.0
@@ -263,7 +264,7 @@ def load_record(path: Path) -> RunRecord:
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 2.0, run_dir: str | os.PathLike | None = None,
-            domain_id: int | None = None, process_env: Mapping[str, str] | None = None,
+            domain_id: int | None = None, authenticate: bool = True, process_env: Mapping[str, str] | None = None,
             process_prefix: Callable[[str, str], Sequence[str]] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
 
@@ -271,6 +272,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
     parameter file, the logs and the plant's record go (default: a new temporary folder).
     ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a random one).
+    ``authenticate``: sign and verify the centralized stroke references (vehicle_dcc.secoc).
     ``process_env``: extra environment of every node process, applied over the run's isolation
     settings (e.g. a Fast DDS profile and a discovery range for wire measurements).
     ``process_prefix(kind, target)``: a command prefix per node process (e.g. ``ip netns exec NS``
@@ -287,6 +289,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     domain_id = validate_domain_id(domain_id)
     env = isolated_environment(domain_id)
     env.update(process_env or {})
+    # The run's SecOC key reaches only the processes that sign or verify references.
+    control_env = dict(env, **{KEY_ENV: new_run_key().hex()}) if authenticate else env
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
@@ -304,7 +308,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     try:
         with _Watcher(domain_id) as watcher:
             for n in nodes[:-1]:
-                n.start(env)
+                n.start(control_env if n.kind in ("corner", "mpid") else env)
             _wait_for_nodes(watcher, nodes[:-1])
             plant.start(env)
             graph_due = True
@@ -337,7 +341,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                         pending_restarts.remove((due, victim))
                         victim.restarts += 1
                         victim.killed_by_fault = False
-                        victim.start(env)
+                        victim.start(control_env if victim.kind in ("corner", "mpid") else env)
                         events.append({"kind": "restarted", "where": victim.target, "time_s": watcher.sim_time_s,
                                        "detail": f"{victim.name} started again"})
                 for n in nodes[:-1]:

@@ -5,3 +5,4 @@ uint64 step               # control-step index k of the sensor sample it answers
 float64 current           # [A] valve coil current, positive extends the actuator
 bool saturated            # true when the controller clipped the current to the valve's rated range
 bool fallback             # true when the controller holds a safe output instead of its law (bad input)
+uint16 faults             # bit set of CornerTelemetry.FAULT_* behind a fallback (0 when healthy)

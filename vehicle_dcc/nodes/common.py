@@ -114,3 +114,41 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class PublisherGuard:
+    """Detects a second, foreign publisher on a control-critical topic this node subscribes to.
+
+    The matched-publisher count is a local query, cheap enough for every step; only when it
+    exceeds one does the guard ask the graph who publishes. Publishers that all carry the expected
+    node name are a restart (the old writer lingers until its DDS lease expires), not an intruder.
+    This rclpy does not say which publisher sent a message, so while a foreign one is present the
+    receiver applies nothing from the topic (fail-safe) instead of trying to sort the samples.
+    """
+
+    def __init__(self, node: Node, subscription, topic: str, expected_node: str) -> None:
+        self.node = node
+        self.subscription = subscription
+        self.topic = topic
+        self.expected_node = expected_node
+        self._checked_count = 1
+        self._foreign: list[str] = []
+        self.detections = 0
+
+    def foreign_publishers(self) -> list[str]:
+        count = self.subscription.get_publisher_count()
+        if count <= 1:
+            self._checked_count = count
+            self._foreign = []
+            return self._foreign
+        if count != self._checked_count:
+            self._checked_count = count
+            infos = self.node.get_publishers_info_by_topic(self.topic)
+            foreign = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                              if i.node_name != self.expected_node})
+            if foreign and not self._foreign:
+                self.detections += 1
+                self.node.get_logger().error(f"foreign publisher(s) {', '.join(foreign)} on {self.topic}: "
+                                             "not applying this topic while they are present")
+            self._foreign = foreign
+        return self._foreign

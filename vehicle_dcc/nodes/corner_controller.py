@@ -24,7 +24,9 @@ from .. import topics
 from ..control import CornerController
 from ..corners import corner_index
 from ..errors import ConfigError
-from .common import CONTROL_QOS, declare, declare_project_parameters, period_ns, run_node, sample_step
+from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
+from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED
+from .common import CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import (measurement_from_messages, reference_from_message, telemetry_message,
                       valve_message)
 
@@ -56,13 +58,24 @@ class CornerControllerNode(Node):
         self.valve_pub = self.create_publisher(ValveCommand, topics.corner_valve_current(self.corner), CONTROL_QOS)
         self.telemetry_pub = self.create_publisher(CornerTelemetry, topics.corner_telemetry(self.corner),
                                                    CONTROL_QOS)
-        self.create_subscription(ChamberPressures, topics.corner_pressure(self.corner), self._on_pressure,
-                                 CONTROL_QOS)
-        self.create_subscription(StrokeState, topics.corner_stroke(self.corner), self._on_stroke, CONTROL_QOS)
+        pressure_sub = self.create_subscription(ChamberPressures, topics.corner_pressure(self.corner),
+                                                self._on_pressure, CONTROL_QOS)
+        stroke_sub = self.create_subscription(StrokeState, topics.corner_stroke(self.corner), self._on_stroke,
+                                              CONTROL_QOS)
+        self.publisher_guards = [PublisherGuard(self, pressure_sub, topics.corner_pressure(self.corner), topics.PLANT_NODE),
+                       PublisherGuard(self, stroke_sub, topics.corner_stroke(self.corner), topics.PLANT_NODE)]
         self.reference_sub = None
+        self.verifier = None
+        self._rejected_this_step = False
+        self._last_reference_identity: tuple[int, int, bytes] | None = None
         if self.mode == "servo":
             self.reference_sub = self.create_subscription(
                 StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
+            self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
+                                              topics.MPID_NODE))
+            key = key_from_environment()
+            if key is not None:
+                self.verifier = ReferenceVerifier(key, self.corner)
             # Wall clock, not /clock: simulated time stands still while the plant waits for this answer,
             # and a SIGKILLed central node stays in the graph until its DDS lease runs out.
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -77,6 +90,18 @@ class CornerControllerNode(Node):
         self._try_answer(int(msg.step))
 
     def _on_reference(self, msg: StrokeReference) -> None:
+        identity = (int(msg.step), int(msg.freshness), bytes(msg.mac))
+        if identity == self._last_reference_identity:
+            return  # the central node re-sent the answer to a re-sent sample: a duplicate, not a replay
+        if self.verifier is not None:
+            verdict = self.verifier.check(reference_from_message(msg), int(msg.freshness), bytes(msg.mac),
+                                          self._last_step + 1)
+            if verdict != ACCEPTED:
+                self._rejected_this_step = True
+                self.get_logger().warning(f"rejected a {verdict} stroke reference for step {msg.step} "
+                                          f"(totals {self.verifier.counts})", throttle_duration_sec=1.0)
+                return
+        self._last_reference_identity = identity
         self._references[int(msg.step)] = msg
         self._try_answer(int(msg.step))
 
@@ -110,6 +135,13 @@ class CornerControllerNode(Node):
                       sample_step(strokes.header.stamp, self._period_ns))
         measurement = replace(measurement_from_messages(pressures, strokes), step=sampled)
         command = self.law.update(measurement, reference)
+        extra_faults = FAULT_REFERENCE_REJECTED if self._rejected_this_step else 0
+        if any(guard.foreign_publishers() for guard in self.publisher_guards):
+            command = replace(command, current_a=0.0, saturated=False, fallback=True)
+            extra_faults |= FAULT_FOREIGN_PUBLISHER
+        if extra_faults:
+            command = replace(command, faults=command.faults | extra_faults)
+        self._rejected_this_step = False
         valve = valve_message(command, self.corner, pressures.header.stamp)
         valve.step = step
         telemetry = telemetry_message(command, self.corner, pressures.header.stamp)

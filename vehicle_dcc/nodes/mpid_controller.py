@@ -10,6 +10,7 @@ Run alone:  mpid_controller --ros-args --params-file config/vehicle_dcc.yaml
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
@@ -17,8 +18,9 @@ from vehicle_dcc_msgs.msg import StrokeReference
 
 from .. import topics
 from ..control import MpidController
-from .common import CONTROL_QOS, declare_project_parameters, period_ns, run_node, sample_step
-from .convert import imu_from_message, reference_message
+from ..secoc import key_from_environment, reference_mac
+from .common import CONTROL_QOS, PublisherGuard, declare_project_parameters, period_ns, run_node, sample_step
+from .convert import imu_from_message, reference_from_message, reference_message
 
 
 class MpidControllerNode(Node):
@@ -34,7 +36,9 @@ class MpidControllerNode(Node):
         self._freshness = 0
         self.reference_pubs = [self.create_publisher(StrokeReference, topics.corner_stroke_reference(c), CONTROL_QOS)
                                for c in self.corners]
-        self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
+        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
+        self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
+        self.key = key_from_environment()
 
     def _on_imu(self, msg: Imu) -> None:
         step = sample_step(msg.header.stamp, self._period_ns)
@@ -43,10 +47,18 @@ class MpidControllerNode(Node):
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
                     pub.publish(ref)
             return
-        references = self.law.update(imu_from_message(msg, step, self._gravity))
-        self._freshness += 1
-        answer = [reference_message(r, corner, msg.header.stamp, self._freshness)
-                  for r, corner in zip(references, self.corners)]
+        if self.imu_guard.foreign_publishers() and self._last_answer:
+            # An intruder shares the IMU topic: hold the last set-points rather than act on its data.
+            references = [replace(reference_from_message(r), step=step) for r in self._last_answer]
+        else:
+            references = self.law.update(imu_from_message(msg, step, self._gravity))
+        answer = []
+        for r, corner in zip(references, self.corners):
+            self._freshness += 1
+            ref = reference_message(r, corner, msg.header.stamp, self._freshness)
+            if self.key is not None:
+                ref.mac = list(reference_mac(self.key, corner, r, self._freshness))
+            answer.append(ref)
         for pub, ref in zip(self.reference_pubs, answer):
             pub.publish(ref)
         self._last_step = step

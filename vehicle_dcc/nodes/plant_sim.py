@@ -42,8 +42,8 @@ from ..errors import ConfigError
 from ..faults import SENSOR_KINDS, parse_faults
 from ..plant import Plant
 from ..scenarios import load_scenario
-from ..signals import CornerCommand, CornerMeasurement
-from .common import CLOCK_QOS, CONTROL_QOS, declare, declare_project_parameters, period_ns, run_node, step_stamp
+from ..signals import FAULT_FOREIGN_PUBLISHER, CornerCommand, CornerMeasurement
+from .common import CLOCK_QOS, CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, step_stamp
 from .convert import imu_message, measurement_messages, stamp
 
 TIMINGS = ("lockstep", "realtime")
@@ -136,10 +136,13 @@ class PlantSimNode(Node):
             self.valve_subs = [self.create_subscription(ValveCommand, topics.corner_valve_current(c),
                                                         lambda msg, i=i: self._on_valve(i, msg), CONTROL_QOS)
                                for i, c in enumerate(self.corners)]
+        self.valve_guards = [PublisherGuard(self, sub, topics.corner_valve_current(c), topics.node_name_corner(c))
+                             for sub, c in zip(self.valve_subs, self.corners)]
         self._answers: list[ValveCommand | None] = [None] * len(self.corners)
         self._answer_wall: list[float] = [math.nan] * len(self.corners)
         self._latest_current = np.zeros(len(self.corners))
         self._lost = [False] * len(self.corners)
+        self._foreign_reported = [False] * len(self.corners)
         self._published_at = 0.0
         self.faults: list[dict] = []
         self.latencies_s: list[float] = []
@@ -247,7 +250,19 @@ class PlantSimNode(Node):
             executor.spin_once(timeout_sec=min(remaining, 0.05))
 
     def _commands_of_step(self) -> list[CornerCommand]:
-        return [command_from_valve(a) if a is not None else null_command(self.plant.step) for a in self._answers]
+        commands = []
+        for i, answer in enumerate(self._answers):
+            foreign = self.valve_guards[i].foreign_publishers()
+            if foreign:
+                if not self._foreign_reported[i]:
+                    self._fault("foreign_publisher", self.corners[i],
+                                f"{', '.join(foreign)} also publish its valve current; valve held at null")
+                self._foreign_reported[i] = True
+                commands.append(replace(null_command(self.plant.step), faults=FAULT_FOREIGN_PUBLISHER))
+                continue
+            self._foreign_reported[i] = False
+            commands.append(command_from_valve(answer) if answer is not None else null_command(self.plant.step))
+        return commands
 
     def run_lockstep(self, executor) -> None:
         executor.add_node(self)

@@ -1,0 +1,87 @@
+"""Authentication of control messages that cross the shared vehicle bus, in the style of AUTOSAR SecOC.
+
+Fast DDS in these wheels has no DDS Security, so the centralized scheme's stroke references (the
+only control-critical messages between ECUs) carry a freshness value and a truncated MAC:
+
+    MAC = HMAC-SHA256(key, "vehicle_dcc/StrokeReference/v1" | corner | step | stroke | stroke_rate |
+                      stroke_acceleration | freshness)[:MAC_BYTES]
+
+with the floats packed as IEEE-754 float64 (exactly what the message carries). The key is made
+fresh for every run by the orchestrator and handed to the sender and the receivers through the
+environment (``VEHICLE_DCC_SECOC_KEY``, hex), never through ROS parameters, which any node on the
+graph can read. A receiver rejects a message whose MAC does not verify (forged), whose freshness
+is not greater than the last accepted one (replayed) or whose step lies more than
+``max_age_steps`` behind the measurement it is used with (stale). Truncation to 8 bytes follows
+SecOC practice on classic CAN, where a frame holds 8 bytes in all.
+"""
+from __future__ import annotations
+
+import hashlib
+import hmac
+import os
+import secrets
+import struct
+from dataclasses import dataclass, field
+
+from .errors import ConfigError
+from .signals import StrokeReferenceSample
+
+MAC_BYTES = 8
+KEY_ENV = "VEHICLE_DCC_SECOC_KEY"
+_DOMAIN = b"vehicle_dcc/StrokeReference/v1"
+_PAYLOAD = struct.Struct("<Q3dQ")
+
+ACCEPTED = "accepted"
+FORGED = "forged"
+REPLAYED = "replayed"
+STALE = "stale"
+
+
+def new_run_key() -> bytes:
+    return secrets.token_bytes(32)
+
+
+def key_from_environment(env: dict[str, str] | None = None) -> bytes | None:
+    """The run's key from ``VEHICLE_DCC_SECOC_KEY`` (hex), or None when authentication is off."""
+    text = (os.environ if env is None else env).get(KEY_ENV, "")
+    if not text:
+        return None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        raise ConfigError(f"{KEY_ENV} is not a hexadecimal key") from None
+    if len(key) < 16:
+        raise ConfigError(f"{KEY_ENV} holds {len(key)} bytes: a key needs at least 16")
+    return key
+
+
+def reference_mac(key: bytes, corner: str, reference: StrokeReferenceSample, freshness: int) -> bytes:
+    payload = _PAYLOAD.pack(reference.step, reference.stroke_m, reference.stroke_rate_m_s,
+                            reference.stroke_acceleration_m_s2, freshness)
+    return hmac.new(key, _DOMAIN + corner.encode() + b"\0" + payload, hashlib.sha256).digest()[:MAC_BYTES]
+
+
+@dataclass
+class ReferenceVerifier:
+    """The receiving corner's check of every stroke reference; counts what it rejected and why."""
+
+    key: bytes
+    corner: str
+    max_age_steps: int = 1
+    last_freshness: int = -1
+    counts: dict[str, int] = field(default_factory=lambda: {ACCEPTED: 0, FORGED: 0, REPLAYED: 0, STALE: 0})
+
+    def check(self, reference: StrokeReferenceSample, freshness: int, mac: bytes, measurement_step: int) -> str:
+        """ACCEPTED, or why not. A rejected message leaves the freshness state untouched."""
+        expected = reference_mac(self.key, self.corner, reference, freshness)
+        if len(mac) != MAC_BYTES or not hmac.compare_digest(expected, bytes(mac)):
+            verdict = FORGED
+        elif freshness <= self.last_freshness:
+            verdict = REPLAYED
+        elif reference.step + self.max_age_steps < measurement_step or reference.step > measurement_step:
+            verdict = STALE
+        else:
+            verdict = ACCEPTED
+            self.last_freshness = freshness
+        self.counts[verdict] += 1
+        return verdict
