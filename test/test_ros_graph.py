@@ -131,3 +131,21 @@ def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
     proc.wait(timeout=60)
     leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
     assert leftovers == []
+
+
+def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(config, tmp_path):
+    bag = tmp_path / "bag"
+    live = run_ros(config, short("convex10", 1.0), "dcc", record=bag, run_dir=tmp_path / "run")
+    stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
+    assert all(s["received"] == s["written"] and s["failed"] == 0 for s in stats.values())
+    assert stats[topics.PLANT_STATE]["written"] == live.steps
+    report_json = tmp_path / "report.json"
+    cli = [sys.executable, "-m", "vehicle_dcc.cli"]
+    subprocess.run([*cli, "report", str(bag), "--json", str(report_json)], check=True, capture_output=True,
+                   timeout=120)
+    reported = json.loads(report_json.read_text())["metrics"]
+    assert json.dumps(reported, sort_keys=True) == json.dumps(live.metrics, sort_keys=True)
+    verify = subprocess.run([*cli, "replay", str(bag), "--verify-controller", "r3"], capture_output=True,
+                            text=True, timeout=120)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+    assert f"{live.steps} bit-identical, 0 mismatched" in verify.stdout

@@ -40,6 +40,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from . import __version__
+from . import topics as topic_names
 from .errors import BagError
 
 PROFILE = "ros2"
@@ -699,7 +700,7 @@ def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[
 
 # --------------------------------------------------------------------------- the run record in a bag
 
-PLANT_STATE_TOPIC = "/plant/state"
+PLANT_STATE_TOPIC = topic_names.PLANT_STATE
 PLANT_STATE_TYPE = "std_msgs/msg/Float64MultiArray"
 _COMMAND_PREFIX = "command."
 

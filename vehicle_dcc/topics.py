@@ -4,6 +4,8 @@ from __future__ import annotations
 CLOCK = "/clock"
 IMU = "/imu"
 BUS_STATISTICS = "/bus_statistics"
+# The simulator's per-step ground truth for reports from a bag; no prototype ECU has this topic.
+PLANT_STATE = "/plant/state"
 
 
 def node_name_corner(corner: str) -> str:
@@ -53,10 +55,13 @@ def link_class(topic: str, architecture: str) -> str:
     ``bus_control``: control-critical traffic on the shared vehicle bus (centralized references,
     and the IMU when a central controller depends on it).
     ``bus_monitoring``: traffic on the shared bus that no control loop depends on.
+    ``infrastructure``: exists only because the truck is simulated on ROS (clock, ground truth).
     ``architecture`` is ``"dcc"`` or ``"centralized"``: only the centralized scheme controls from the IMU.
     """
     if topic == IMU and architecture == "centralized":
         return "bus_control"
+    if topic in (PLANT_STATE, CLOCK):
+        return "infrastructure"
     if topic.startswith("/corner/"):
         role = topic.rsplit("/", 1)[-1]
         if role in ("pressure", "stroke", "valve_current"):

@@ -34,6 +34,7 @@ import rclpy
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64MultiArray
 from vehicle_dcc_msgs.msg import ChamberPressures, StrokeState, ValveCommand
 
 from .. import topics
@@ -45,6 +46,7 @@ from ..scenarios import load_scenario
 from ..signals import FAULT_FOREIGN_PUBLISHER, CornerCommand, CornerMeasurement
 from .common import CLOCK_QOS, CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, step_stamp
 from .convert import imu_message, measurement_messages, stamp
+from .recording import plant_state_message
 
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
@@ -125,6 +127,8 @@ class PlantSimNode(Node):
         self.period_ns = period_ns(self.config)
         self.recorder = RunRecorder(self.corners, self.config.simulation.control_period_s)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
+        self.state_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, CONTROL_QOS) \
+            if self.logger_attached else None
         self.imu_pub = self.create_publisher(Imu, topics.IMU, CONTROL_QOS)
         self.pressure_pubs = [self.create_publisher(ChamberPressures, topics.corner_pressure(c), CONTROL_QOS)
                               for c in self.corners]
@@ -278,12 +282,12 @@ class PlantSimNode(Node):
                     self._collect_answers(executor)
                 commands = self._commands_of_step()
                 currents = np.array([c.current_a for c in commands])
-                self.recorder.add(self.plant.log_row(), commands)
+                self._record(commands)
             else:
                 self._publish_step()
                 executor.spin_once(timeout_sec=0.0)
                 currents = np.zeros(len(self.corners))
-                self.recorder.add(self.plant.log_row(), None)
+                self._record(None)
             self._answers = [None] * len(self.corners)
             self.plant.advance(currents)
 
@@ -311,15 +315,22 @@ class PlantSimNode(Node):
                             replace(null_command(self.plant.step), current_a=float(self._latest_current[i]),
                                     fallback=False)
                             for i, a in enumerate(self._answers)]
-                self.recorder.add(self.plant.log_row(), commands)
+                self._record(commands)
                 currents = self._latest_current.copy()
             else:
-                self.recorder.add(self.plant.log_row(), None)
+                self._record(None)
                 currents = np.zeros(len(self.corners))
             self._answers = [None] * len(self.corners)
             while time.monotonic() < step_deadline:
                 executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
             self.plant.advance(currents)
+
+    def _record(self, commands: list[CornerCommand] | None) -> None:
+        """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
+        row = self.plant.log_row()
+        self.recorder.add(row, commands)
+        if self.state_pub is not None:
+            self.state_pub.publish(plant_state_message(self.plant.step, row, commands))
 
     def run(self, executor) -> None:
         started = time.monotonic()
