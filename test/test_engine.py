@@ -111,3 +111,50 @@ def test_simulate_writes_the_documented_json(tmp_path):
     for key in ("body_accel_ptp", "body_accel_rms", "pitch_ptp_deg", "roll_ptp_deg", "heave_ptp_m"):
         assert isinstance(doc["metrics"][key], float)
     assert set(doc["metrics"]["actuator_force_ptp_n"]) == {"l1", "r1", "l2", "r2", "l3", "r3"}
+
+
+def object_interface_record(config, scenario, controller):
+    """The brief's step loop on the object interface (what the ROS plant node does), recorded by RunRecorder.add."""
+    from vehicle_dcc.engine import build_controllers  # noqa: PLC0415
+    from vehicle_dcc.plant import Plant  # noqa: PLC0415
+
+    plant = Plant(config, scenario, suspension="passive" if controller == "hps" else "active")
+    central, corners = build_controllers(config, controller)
+    recorder = RunRecorder(config.vehicle.geometry.ids, config.simulation.control_period_s, capacity=7)
+    while not plant.finished:
+        measurements = plant.corner_measurements()
+        imu = plant.imu_sample()
+        if corners is None:
+            recorder.add(plant.log_row(), None)
+            plant.advance(np.zeros(len(measurements)))
+            continue
+        references = central.update(imu) if central is not None else [None] * len(corners)
+        commands = [c.update(m, r) for c, m, r in zip(corners, measurements, references)]
+        recorder.add(plant.log_row(), commands)
+        plant.advance(np.array([c.current_a for c in commands]))
+    return recorder.finish()
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_fast_engine_path_records_bit_for_bit_what_the_object_interface_gives(controller, tuned):
+    """run_inproc reads plant vectors and CornerController.update_values; the ROS graph uses
+    corner_measurements()/update()/log_row(). Both must give the same record (and so the same metrics)."""
+    scenario = short("convex10", 2.5)
+    fast = run_inproc(tuned, scenario, controller).record
+    slow = object_interface_record(tuned, scenario, controller)
+    assert set(fast.signals) == set(slow.signals)
+    for key in fast.signals:
+        assert fast.signals[key].dtype == slow.signals[key].dtype, key
+        np.testing.assert_array_equal(fast.signals[key], slow.signals[key], err_msg=key)
+    assert np.any(slow.signals["current_a"] != 0.0) or controller == "hps"
+
+
+def test_recorder_grows_and_rejects_a_row_with_other_keys():
+    recorder = RunRecorder(("l1", "r1"), 0.004, capacity=1)
+    for k in range(5):
+        recorder.add({"time_s": k * 0.004, "stroke_m": np.array([k, -k], dtype=float)}, None)
+    record = recorder.finish()
+    assert len(recorder) == 5 and record.signals["stroke_m"][:, 1].tolist() == [0.0, -1.0, -2.0, -3.0, -4.0]
+    assert record.signals["current_a"].shape == (5, 2) and not record.signals["saturated"].any()
+    with pytest.raises(ConfigError, match="keys"):
+        recorder.add({"time_s": 1.0}, None)

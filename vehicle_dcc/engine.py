@@ -59,33 +59,92 @@ class RunRecord:
 class RunRecorder:
     """Collects ``plant.log_row()`` dicts and the step's corner commands; builds a :class:`RunRecord`.
 
-    With no controller (HPS) pass ``commands=None``: currents are recorded as zeros.
+    With no controller (HPS) pass ``commands=None``: currents are recorded as zeros. ``commands`` may
+    be any objects with the COMMAND_FIELDS attributes (CornerCommand, or the corner controllers
+    themselves). Rows go into preallocated arrays (grown by doubling), laid out from the first row's
+    keys; :meth:`add_vector` is the in-process engine's fast path for a row already laid out as a
+    vector (``plant.log_vector()`` with ``plant.row_layout``).
     """
 
-    def __init__(self, corners: tuple[str, ...], control_period_s: float) -> None:
+    def __init__(self, corners: tuple[str, ...], control_period_s: float, capacity: int = 1024) -> None:
         self.corners = tuple(corners)
         self.control_period_s = float(control_period_s)
-        self._rows: list[dict[str, Any]] = []
-        self._commands: list[tuple] = []
+        self._capacity = max(1, int(capacity))
+        self._layout: tuple[tuple[str, int, int], ...] | None = None
+        self._data: np.ndarray | None = None
+        self._commands = np.zeros((self._capacity, len(COMMAND_FIELDS) * len(self.corners)))
+        self._count = 0
 
-    def add(self, row: dict[str, Any], commands: list[CornerCommand] | None) -> None:
-        self._rows.append(row)
-        self._commands.append(tuple(commands) if commands is not None else None)
+    def _start(self, layout: tuple[tuple[str, int, int], ...]) -> None:
+        self._layout = tuple(layout)
+        width = max(offset + max(size, 1) for _, offset, size in self._layout)
+        self._data = np.zeros((self._capacity, width))
+
+    def _next_row(self) -> int:
+        k = self._count
+        if k == self._capacity:
+            self._capacity *= 2
+            grown = np.zeros((self._capacity, self._data.shape[1]))
+            grown[:k] = self._data
+            self._data = grown
+            commands = np.zeros((self._capacity, self._commands.shape[1]))
+            commands[:k] = self._commands
+            self._commands = commands
+        self._count = k + 1
+        return k
+
+    def _layout_of(self, row: dict[str, Any]) -> tuple[tuple[str, int, int], ...]:
+        layout, offset = [], 0
+        for key, value in row.items():
+            size = int(np.size(value)) if np.ndim(value) > 0 else 0
+            layout.append((key, offset, size))
+            offset += max(size, 1)
+        return tuple(layout)
+
+    def add(self, row: dict[str, Any], commands) -> None:
+        if self._layout is None:
+            self._start(self._layout_of(row))
+        elif len(row) != len(self._layout) or any(key not in row for key, _, _ in self._layout):
+            raise ConfigError(f"log row keys {sorted(row)} differ from the first row's "
+                              f"{sorted(key for key, _, _ in self._layout)}")
+        k = self._next_row()
+        data = self._data[k]
+        for key, offset, size in self._layout:
+            if size == 0:
+                data[offset] = row[key]
+            else:
+                data[offset:offset + size] = row[key]
+        self._store_commands(k, commands)
+
+    def add_vector(self, vector: np.ndarray, layout: tuple[tuple[str, int, int], ...], commands) -> None:
+        """Fast path: ``vector`` holds the row laid out by ``layout`` (the same for every call)."""
+        if self._layout is None:
+            self._start(layout)
+        elif layout is not self._layout and tuple(layout) != self._layout:
+            raise ConfigError("add_vector: the row layout changed during the run")
+        k = self._next_row()
+        self._data[k, :vector.shape[0]] = vector
+        self._store_commands(k, commands)
+
+    def _store_commands(self, k: int, commands) -> None:
+        if commands is not None:
+            if len(commands) != len(self.corners):
+                raise ConfigError(f"{len(commands)} commands for {len(self.corners)} corners")
+            self._commands[k] = [getattr(c, attr) for _, attr, _ in COMMAND_FIELDS for c in commands]
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._count
 
     def finish(self) -> RunRecord:
-        if not self._rows:
+        if self._count == 0:
             raise ConfigError("the run recorded no steps (scenario duration shorter than one control period?)")
+        k = self._count
         signals: dict[str, np.ndarray] = {}
-        for key in self._rows[0]:
-            signals[key] = np.array([row[key] for row in self._rows], dtype=np.float64)
+        for key, offset, size in self._layout:
+            signals[key] = (self._data[:k, offset].copy() if size == 0 else self._data[:k, offset:offset + size].copy())
         n = len(self.corners)
-        for key, attr, dtype in COMMAND_FIELDS:
-            signals[key] = np.array(
-                [[getattr(c, attr) for c in cmds] if cmds is not None else [0] * n for cmds in self._commands],
-                dtype=dtype)
+        for j, (key, _, dtype) in enumerate(COMMAND_FIELDS):
+            signals[key] = self._commands[:k, j * n:(j + 1) * n].astype(dtype)
         return RunRecord(self.corners, self.control_period_s, signals)
 
 
@@ -162,27 +221,30 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     central, corner_controllers = build_controllers(config, controller)
     corners = config.vehicle.geometry.ids
     period = config.simulation.control_period_s
-    recorder = RunRecorder(corners, period)
+    recorder = RunRecorder(corners, period, capacity=plant.total_steps)
+    layout = plant.row_layout
     total_s = float(scenario.duration_s)
-    zeros = np.zeros(len(corners))
     currents = np.zeros(len(corners))
+    # The fast path of the step loop above: the same numbers as corner_measurements() / update() /
+    # log_row(), read without building per-step objects (CornerController.update_values, plant.sensor_lists,
+    # plant.log_vector). The ROS engine steps the object interface and gets identical values.
     start = time.perf_counter()
     next_report = start + 1.0
     while not plant.finished:
-        measurements = plant.corner_measurements()
-        imu = plant.imu_sample()
         if corner_controllers is None:
-            recorder.add(plant.log_row(), None)
-            plant.advance(zeros)
+            recorder.add_vector(plant.log_vector(), layout, None)
+            plant.advance(currents)
         else:
+            step = plant.step
+            cap, rod, stroke, rate = plant.sensor_lists()
             if central is not None:
-                references = central.update(imu)
-                commands = [c.update(m, r) for c, m, r in zip(corner_controllers, measurements, references)]
+                references = central.update(plant.imu_sample())
+                for i, c in enumerate(corner_controllers):
+                    currents[i] = c.update_values(step, cap[i], rod[i], stroke[i], rate[i], references[i])
             else:
-                commands = [c.update(m) for c, m in zip(corner_controllers, measurements)]
-            for i, command in enumerate(commands):
-                currents[i] = command.current_a
-            recorder.add(plant.log_row(), commands)
+                for i, c in enumerate(corner_controllers):
+                    currents[i] = c.update_values(step, cap[i], rod[i], stroke[i], rate[i])
+            recorder.add_vector(plant.log_vector(), layout, corner_controllers)
             plant.advance(currents)
         if progress is not None:
             now = time.perf_counter()

@@ -116,8 +116,8 @@ def write_scenario_file(scenario, path: Path) -> Path:
 
 
 def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_dir: Path, *,
-               record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec]
-               ) -> list[NodeProcess]:
+               record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec],
+               bus_params: Sequence[str] = ()) -> list[NodeProcess]:
     """The processes of one run, in start order (the plant last)."""
     params = write_params_file(config, run_dir / "params.yaml")
     logs = run_dir / "logs"
@@ -139,11 +139,12 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                 subs.append(topics.corner_stroke_reference(corner))
             nodes.append(NodeProcess(name, "corner", corner,
                                      _node_argv("corner_controller", name, params, f"corner:={corner}",
-                                                f"mode:={mode}", use_sim_time=True),
+                                                f"mode:={mode}", *bus_params, use_sim_time=True),
                                      logs / f"{name}.log", expected_subscriptions=tuple(subs)))
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
-                                 _node_argv("mpid_controller", topics.MPID_NODE, params, use_sim_time=True),
+                                 _node_argv("mpid_controller", topics.MPID_NODE, params, *bus_params,
+                                            use_sim_time=True),
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
     nodes.append(NodeProcess(
@@ -264,7 +265,7 @@ def load_record(path: Path) -> RunRecord:
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 2.0, run_dir: str | os.PathLike | None = None,
-            domain_id: int | None = None, authenticate: bool = True, process_env: Mapping[str, str] | None = None,
+            domain_id: int | None = None, authenticate: bool = True, impairment=None, process_env: Mapping[str, str] | None = None,
             process_prefix: Callable[[str, str], Sequence[str]] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
 
@@ -273,6 +274,9 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     parameter file, the logs and the plant's record go (default: a new temporary folder).
     ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a random one).
     ``authenticate``: sign and verify the centralized stroke references (vehicle_dcc.secoc).
+    ``impairment``: a :class:`vehicle_dcc.impairment.BusImpairment` applied by every receiver of a
+    shared-bus control stream (M-PID's IMU input, the corners' stroke references). DCC corners
+    receive nothing from the bus, so it cannot touch them.
     ``process_env``: extra environment of every node process, applied over the run's isolation
     settings (e.g. a Fast DDS profile and a discovery range for wire measurements).
     ``process_prefix(kind, target)``: a command prefix per node process (e.g. ``ip netns exec NS``
@@ -295,7 +299,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
-                       sensor_faults=[s for s in specs if s.is_sensor_fault])
+                       sensor_faults=[s for s in specs if s.is_sensor_fault],
+                       bus_params=_bus_params(impairment))
     if process_prefix is not None:
         for n in nodes:
             n.argv = [*process_prefix(n.kind, n.target), *n.argv]
@@ -375,6 +380,13 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                      control_period_s=run_record.control_period_s, steps=run_record.steps,
                      wall_time_s=float(summary["wall_time_s"]), record=run_record,
                      metrics=compute_metrics(run_record), extra=extra)
+
+
+def _bus_params(impairment) -> list[str]:
+    if impairment is None or impairment.is_ideal:
+        return []
+    return [f"bus_delay_cycles:={impairment.delay_cycles}", f"bus_jitter_cycles:={impairment.jitter_cycles}",
+            f"bus_loss_probability:={float(impairment.loss_prob)}", f"bus_seed:={impairment.seed}"]
 
 
 def _wait_for_nodes(watcher: _Watcher, nodes: Sequence[NodeProcess]) -> None:

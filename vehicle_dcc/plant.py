@@ -349,6 +349,61 @@ def _advance(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, 
     return True
 
 
+# --- The per-step signal row: every logged signal and the sensor readings of step k, in one vector ---
+# Scalars first, then one block of n (corners) per array signal. ``log_row``, ``corner_measurements``,
+# ``sensor_lists`` and the recorder's fast path all read the same vector, so the numbers an engine logs
+# and the numbers the controllers see cannot drift apart between the in-process and ROS engines.
+LOG_SCALARS = ("time_s", "heave_m", "pitch_rad", "roll_rad", "body_accel_m_s2", "pitch_accel_rad_s2",
+               "roll_accel_rad_s2")
+LOG_ARRAYS = ("actuator_force_n", "end_stop_force_n", "tire_force_n", "stroke_m", "cap_pressure_pa",
+              "rod_pressure_pa", "road_m", "wheel_m")
+SENSOR_ONLY_ARRAYS = ("stroke_rate_m_s",)   # in the row (the stroke sensor's rate output), not logged
+ROW_ARRAY_INDEX = {name: i for i, name in enumerate(LOG_ARRAYS + SENSOR_ONLY_ARRAYS)}
+
+
+def row_layout(corners: int) -> tuple[tuple[str, int, int], ...]:
+    """(key, offset, width) of every logged signal in the row vector; width 0 marks a scalar."""
+    layout = [(key, i, 0) for i, key in enumerate(LOG_SCALARS)]
+    start = len(LOG_SCALARS)
+    layout += [(key, start + j * corners, corners) for j, key in enumerate(LOG_ARRAYS)]
+    return tuple(layout)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_row(row, time_s, state, rates, aux, n, active, passive_cap_offset, passive_area_sum, pressure_total):
+    """Write step k's signal row (layout: LOG_SCALARS, LOG_ARRAYS, SENSOR_ONLY_ARRAYS) into ``row``."""
+    row[0] = time_s
+    row[1] = state[ST_HEAVE]
+    row[2] = state[ST_PITCH]
+    row[3] = state[ST_ROLL]
+    row[4] = rates[ST_HEAVE_RATE]
+    row[5] = rates[ST_PITCH_RATE]
+    row[6] = rates[ST_ROLL_RATE]
+    base = 7
+    cap0 = _block(BLOCK_CAP_PRESSURE, n)
+    rod0 = _block(BLOCK_ROD_PRESSURE, n)
+    wheel0 = _block(BLOCK_WHEEL, n)
+    for i in range(n):
+        force = aux[AUX_ACTUATOR_FORCE, i]
+        row[base + i] = force
+        row[base + n + i] = aux[AUX_END_STOP_FORCE, i]
+        row[base + 2 * n + i] = aux[AUX_TIRE_FORCE, i]
+        row[base + 3 * n + i] = aux[AUX_STROKE, i]
+        if active:
+            p1 = state[cap0 + i]
+            p2 = state[rod0 + i]
+        else:
+            # Passive: the pressures a null-balanced actuator would show for the spring-damper's force,
+            # so P1 A1 - P2 A2 reads the suspension force as on the prototype (docs/physics.md).
+            p1 = (force + passive_cap_offset) / passive_area_sum
+            p2 = pressure_total - p1
+        row[base + 4 * n + i] = p1
+        row[base + 5 * n + i] = p2
+        row[base + 6 * n + i] = aux[AUX_ROAD_HEIGHT, i]
+        row[base + 7 * n + i] = state[wheel0 + i]
+        row[base + 8 * n + i] = aux[AUX_STROKE_RATE, i]
+
+
 def static_pressures(actuator: ActuatorParams, force_n: float) -> tuple[float, float]:
     """Chamber pressures (P1, P2) holding ``force_n`` with the valve at null (reading.md §2.3).
 
@@ -443,6 +498,14 @@ class Plant:
         self._aux = np.zeros((AUX_COUNT, n))
         self._rates_buf = np.zeros(self.layout.size)
         self._aux_step = -1
+        self.row_layout = row_layout(n)
+        self._log_width = len(LOG_SCALARS) + len(LOG_ARRAYS) * n
+        self._row = np.zeros(self._log_width + len(SENSOR_ONLY_ARRAYS) * n)
+        self._row_step = -1
+        self._row_list: list[float] = []
+        pressure_total = actuator.supply_pressure_pa + actuator.return_pressure_pa
+        self._passive_pressure = (pressure_total * actuator.rod_area_m2, actuator.cap_area_m2 + actuator.rod_area_m2,
+                                  pressure_total)
 
     # --- time ---------------------------------------------------------------------------------------
     @property
@@ -490,26 +553,40 @@ class Plant:
         return self._evaluate()[0].copy()
 
     # --- signals ------------------------------------------------------------------------------------
-    def _pressures(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.suspension == "active":
-            return self.state[self.layout.cap_pressure], self.state[self.layout.rod_pressure]
-        # Passive: the pressures a null-balanced actuator would show for the spring-damper's force, so
-        # P1 A1 - P2 A2 reads the suspension force as on the prototype (docs/physics.md).
-        _, aux = self._evaluate()
-        act = self.config.actuator
-        total = act.supply_pressure_pa + act.return_pressure_pa
-        p1 = (aux[AUX_ACTUATOR_FORCE] + total * act.rod_area_m2) / (act.cap_area_m2 + act.rod_area_m2)
-        return p1, total - p1
+    def _signal_row(self) -> np.ndarray:
+        """Step k's signal row (cached per step; see LOG_SCALARS / LOG_ARRAYS / SENSOR_ONLY_ARRAYS)."""
+        if self._row_step != self.step or self._aux_step != self.step:
+            rates, aux = self._evaluate()
+            offset, area_sum, total = self._passive_pressure
+            _fill_row(self._row, self.time_s, self.state, rates, aux, self.corners, self.suspension == "active",
+                      offset, area_sum, total)
+            self._row_list = self._row.tolist()
+            self._row_step = self.step
+        return self._row
+
+    def _array_list(self, name: str) -> list[float]:
+        self._signal_row()
+        start = len(LOG_SCALARS) + ROW_ARRAY_INDEX[name] * self.corners
+        return self._row_list[start:start + self.corners]
+
+    def sensor_lists(self) -> tuple[list[float], list[float], list[float], list[float]]:
+        """What the corners' sensors read at step k as four lists in canonical corner order:
+        (cap pressure [Pa], rod pressure [Pa], stroke [m], stroke rate [m/s]). The values of
+        :meth:`corner_measurements`, without building objects (the in-process engine's fast path)."""
+        self._signal_row()
+        values, n = self._row_list, self.corners
+        cap = len(LOG_SCALARS) + ROW_ARRAY_INDEX["cap_pressure_pa"] * n
+        rod = len(LOG_SCALARS) + ROW_ARRAY_INDEX["rod_pressure_pa"] * n
+        stroke = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_m"] * n
+        rate = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_rate_m_s"] * n
+        return values[cap:cap + n], values[rod:rod + n], values[stroke:stroke + n], values[rate:rate + n]
 
     def corner_measurements(self) -> list[CornerMeasurement]:
         """What each corner's pressure and stroke sensors read at step k (canonical order)."""
-        _, aux = self._evaluate()
-        p1, p2 = self._pressures()
         step = self.step
         return [CornerMeasurement(step=step, cap_pressure_pa=cap, rod_pressure_pa=rod, stroke_m=stroke,
                                   stroke_rate_m_s=rate)
-                for cap, rod, stroke, rate in zip(p1.tolist(), p2.tolist(), aux[AUX_STROKE].tolist(),
-                                                  aux[AUX_STROKE_RATE].tolist())]
+                for cap, rod, stroke, rate in zip(*self.sensor_lists())]
 
     def imu_sample(self) -> ImuSample:
         """The body IMU at the CG (REP 103 body axes), at step k.
@@ -536,28 +613,16 @@ class Plant:
         return ImuSample(step=self.step, orientation_xyzw=quaternion_from_pitch_roll(pitch, roll),
                          angular_velocity_rad_s=omega, linear_acceleration_m_s2=(ax, ay, az))
 
+    def log_vector(self) -> np.ndarray:
+        """The logged signals of step k as one vector laid out by ``row_layout`` (a view: copy to keep)."""
+        return self._signal_row()[:self._log_width]
+
     def log_row(self) -> dict[str, float | np.ndarray]:
         """Signals at step k for the metrics (SI; arrays in canonical corner order)."""
-        rates, aux = self._evaluate()
-        p1, p2 = self._pressures()
-        lay = self.layout
-        return {
-            "time_s": self.time_s,
-            "heave_m": float(self.state[ST_HEAVE]),
-            "pitch_rad": float(self.state[ST_PITCH]),
-            "roll_rad": float(self.state[ST_ROLL]),
-            "body_accel_m_s2": float(rates[ST_HEAVE_RATE]),
-            "pitch_accel_rad_s2": float(rates[ST_PITCH_RATE]),
-            "roll_accel_rad_s2": float(rates[ST_ROLL_RATE]),
-            "actuator_force_n": aux[AUX_ACTUATOR_FORCE].copy(),
-            "end_stop_force_n": aux[AUX_END_STOP_FORCE].copy(),
-            "tire_force_n": aux[AUX_TIRE_FORCE].copy(),
-            "stroke_m": aux[AUX_STROKE].copy(),
-            "cap_pressure_pa": np.array(p1, dtype=float),
-            "rod_pressure_pa": np.array(p2, dtype=float),
-            "road_m": aux[AUX_ROAD_HEIGHT].copy(),
-            "wheel_m": self.state[lay.wheel].copy(),
-        }
+        row = self._signal_row()
+        values = self._row_list
+        return {key: (values[offset] if width == 0 else row[offset:offset + width].copy())
+                for key, offset, width in self.row_layout}
 
     def equilibrium_residual(self) -> float:
         """Largest |state rate| at the current state with zero current, scaled to comparable units.
@@ -576,4 +641,4 @@ class Plant:
         return float(np.max(np.abs(scaled)))
 
 
-__all__ = ["Plant", "StateLayout", "SUSPENSIONS", "static_pressures"]
+__all__ = ["LOG_ARRAYS", "LOG_SCALARS", "Plant", "StateLayout", "SUSPENSIONS", "row_layout", "static_pressures"]

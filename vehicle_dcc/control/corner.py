@@ -19,8 +19,6 @@ measurement the loop resumes with its sliding integral re-initialized so s = 0 (
 from __future__ import annotations
 
 import math
-from dataclasses import replace
-
 from ..corners import corner_index
 from ..errors import ConfigError
 from ..params import ProjectConfig
@@ -68,17 +66,39 @@ class CornerController:
         self.sliding_mode = TerminalSlidingModeLaw(config)
         self._last_step: int | None = None
         self._resume = True  # (re)initialize observer and sliding integral on the next good sample
-        self._last_command: CornerCommand | None = None
+        # The last step's command, as attributes (the names of CornerCommand / engine.COMMAND_FIELDS), so
+        # the in-process engine can record them without building a CornerCommand. On a fallback the
+        # telemetry keeps the last good values (0.0 before the first good sample).
+        self.step = -1
+        self.current_a = 0.0
+        self.saturated = False
+        self.fallback = False
+        self.faults = 0
+        self.actuator_force_n = 0.0
+        self.force_error_n = 0.0
+        self.stroke_reference_m = 0.0
+        self.stroke_reference_rate_m_s = 0.0
+        self.sliding_variable = 0.0
+        self.disturbance_estimate = 0.0
 
     def update(self, m: CornerMeasurement, reference: StrokeReferenceSample | None = None) -> CornerCommand:
         """One control step: this corner's measurement (and servo reference) -> its valve command."""
+        self.update_values(m.step, m.cap_pressure_pa, m.rod_pressure_pa, m.stroke_m, m.stroke_rate_m_s, reference)
+        return CornerCommand(self.step, self.current_a, self.saturated, self.fallback, self._mode_code,
+                             self.actuator_force_n, self.force_error_n, self.stroke_reference_m,
+                             self.stroke_reference_rate_m_s, self.sliding_variable, self.disturbance_estimate,
+                             self.faults)
+
+    def update_values(self, step: int, cap_pressure_pa: float, rod_pressure_pa: float, stroke_m: float,
+                      stroke_rate_m_s: float, reference: StrokeReferenceSample | None = None) -> float:
+        """:meth:`update` on plain numbers: returns the valve current [A]; the rest of the command is left
+        in the attributes (``saturated``, ``fallback``, ``faults``, telemetry). One code path for both."""
         faults = 0
-        step = m.step
         if self._last_step is not None and step <= self._last_step:
             faults |= FAULT_STALE_INPUT
         else:
             self._last_step = step
-        p1, p2, x1, x2 = m.cap_pressure_pa, m.rod_pressure_pa, m.stroke_m, m.stroke_rate_m_s
+        p1, p2, x1, x2 = cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s
         if not (_isfinite(p1) and _isfinite(p2) and _isfinite(x1) and _isfinite(x2)):
             faults |= FAULT_NONFINITE_INPUT
         if not self._dcc:
@@ -87,8 +107,15 @@ class CornerController:
             elif not (_isfinite(reference.stroke_m) and _isfinite(reference.stroke_rate_m_s)
                       and _isfinite(reference.stroke_acceleration_m_s2)):
                 faults |= FAULT_REFERENCE_REJECTED
+        self.step = step
         if faults:
-            return self._hold(step, faults)
+            # Valve to null and report; telemetry repeats the last good values (never NaN).
+            self._resume = True
+            self.current_a = 0.0
+            self.saturated = False
+            self.fallback = True
+            self.faults = faults
+            return 0.0
 
         force = p1 * self._cap_area - p2 * self._rod_area
         force_error = force - self._force_target  # e_f of eq. 20
@@ -115,15 +142,14 @@ class CornerController:
         disturbance = observer.z1
         current = smc.update(error, error_rate, xd_acc, disturbance)
         observer.update(x2, current)
-        command = CornerCommand(step, current, smc.saturated, False, self._mode_code, force, force_error, xd,
-                                xd_rate, smc.sliding_variable, disturbance, 0)
-        self._last_command = command
-        return command
-
-    def _hold(self, step: int, faults: int) -> CornerCommand:
-        """Valve to null and report; telemetry repeats the last good values (never NaN)."""
-        self._resume = True
-        last = self._last_command
-        if last is None:
-            return CornerCommand(step, 0.0, False, True, self._mode_code, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, faults)
-        return replace(last, step=step, current_a=0.0, saturated=False, fallback=True, faults=faults)
+        self.current_a = current
+        self.saturated = smc.saturated
+        self.fallback = False
+        self.faults = 0
+        self.actuator_force_n = force
+        self.force_error_n = force_error
+        self.stroke_reference_m = xd
+        self.stroke_reference_rate_m_s = xd_rate
+        self.sliding_variable = smc.sliding_variable
+        self.disturbance_estimate = disturbance
+        return current

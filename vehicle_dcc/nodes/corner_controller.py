@@ -26,7 +26,7 @@ from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED
-from .common import CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, sample_step
+from .common import CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import (measurement_from_messages, reference_from_message, telemetry_message,
                       valve_message)
 
@@ -73,6 +73,7 @@ class CornerControllerNode(Node):
                 StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
             self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
                                               topics.MPID_NODE))
+            self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)))
             key = key_from_environment()
             if key is not None:
                 self.verifier = ReferenceVerifier(key, self.corner)
@@ -128,6 +129,7 @@ class CornerControllerNode(Node):
                     return
             else:
                 reference = reference_from_message(ref_msg)
+            reference = self.reference_link.use(step, reference)
         pressures, strokes = self._pressures[step], self._strokes[step]
         # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
         # shows up as a step that stops advancing; the answer carries the lockstep step it answers.

@@ -19,7 +19,8 @@ from vehicle_dcc_msgs.msg import StrokeReference
 from .. import topics
 from ..control import MpidController
 from ..secoc import key_from_environment, reference_mac
-from .common import CONTROL_QOS, PublisherGuard, declare_project_parameters, period_ns, run_node, sample_step
+from ..signals import StrokeReferenceSample
+from .common import CONTROL_QOS, BusLink, PublisherGuard, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import imu_from_message, reference_from_message, reference_message
 
 
@@ -39,6 +40,7 @@ class MpidControllerNode(Node):
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
+        self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
 
     def _on_imu(self, msg: Imu) -> None:
         step = sample_step(msg.header.stamp, self._period_ns)
@@ -51,7 +53,12 @@ class MpidControllerNode(Node):
             # An intruder shares the IMU topic: hold the last set-points rather than act on its data.
             references = [replace(reference_from_message(r), step=step) for r in self._last_answer]
         else:
-            references = self.law.update(imu_from_message(msg, step, self._gravity))
+            delivered = self.imu_link.use(step, imu_from_message(msg, step, self._gravity))
+            if delivered is None:
+                # Nothing has crossed the impaired bus yet: command the nominal stroke x_r = 0.
+                references = [StrokeReferenceSample(step, 0.0, 0.0, 0.0) for _ in self.corners]
+            else:
+                references = self.law.update(delivered)
         answer = []
         for r, corner in zip(references, self.corners):
             self._freshness += 1
