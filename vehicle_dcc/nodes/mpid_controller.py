@@ -58,7 +58,8 @@ class MpidControllerNode(Node):
                 # Nothing has crossed the impaired bus yet: command the nominal stroke x_r = 0.
                 references = [StrokeReferenceSample(step, 0.0, 0.0, 0.0) for _ in self.corners]
             else:
-                references = self.law.update(delivered)
+                # Tag the answer with the step it answers, whatever sample the impaired bus let through.
+                references = [replace(r, step=step) for r in self.law.update(delivered)]
         answer = []
         for r, corner in zip(references, self.corners):
             self._freshness += 1
