@@ -149,3 +149,16 @@ def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(
                             text=True, timeout=120)
     assert verify.returncode == 0, verify.stdout + verify.stderr
     assert f"{live.steps} bit-identical, 0 mismatched" in verify.stdout
+
+
+def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(config, tmp_path):
+    from vehicle_dcc.impairment import BusImpairment
+
+    scenario = short("convex10", 1.5)
+    impaired = BusImpairment(delay_cycles=3, jitter_cycles=1, loss_prob=0.2, seed=4)
+    for controller, expect_same in (("dcc", True), ("mpid", False)):
+        ideal = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_ideal")
+        bad_bus = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_bad", impairment=impaired)
+        same = json.dumps(ideal.metrics, sort_keys=True) == json.dumps(bad_bus.metrics, sort_keys=True)
+        assert same is expect_same, controller
+        assert np.all(np.isfinite(bad_bus.record.signals["current_a"]))
