@@ -1,11 +1,14 @@
 """Print the in-process real-time factor of 20 s convex10 for DCC, M-PID and HPS (controllers included).
 
 Run alone: ``.venv/bin/python bench/bench_engine.py [--params FILE] [--repeat N]``; best of N runs,
-after one warm-up run so numba's cached kernel load is not counted.
+after one warm-up run so numba's cached kernel load is not counted. Two figures: wall clock (the
+run's own real_time_factor) and this process's CPU time, which other agents' load on the shared
+cores does not inflate (the "one core" figure of issue 4).
 """
 from __future__ import annotations
 
 import argparse
+import time
 
 from vehicle_dcc.engine import run_inproc
 from vehicle_dcc.params import load_config
@@ -21,10 +24,15 @@ def main() -> int:
     scenario = load_scenario("convex10")
     run_inproc(config, scenario, "hps")  # warm-up: kernel load / compile
     for controller in ("dcc", "mpid", "hps"):
-        best = min((run_inproc(config, scenario, controller) for _ in range(args.repeat)),
-                   key=lambda r: r.wall_time_s)
-        print(f"inproc {controller:4s} convex10 {best.sim_time_s:.0f} s: wall {best.wall_time_s:.3f} s, "
-              f"{best.real_time_factor:.1f}x real time")
+        walls, cpus = [], []
+        for _ in range(args.repeat):
+            cpu0 = time.process_time()
+            result = run_inproc(config, scenario, controller)
+            cpus.append(time.process_time() - cpu0)
+            walls.append(result.wall_time_s)
+        sim = result.sim_time_s
+        print(f"inproc {controller:4s} convex10 {sim:.0f} s: wall {min(walls):.3f} s, {sim / min(walls):.1f}x real time; "
+              f"CPU {min(cpus):.3f} s, {sim / min(cpus):.1f}x real time per core")
     return 0
 
 

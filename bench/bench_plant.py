@@ -1,7 +1,8 @@
 """Plant speed: in-process real-time factor (simulated s per wall s) of 20 s of convex10, one core.
 
 Two figures per suspension: ``advance`` only (the integration kernel and its call), and the whole
-per-step plant interface an engine uses (corner_measurements + imu_sample + log_row + advance).
+per-step plant interface an engine uses (corner_measurements + imu_sample + log_row + advance), and the
+in-process engine's fast path (sensor_lists + log_vector + advance).
 Active runs hold a trivial proportional stroke loop (current = -0.3 A/m * stroke) so the valves
 open; the HPS (passive) run ignores currents. The kernel is compiled (or loaded from numba's cache)
 before timing. Run alone: ``python bench/bench_plant.py``; the lead's run_benchmarks.py calls
@@ -21,11 +22,19 @@ STROKE_GAIN_A_M = 0.3
 REPEATS = 5
 
 
-def _one_run(config, scenario, suspension: str, full_interface: bool) -> float:
+def _one_run(config, scenario, suspension: str, full_interface: bool | str) -> float:
     plant = Plant(config, scenario, suspension=suspension)
     zero = np.zeros(plant.corners)
     start = time.perf_counter()
-    if full_interface:
+    if full_interface == "fast":
+        currents = np.zeros(plant.corners)
+        while not plant.finished:
+            _, _, strokes, _ = plant.sensor_lists()
+            plant.log_vector()
+            for i, stroke in enumerate(strokes):
+                currents[i] = -STROKE_GAIN_A_M * stroke
+            plant.advance(currents)
+    elif full_interface:
         while not plant.finished:
             measurements = plant.corner_measurements()
             plant.imu_sample()
@@ -45,7 +54,7 @@ def run(scenario_name: str = "convex10") -> dict[str, float]:
     warm.advance(np.zeros(warm.corners))          # compile or load the cached kernel
     results: dict[str, float] = {}
     for suspension, label in (("active", "actuators"), ("passive", "hps")):
-        for full, kind in ((False, "advance"), (True, "interface")):
+        for full, kind in ((False, "advance"), (True, "interface"), ("fast", "fast")):
             wall = min(_one_run(config, scenario, suspension, full) for _ in range(REPEATS))
             results[f"plant_rtf_{label}_{kind}"] = scenario.duration_s / wall
             results[f"plant_us_per_step_{label}_{kind}"] = wall / round(scenario.duration_s /
@@ -59,7 +68,8 @@ def main() -> None:
           f"{config.simulation.control_period_s * 1e3:g} ms period, best of {REPEATS}")
     results = run()
     for label in ("actuators", "hps"):
-        for kind, what in (("advance", "advance() only"), ("interface", "measurements + imu + log_row + advance")):
+        for kind, what in (("advance", "advance() only"), ("interface", "measurements + imu + log_row + advance"),
+                           ("fast", "sensor_lists + log_vector + advance")):
             print(f"  {label:<9} {what:<40} {results[f'plant_us_per_step_{label}_{kind}']:7.1f} us/step  "
                   f"RTF {results[f'plant_rtf_{label}_{kind}']:7.0f}x")
 

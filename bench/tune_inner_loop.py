@@ -1,0 +1,197 @@
+"""The systematic procedure that chose the tuned inner position loop (config/dcc_tuned.yaml).
+
+It never looks at a road scenario or at the paper's Table 2/3: the only inputs are stroke-tracking
+tests on the full nonlinear truck standing on a flat road and a standstill stability check of the
+DCC force loop. Run: ``.venv/bin/python bench/tune_inner_loop.py [--samples N] [--refine M]``
+(a few minutes on one core with the defaults: most draws fail the first grid point and stop early;
+deterministic: fixed seeds).
+
+Test bench. Corner l1 servo-tracks x_d = A sin(2 pi f t) for 3 s, then x_d = 0 for 1.5 s, while the
+other five corners hold x_d = 0 (the same six inner loops as in M-PID and DCC). Grid: A in
+{5, 10, 20, 40} mm x f in {0.5, 1, 2, 3} Hz. Points whose peak rate A 2 pi f exceeds 0.3 m/s (half
+the valve's no-load rate at 10 mA) are reported but not scored (40 mm at 2 and 3 Hz, 20 mm at 3 Hz).
+
+Criterion. J = mean over the scored points of RMS(x1 - x_d) / A over t in [1, 3) s. Feasible only if,
+at every scored point, (a) the valve of l1 is saturated <= 2 % of the tracking steps, (b) in the
+last 0.75 s (after the sine stopped) every corner's stroke stays within 2 mm and its current within
+0.5 mA peak-to-peak (no limit cycle, the failure of the first tuned set), and (c) the DCC with
+these inner-loop gains on ``block_l1`` cut to 6 s (a 50 mm block ramped in under l1 of the standing
+truck) ends with body acceleration RMS < 0.05 m/s^2 and every stroke within 1 mm peak-to-peak over
+the last 1.5 s, both with the nominal b0 and with b0 / 1.5 (an inner loop 1.5x more aggressive than
+designed: gain margin).
+
+Search space (the paper's structure; docs/interpretation.md "Controllers"). The stroke plant is
+velocity-type (bench/identify_b0.py: K_v ~ 60 (m/s)/A), so the NFITSMC gains are drawn as
+loop-shaping quantities and mapped back: with g = K_v / b0 (the law's current-to-rate gain),
+k1 (integral corner of k1 * integral, 1/s), c_v = k1 g (velocity-error loop gain of the k1 s term),
+w_p = g sigma1 |10 mm|^(alpha1 - 1) (position-loop bandwidth at 10 mm), sigma2 g, and c_k = k2 g / phi
+(velocity gain of the boundary-layer reaching term, k2 = 1.6 as the paper) give
+b0 = K_v k1 / c_v, sigma1 = w_p 0.1 / g, sigma2 = (sigma2 g) / g, phi = k2 g / c_k. Categorical:
+FDO off or L in {10, 30} with Levant's gains; the fractional terms' linear zone (off, or 1 mm /
+10 mm, 0.01 / 0.1 m/s); the x_d prefilter 30, 60 or 150 rad/s. Stage 1: ``--samples`` log-uniform
+draws (seed 3). Stage 2: ``--refine`` log-normal perturbations (x exp(N(0, 0.35))) of the best
+feasible point so far (seed 4). The best feasible point is printed as a YAML overlay.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import random
+import time
+
+import numpy as np
+
+from vehicle_dcc.control import CornerController
+from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.params import load_config
+from vehicle_dcc.plant import Plant
+from vehicle_dcc.scenarios import load_scenario, scenario_from_mapping
+from vehicle_dcc.signals import StrokeReferenceSample
+
+RATE_GAIN_M_S_A = 60.0      # K_v from bench/identify_b0.py (1 mA step on the standing truck)
+PAPER_K2 = 1.6
+FLAT = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 6.0, "road": {"components": []}},
+                             default_name="flat", where="tune_inner_loop")
+POINTS = [(a, f) for a in (0.005, 0.01, 0.02, 0.04) for f in (0.5, 1.0, 2.0, 3.0)]
+SCORED = [(a, f) for a, f in POINTS if a * 2.0 * math.pi * f <= 0.3]
+
+
+def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, total_s: float = 4.5):
+    """(RMS error [m], saturated fraction, late stroke PTP [m], late current PTP [A]) of one grid point."""
+    plant = Plant(config, FLAT, suspension="active")
+    controllers = [CornerController(c, config, "servo") for c in config.vehicle.geometry.ids]
+    w = 2.0 * math.pi * frequency_hz
+    period = config.simulation.control_period_s
+    currents = np.zeros(len(controllers))
+    errors, saturated, late_stroke, late_current = [], 0, [], []
+    for k in range(int(round(total_s / period))):
+        t = k * period
+        if t < sine_s:
+            first = StrokeReferenceSample(k, amplitude_m * math.sin(w * t), amplitude_m * w * math.cos(w * t),
+                                          -amplitude_m * w * w * math.sin(w * t))
+        else:
+            first = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
+        hold = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
+        cap, rod, stroke, rate = plant.sensor_lists()
+        for i, c in enumerate(controllers):
+            currents[i] = c.update_values(k, cap[i], rod[i], stroke[i], rate[i], first if i == 0 else hold)
+        if 1.0 <= t < sine_s:
+            errors.append(stroke[0] - first.stroke_m)
+            saturated += controllers[0].saturated
+        if t >= total_s - 0.75:
+            late_stroke.append(stroke)
+            late_current.append(currents.copy())
+        plant.advance(currents)
+    return (math.sqrt(float(np.mean(np.square(errors)))), saturated / len(errors),
+            float(np.max(np.ptp(np.array(late_stroke), axis=0))), float(np.max(np.ptp(np.array(late_current), axis=0))))
+
+
+def dcc_standstill(config, seconds: float = 6.0) -> tuple[float, float]:
+    """(body accel RMS [m/s^2], max stroke PTP [m]) over the last 1.5 s of block_l1 with the DCC."""
+    result = run_inproc(config, dataclasses.replace(load_scenario("block_l1"), duration_s=seconds), "dcc")
+    s = result.record.signals
+    late = s["time_s"] >= seconds - 1.5
+    accel = s["body_accel_m_s2"][late]
+    return float(np.sqrt(np.mean(accel * accel))), float(np.max(np.ptp(s["stroke_m"][late], axis=0)))
+
+
+def evaluate(config) -> dict:
+    """Score one gain set; stops at the first scored point that breaks a constraint."""
+    table, ok = {}, True
+    for point in [(0.01, 1.0)] + [p for p in POINTS if p != (0.01, 1.0)]:
+        table[point] = track(config, *point)
+        rms, sat, stroke_ptp, current_ptp = table[point]
+        if point in SCORED and (sat > 0.02 or stroke_ptp > 2e-3 or current_ptp > 0.5e-3):
+            ok = False
+            break
+    scored = [p for p in SCORED if p in table]
+    out = {"J": float(np.mean([table[p][0] / p[0] for p in scored])), "feasible": False,
+           "table": {f"{a * 1e3:g} mm {f:g} Hz": [round(v * s, 4) for v, s in zip(table[(a, f)], (1e3, 1, 1e3, 1e3))]
+                     for a, f in table}}
+    if ok:
+        nominal = dcc_standstill(config)
+        margin = dcc_standstill(config.replace(dcc={"smc_b0": config.dcc.smc_b0 / 1.5}))
+        out["dcc_standstill"] = [nominal[0], nominal[1] * 1e3, margin[0], margin[1] * 1e3]
+        out["feasible"] = nominal[0] < 0.05 and margin[0] < 0.05 and nominal[1] < 1e-3 and margin[1] < 1e-3
+    return out
+
+
+def gains_of(design: dict) -> dict:
+    """Map the loop-shaping design quantities to DccParams fields (see the module docstring)."""
+    g = design["cv"] / design["k1"]
+    gains = {"smc_b0": RATE_GAIN_M_S_A * design["k1"] / design["cv"], "smc_k1": design["k1"],
+             "smc_sigma1": design["wp"] * 0.1 / g, "smc_sigma2": design["s2g"] / g, "smc_k2": PAPER_K2,
+             "smc_boundary_layer": PAPER_K2 * g / design["ck"], "observer_gains": (2.0, 1.5, 1.1),
+             "observer_lipschitz": design["L"], "reference_filter_rad_s": design["wf"],
+             "smc_linear_zone_m": design["zone_m"], "smc_linear_zone_m_s": design["zone_m_s"]}
+    return gains
+
+
+CATEGORICAL = {"L": [1e-9, 10.0, 30.0], "wf": [30.0, 60.0, 150.0],
+               "zone": [(0.0, 0.0), (1e-3, 1e-2), (1e-2, 1e-2), (1e-2, 1e-1)]}
+RANGES = {"k1": (0.1, 20.0), "cv": (0.003, 0.5), "wp": (3.0, 40.0), "s2g": (0.001, 0.1), "ck": (0.005, 0.3)}
+
+
+def draw(rng: random.Random) -> dict:
+    design = {k: math.exp(rng.uniform(math.log(lo), math.log(hi))) for k, (lo, hi) in RANGES.items()}
+    design["L"] = rng.choice(CATEGORICAL["L"])
+    design["wf"] = rng.choice(CATEGORICAL["wf"])
+    design["zone_m"], design["zone_m_s"] = rng.choice(CATEGORICAL["zone"])
+    return design
+
+
+def perturb(rng: random.Random, design: dict) -> dict:
+    new = {k: v * math.exp(rng.gauss(0.0, 0.35)) for k, v in design.items() if k in RANGES}
+    new["L"] = rng.choice(CATEGORICAL["L"]) if rng.random() < 0.2 else design["L"]
+    new["wf"] = rng.choice(CATEGORICAL["wf"]) if rng.random() < 0.2 else design["wf"]
+    new["zone_m"], new["zone_m_s"] = (rng.choice(CATEGORICAL["zone"]) if rng.random() < 0.2
+                                      else (design["zone_m"], design["zone_m_s"]))
+    return new
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--samples", type=int, default=600)
+    parser.add_argument("--refine", type=int, default=400)
+    parser.add_argument("--log", help="append every evaluated point as a JSON line to this file")
+    args = parser.parse_args()
+    base = load_config()   # the paper's impedance gains; only the inner loop is searched
+    log = open(args.log, "a") if args.log else None
+    best = None
+    started = time.perf_counter()
+
+    def consider(design, stage):
+        nonlocal best
+        result = evaluate(base.replace(dcc=gains_of(design)))
+        result.update(stage=stage, design=design)
+        if log:
+            log.write(json.dumps(result) + "\n")
+            log.flush()
+        if result["feasible"] and (best is None or result["J"] < best["J"]):
+            best = result
+            print(f"[{time.perf_counter() - started:6.0f} s] {stage}: feasible J = {result['J']:.3f}", flush=True)
+
+    rng = random.Random(3)
+    for _ in range(args.samples):
+        consider(draw(rng), "search")
+    rng = random.Random(4)
+    for _ in range(args.refine if best is not None else 0):
+        consider(perturb(rng, best["design"]), "refine")
+    if best is None:
+        print("no feasible gain set found")
+        return 1
+    print(f"best J = {best['J']:.3f} (mean RMS error / amplitude over the scored points)")
+    print("tracking per point [RMS mm, saturated fraction, late stroke PTP mm, late current PTP mA]:")
+    for point, values in best["table"].items():
+        print(f"  {point:>12s}: {values}")
+    print(f"DCC standstill [accel RMS, stroke PTP mm] nominal and b0/1.5: {best['dcc_standstill']}")
+    print("overlay (/**: ros__parameters: dcc:):")
+    for key, value in gains_of(best["design"]).items():
+        print(f"  {key}: {list(value) if isinstance(value, tuple) else float(f'{value:.4g}')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
