@@ -43,6 +43,8 @@ from .secoc import KEY_ENV, new_run_key
 from .ros_env import isolated_environment, pick_domain_id, validate_domain_id
 
 STOP_GRACE_S = 10.0
+# After a plant crash the controllers stay up this long, so their watchdogs' safe output is observable.
+PLANT_LOSS_WATCH_S = 2.0
 GRAPH_TIMEOUT_S = 120.0
 
 
@@ -117,8 +119,13 @@ def write_scenario_file(scenario, path: Path) -> Path:
 
 def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_dir: Path, *,
                record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec],
+               delay_faults: Sequence[FaultSpec] = (), run_steps: int = 0,
                bus_params: Sequence[str] = ()) -> list[NodeProcess]:
     """The processes of one run, in start order (the plant last)."""
+    delays: dict[str, list[str]] = {}
+    for spec in delay_faults:  # one late answer, by default twice the plant's lockstep timeout
+        late_s = spec.delay_s if spec.delay_s is not None else 2.0 * float(step_timeout_s)
+        delays[spec.target] = [f"delay_at_s:={float(spec.time_s)}", f"delay_s:={float(late_s)}"]
     params = write_params_file(config, run_dir / "params.yaml")
     logs = run_dir / "logs"
     corners = config.vehicle.geometry.ids
@@ -139,11 +146,14 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                 subs.append(topics.corner_stroke_reference(corner))
             nodes.append(NodeProcess(name, "corner", corner,
                                      _node_argv("corner_controller", name, params, f"corner:={corner}",
-                                                f"mode:={mode}", *bus_params, use_sim_time=True),
+                                                f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
+                                                f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
+                                                *bus_params, use_sim_time=True),
                                      logs / f"{name}.log", expected_subscriptions=tuple(subs)))
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
-                                 _node_argv("mpid_controller", topics.MPID_NODE, params, *bus_params,
+                                 _node_argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                            *bus_params,
                                             use_sim_time=True),
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
@@ -300,6 +310,9 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
                        sensor_faults=[s for s in specs if s.is_sensor_fault],
+                       delay_faults=[s for s in specs if s.kind == "delay"],
+                       # as Plant counts them: the corners' watchdogs stay quiet after the last step
+                       run_steps=int(round(scenario.duration_s / config.simulation.control_period_s)),
                        bus_params=_bus_params(impairment))
     if process_prefix is not None:
         for n in nodes:
@@ -338,7 +351,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                     victim.process.wait()
                     victim.killed_by_fault = True
                     events.append({"kind": "killed", "where": spec.target, "time_s": sim_t,
-                                   "detail": f"{spec}: SIGKILL {victim.name}"})
+                                   "detail": f"{spec}: SIGKILL {victim.name}", "wall_monotonic_s": time.monotonic()})
                     if spec.restart_after_s is not None:
                         pending_restarts.append((now + spec.restart_after_s, victim))
                 for due, victim in list(pending_restarts):
@@ -348,7 +361,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                         victim.killed_by_fault = False
                         victim.start(control_env if victim.kind in ("corner", "mpid") else env)
                         events.append({"kind": "restarted", "where": victim.target, "time_s": watcher.sim_time_s,
-                                       "detail": f"{victim.name} started again"})
+                                       "detail": f"{victim.name} started again", "wall_monotonic_s": time.monotonic()})
                 for n in nodes[:-1]:
                     if n.process is not None and not n.alive and not n.killed_by_fault and \
                             not any(v is n for _, v in pending_restarts) and \
@@ -358,8 +371,14 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
                 if progress is not None and now >= next_progress:
                     progress(sim_t, float(scenario.duration_s), now - started)
                     next_progress = now + 1.0
+            if plant.killed_by_fault:
+                watch_until = time.monotonic() + PLANT_LOSS_WATCH_S
+                while time.monotonic() < watch_until:
+                    watcher.spin(0.05)
     finally:
         _stop(nodes)
+        # The orchestrator's own events survive a run that leaves no record (a killed plant).
+        (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:
         raise GraphError(f"plant_sim exited with code {plant.process.returncode}; its log "
                          f"({plant.log_path}) ends:\n{plant.log_tail()}")

@@ -4,6 +4,12 @@ In ``dcc`` mode it subscribes only to its own corner's pressure and stroke topic
 its own valve current and telemetry: nothing from other corners. In ``servo`` mode (the
 centralized M-PID scheme) it also tracks the stroke reference the central node sends it.
 
+A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
+sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null
+valve command (0 A, fallback, FAULT_STALE_INPUT) and matching telemetry, then stays quiet until
+sensors return. That command repeats the step already answered, so a lockstep plant that is only
+waiting (for a lost peer) ignores it and results stay bit-identical.
+
 Each answer is tagged with the step of the sensor sample it answers. A repeated sample of a step
 already answered (the plant re-sends step 0 until the graph is up) gets the same answer again, so
 the law runs exactly once per step, as in the in-process engine.
@@ -12,8 +18,10 @@ Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehi
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
+from pathlib import Path
 from dataclasses import replace
 
 from rclpy.clock import Clock, ClockType
@@ -25,7 +33,7 @@ from ..control import CornerController
 from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
-from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED
+from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
 from .common import CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import (measurement_from_messages, reference_from_message, telemetry_message,
                       valve_message)
@@ -42,11 +50,24 @@ class CornerControllerNode(Node):
         self.reference_timeout_s = declare(
             self, "reference_timeout_s", 0.5,
             "[s] wall time a servo-mode step waits for its stroke reference before holding the valve at null")
+        self.sensor_timeout_s = declare(
+            self, "sensor_timeout_s", 0.5,
+            "[s] wall time without any sensor sample (after the first) before the valve is commanded to null")
+        self.delay_at_s = declare(self, "delay_at_s", -1.0,
+                                  "[s] fault injection: hold back the answer to the first sample at or after this "
+                                  "simulated time (negative: never)")
+        self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long that answer is held back")
+        self.run_steps = declare(self, "run_steps", 0,
+                                 "steps of the run (0: unknown); silence after the last one is its end, not a fault")
+        self.stats_path = declare(self, "stats_file", "", "write reference/guard/watchdog totals as JSON here on exit")
         corner_index(self.corner, self.config.axles)
         if self.mode not in MODES:
             raise ConfigError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
-        if not self.reference_timeout_s > 0.0:
-            raise ConfigError(f"reference_timeout_s = {self.reference_timeout_s!r}: must be > 0")
+        for name in ("reference_timeout_s", "sensor_timeout_s"):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
+        if not self.delay_s >= 0.0:
+            raise ConfigError(f"delay_s = {self.delay_s!r}: must be >= 0")
         self.law = CornerController(self.corner, self.config, self.mode)
         self._pressures: dict[int, ChamberPressures] = {}
         self._strokes: dict[int, StrokeState] = {}
@@ -55,6 +76,11 @@ class CornerControllerNode(Node):
         self._last_step = -1
         self._last_answer: tuple[ValveCommand, CornerTelemetry] | None = None
         self._period_ns = period_ns(self.config)
+        self._last_sensor_wall: float | None = None
+        self._watchdog_tripped = False
+        self.watchdog_trips = 0
+        self.watchdog_trip_times: list[float] = []  # time.monotonic() of each trip (one clock for all processes)
+        self._delayed = False
         self.valve_pub = self.create_publisher(ValveCommand, topics.corner_valve_current(self.corner), CONTROL_QOS)
         self.telemetry_pub = self.create_publisher(CornerTelemetry, topics.corner_telemetry(self.corner),
                                                    CONTROL_QOS)
@@ -80,13 +106,58 @@ class CornerControllerNode(Node):
             # Wall clock, not /clock: simulated time stands still while the plant waits for this answer,
             # and a SIGKILLed central node stays in the graph until its DDS lease runs out.
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(min(0.05, self.sensor_timeout_s / 4.0), self._check_sensor_watchdog,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
 
+    def _sensor_arrived(self) -> None:
+        self._last_sensor_wall = time.monotonic()
+        if self._watchdog_tripped:
+            self._watchdog_tripped = False
+            self.get_logger().info("sensors are back: the law is in control again")
+
+    def _check_sensor_watchdog(self) -> None:
+        # Armed once the plant has stepped: before step 1 it may be compiling or waiting for the graph.
+        if self._watchdog_tripped or self._last_step < 1 or self._last_sensor_wall is None:
+            return
+        if time.monotonic() - self._last_sensor_wall < self.sensor_timeout_s:
+            return
+        if 0 < self.run_steps <= self._last_step + 1:
+            return  # the run is over: the plant has nothing more to send
+        self._watchdog_tripped = True
+        self.watchdog_trips += 1
+        self.watchdog_trip_times.append(time.monotonic())
+        valve, telemetry = self._last_answer
+        # The step already answered: a plant that is alive but waiting ignores it, a valve driver applies it.
+        null_valve = ValveCommand(header=valve.header, step=valve.step, current=0.0, saturated=False, fallback=True,
+                                  faults=FAULT_STALE_INPUT)
+        null_telemetry = CornerTelemetry(**{f: getattr(telemetry, f) for f in telemetry.get_fields_and_field_types()})
+        null_telemetry.current, null_telemetry.saturated, null_telemetry.faults = 0.0, False, FAULT_STALE_INPUT
+        self.valve_pub.publish(null_valve)
+        self.telemetry_pub.publish(null_telemetry)
+        self.get_logger().warning(f"no sensor sample for {self.sensor_timeout_s} s after step {valve.step}: "
+                                  "valve commanded to null (FAULT_STALE_INPUT)")
+
+    def totals(self) -> dict:
+        """What this corner counted over its life: for tests, the fault campaign and the shutdown log."""
+        return {"corner": self.corner, "mode": self.mode, "last_step": self._last_step,
+                "watchdog_trips": self.watchdog_trips, "watchdog_trip_monotonic_s": self.watchdog_trip_times,
+                "foreign_publisher_detections": sum(g.detections for g in self.publisher_guards),
+                "references": dict(self.verifier.counts) if self.verifier is not None else None}
+
+    def close(self) -> None:
+        totals = self.totals()
+        print(f"corner totals: {json.dumps(totals)}", flush=True)
+        if self.stats_path:
+            Path(self.stats_path).write_text(json.dumps(totals, indent=1))
+
     def _on_pressure(self, msg: ChamberPressures) -> None:
+        self._sensor_arrived()
         self._pressures[int(msg.step)] = msg
         self._try_answer(int(msg.step))
 
     def _on_stroke(self, msg: StrokeState) -> None:
+        self._sensor_arrived()
         self._strokes[int(msg.step)] = msg
         self._try_answer(int(msg.step))
 
@@ -136,7 +207,7 @@ class CornerControllerNode(Node):
         sampled = min(sample_step(pressures.header.stamp, self._period_ns),
                       sample_step(strokes.header.stamp, self._period_ns))
         measurement = replace(measurement_from_messages(pressures, strokes), step=sampled)
-        command = self.law.update(measurement, reference)
+        command = guard_command(self.law.update(measurement, reference))
         extra_faults = FAULT_REFERENCE_REJECTED if self._rejected_this_step else 0
         if any(guard.foreign_publishers() for guard in self.publisher_guards):
             command = replace(command, current_a=0.0, saturated=False, fallback=True)
@@ -144,6 +215,10 @@ class CornerControllerNode(Node):
         if extra_faults:
             command = replace(command, faults=command.faults | extra_faults)
         self._rejected_this_step = False
+        if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
+            self._delayed = True  # fault injection: one answer arrives late, past the plant's timeout
+            self.get_logger().warning(f"delay fault: holding back the answer to step {step} for {self.delay_s} s")
+            time.sleep(self.delay_s)
         valve = valve_message(command, self.corner, pressures.header.stamp)
         valve.step = step
         telemetry = telemetry_message(command, self.corner, pressures.header.stamp)

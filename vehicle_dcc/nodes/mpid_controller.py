@@ -10,6 +10,7 @@ Run alone:  mpid_controller --ros-args --params-file config/vehicle_dcc.yaml
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import replace
 
 from rclpy.node import Node
@@ -20,7 +21,8 @@ from .. import topics
 from ..control import MpidController
 from ..secoc import key_from_environment, reference_mac
 from ..signals import StrokeReferenceSample
-from .common import CONTROL_QOS, BusLink, PublisherGuard, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
+from .common import (CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters,
+                     period_ns, run_node, sample_step)
 from .convert import imu_from_message, reference_from_message, reference_message
 
 
@@ -40,6 +42,11 @@ class MpidControllerNode(Node):
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
+        self.delay_at_s = declare(self, "delay_at_s", -1.0,
+                                  "[s] fault injection: hold back the references answering the first IMU sample "
+                                  "at or after this simulated time (negative: never)")
+        self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long those references are held back")
+        self._delayed = False
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
 
     def _on_imu(self, msg: Imu) -> None:
@@ -67,6 +74,10 @@ class MpidControllerNode(Node):
             if self.key is not None:
                 ref.mac = list(reference_mac(self.key, corner, r, self._freshness))
             answer.append(ref)
+        if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
+            self._delayed = True  # fault injection: one set of references arrives late
+            self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
+            time.sleep(self.delay_s)
         for pub, ref in zip(self.reference_pubs, answer):
             pub.publish(ref)
         self._last_step = step

@@ -171,7 +171,7 @@ class PlantSimNode(Node):
 
     def _fault(self, kind: str, where: str, detail: str) -> None:
         entry = {"kind": kind, "where": where, "step": self.plant.step, "time_s": self.plant.time_s,
-                 "detail": detail}
+                 "detail": detail, "wall_monotonic_s": time.monotonic()}
         self.faults.append(entry)
         self.get_logger().warning(f"{kind} at {where}, t = {self.plant.time_s:.3f} s: {detail}")
 
