@@ -119,8 +119,13 @@ class PlantSimNode(Node):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
         self.scenario = load_scenario(scenario_name)
-        self.plant = Plant(self.config, self.scenario,
-                           suspension="passive" if self.controller == "hps" else "active")
+        suspension = "passive" if self.controller == "hps" else "active"
+        self.plant = Plant(self.config, self.scenario, suspension=suspension)
+        # Load the compiled kernels now, while the other nodes start, not inside step 0 (seconds).
+        scratch = Plant(self.config, self.scenario, suspension=suspension)
+        scratch.imu_sample()
+        scratch.log_row()
+        scratch.advance(np.zeros(len(self.config.vehicle.geometry.ids)))
         self.corners = self.config.vehicle.geometry.ids
         self.sensor_faults = SensorFaults(parse_faults([f for f in fault_specs if f], self.config.axles),
                                           self.corners)
