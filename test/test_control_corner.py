@@ -126,3 +126,32 @@ def test_mpid_non_finite_or_stale_imu_holds():
     m.update(imu(1, pitch=0.01))
     m.update(imu(1, pitch=0.01))
     assert m.faults == FAULT_STALE_INPUT
+
+
+@pytest.mark.parametrize("mode", ["dcc", "servo"])
+def test_a_law_output_that_is_not_finite_holds_the_valve_and_recovers(mode):
+    """Belt and braces: if the sliding-mode law ever returned NaN/inf (overflow on absurd but finite
+    input), the corner answers valve null with FAULT_NONFINITE_INPUT, keeps the observer clean and
+    restarts on the next sample."""
+    c = CornerController("l1", CFG, mode)
+    c.update(measurement(0), StrokeReferenceSample(0, 0.0, 0.0, 0.0))
+    law = c.sliding_mode
+
+    class Overflowing:
+        saturated = False
+        sliding_variable = 0.0
+
+        def reset(self, error_rate):
+            law.reset(error_rate)
+
+        def update(self, *args):
+            return math.nan
+
+    c.sliding_mode = Overflowing()
+    z1 = c.observer.z1
+    cmd = c.update(measurement(1), StrokeReferenceSample(1, 0.0, 0.0, 0.0))
+    assert cmd.current_a == 0.0 and cmd.fallback and cmd.faults & FAULT_NONFINITE_INPUT
+    assert c.observer.z1 == z1, "the observer is not advanced with a non-finite current"
+    c.sliding_mode = law
+    recovered = c.update(measurement(2), StrokeReferenceSample(2, 0.0, 0.0, 0.0))
+    assert not recovered.fallback and math.isfinite(recovered.current_a) and recovered.sliding_variable == 0.0

@@ -141,6 +141,15 @@ class CornerController:
             self._resume = False
         disturbance = observer.z1
         current = smc.update(error, error_rate, xd_acc, disturbance)
+        if not _isfinite(current):
+            # Absurd but finite input (e.g. a stroke rate near 1e308 m/s) can overflow the law: hold the
+            # valve at null like for a non-finite input, and restart the observer and the integral next time.
+            self._resume = True
+            self.current_a = 0.0
+            self.saturated = False
+            self.fallback = True
+            self.faults = FAULT_NONFINITE_INPUT
+            return 0.0
         observer.update(x2, current)
         self.current_a = current
         self.saturated = smc.saturated
