@@ -14,6 +14,7 @@ very same :class:`RunRecord` and :func:`vehicle_dcc.metrics.compute_metrics` see
 from __future__ import annotations
 
 import math
+import operator
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -37,6 +38,8 @@ COMMAND_FIELDS = (
     ("sliding_variable", "sliding_variable", np.float64),
     ("disturbance_estimate", "disturbance_estimate", np.float64),
 )
+
+_COMMAND_GETTER = operator.attrgetter(*(attr for _, attr, _ in COMMAND_FIELDS))
 
 
 @dataclass(frozen=True)
@@ -127,10 +130,12 @@ class RunRecorder:
         self._store_commands(k, commands)
 
     def _store_commands(self, k: int, commands) -> None:
+        # Corner-major (corner 0's COMMAND_FIELDS, then corner 1's, ...): one attrgetter call per corner.
         if commands is not None:
             if len(commands) != len(self.corners):
                 raise ConfigError(f"{len(commands)} commands for {len(self.corners)} corners")
-            self._commands[k] = [getattr(c, attr) for _, attr, _ in COMMAND_FIELDS for c in commands]
+            get = _COMMAND_GETTER
+            self._commands[k] = [value for c in commands for value in get(c)]
 
     def __len__(self) -> int:
         return self._count
@@ -142,9 +147,9 @@ class RunRecorder:
         signals: dict[str, np.ndarray] = {}
         for key, offset, size in self._layout:
             signals[key] = (self._data[:k, offset].copy() if size == 0 else self._data[:k, offset:offset + size].copy())
-        n = len(self.corners)
+        by_corner = self._commands[:k].reshape(k, len(self.corners), len(COMMAND_FIELDS))
         for j, (key, _, dtype) in enumerate(COMMAND_FIELDS):
-            signals[key] = self._commands[:k, j * n:(j + 1) * n].astype(dtype)
+            signals[key] = by_corner[:, :, j].astype(dtype)
         return RunRecord(self.corners, self.control_period_s, signals)
 
 
