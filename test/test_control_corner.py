@@ -155,3 +155,27 @@ def test_a_law_output_that_is_not_finite_holds_the_valve_and_recovers(mode):
     c.sliding_mode = law
     recovered = c.update(measurement(2), StrokeReferenceSample(2, 0.0, 0.0, 0.0))
     assert not recovered.fallback and math.isfinite(recovered.current_a) and recovered.sliding_variable == 0.0
+
+
+@pytest.mark.parametrize("mode", ["dcc", "servo"])
+@pytest.mark.parametrize("field, value", [("stroke_rate_m_s", 1e308), ("stroke_rate_m_s", -1e300),
+                                          ("stroke_m", 1e200), ("cap_pressure_pa", 1e300), ("rod_pressure_pa", -1e12)])
+def test_absurd_finite_sensor_samples_are_refused_and_do_not_wind_the_loop_up(mode, field, value):
+    """Regression: three samples with a stroke rate of 1e308 m/s used to wind the FDO up to ~1e100 and
+    hold the valve saturated at -10 mA for ever. Now they are refused like non-finite ones."""
+    c = CornerController("l1", CFG, mode)
+    for k in range(3):
+        c.update(measurement(k), StrokeReferenceSample(k, 0.0, 0.0, 0.0))
+    for k in range(3, 6):
+        values = measurement(k).__dict__ | {field: value}
+        cmd = c.update(CornerMeasurement(**values), StrokeReferenceSample(k, 0.0, 0.0, 0.0))
+        assert cmd.current_a == 0.0 and cmd.fallback and cmd.faults & FAULT_NONFINITE_INPUT
+    cmds = [c.update(measurement(k), StrokeReferenceSample(k, 0.0, 0.0, 0.0)) for k in range(6, 60)]
+    assert not any(cmd.fallback or cmd.saturated for cmd in cmds)
+    assert abs(cmds[-1].current_a) < 0.1 * CFG.actuator.rated_current_a
+
+
+def test_implausible_servo_reference_is_rejected():
+    c = CornerController("l2", CFG, "servo")
+    cmd = c.update(measurement(0), StrokeReferenceSample(0, 0.0, 1e308, 0.0))
+    assert cmd.current_a == 0.0 and cmd.faults == FAULT_REFERENCE_REJECTED

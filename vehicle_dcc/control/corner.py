@@ -11,8 +11,9 @@ Inputs are one corner's :class:`CornerMeasurement` (and, in servo mode, its
 ``stroke_rate_m_s`` the plant publishes (a displacement sensor with a rate output, or a
 differentiator in the sensor front end), not differenced here.
 
-Safe output: non-finite input, a measurement whose step does not increase, a missing (servo)
-or non-finite reference all give current 0 A (valve at null, which hydraulically locks the
+Safe output: non-finite or implausible input (outside generous multiples of the physical ranges,
+see the PLAUSIBLE constants), a measurement whose step does not increase, a missing (servo) or
+non-finite/implausible reference all give current 0 A (valve at null, which hydraulically locks the
 actuator), ``fallback=True`` and the matching FAULT_* bits, for that step only. On the next good
 measurement the loop resumes with its sliding integral re-initialized so s = 0 (bumpless).
 """
@@ -42,6 +43,15 @@ MODES = {"dcc": MODE_DCC, "servo": MODE_SERVO}
 
 _isfinite = math.isfinite
 
+# Plausibility bounds of a corner's sensors. A value outside (NaN and inf included) is treated like a
+# non-finite one: valve at null, FAULT_NONFINITE_INPUT. Without them a few absurd but finite samples
+# (e.g. a stroke rate of 1e308 m/s from a corrupted frame) wind the observer up to ~1e100 and hold the
+# valve saturated for ever after. Generous multiples of the physical ranges, so no real sample is lost:
+PRESSURE_PLAUSIBLE_SUPPLY_MULTIPLE = 4.0   # |P| <= 4 Ps (the plant keeps P in [0.1 MPa, Ps])
+STROKE_PLAUSIBLE_RANGE_MULTIPLE = 4.0      # |stroke| <= 4 x the larger end stop
+STROKE_RATE_PLAUSIBLE_M_S = 20.0           # the valve's no-load rate at rated current is ~0.6 m/s
+REFERENCE_ACCELERATION_PLAUSIBLE_M_S2 = 1.0e4
+
 
 class CornerController:
     """Cascade compliance (dcc) or stroke servo (servo) controller of one corner."""
@@ -59,6 +69,9 @@ class CornerController:
         self._rod_area = actuator.rod_area_m2
         self._force_target = dcc.force_target_n
         self._stroke_low, self._stroke_high = stroke_limits_m(config)
+        self._pressure_bound = PRESSURE_PLAUSIBLE_SUPPLY_MULTIPLE * actuator.supply_pressure_pa
+        self._stroke_bound = STROKE_PLAUSIBLE_RANGE_MULTIPLE * max(abs(actuator.stroke_min_m),
+                                                                     abs(actuator.stroke_max_m))
         self.impedance = GeneralizedImpedanceRule(config)
         self.prefilter = CriticallyDampedPrefilter(dcc.reference_filter_rad_s, config.simulation.control_period_s)
         self.observer = FiniteTimeDisturbanceObserver(dcc.observer_gains, dcc.observer_lipschitz, dcc.smc_b0,
@@ -99,13 +112,16 @@ class CornerController:
         else:
             self._last_step = step
         p1, p2, x1, x2 = cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s
-        if not (_isfinite(p1) and _isfinite(p2) and _isfinite(x1) and _isfinite(x2)):
+        # Chained comparisons are False for NaN, so these also reject NaN and inf.
+        pb, xb, vb = self._pressure_bound, self._stroke_bound, STROKE_RATE_PLAUSIBLE_M_S
+        if not (-pb <= p1 <= pb and -pb <= p2 <= pb and -xb <= x1 <= xb and -vb <= x2 <= vb):
             faults |= FAULT_NONFINITE_INPUT
         if not self._dcc:
             if reference is None:
                 faults |= FAULT_REFERENCE_LOST
-            elif not (_isfinite(reference.stroke_m) and _isfinite(reference.stroke_rate_m_s)
-                      and _isfinite(reference.stroke_acceleration_m_s2)):
+            elif not (-xb <= reference.stroke_m <= xb and -vb <= reference.stroke_rate_m_s <= vb
+                      and -REFERENCE_ACCELERATION_PLAUSIBLE_M_S2 <= reference.stroke_acceleration_m_s2
+                      <= REFERENCE_ACCELERATION_PLAUSIBLE_M_S2):
                 faults |= FAULT_REFERENCE_REJECTED
         self.step = step
         if faults:
