@@ -506,6 +506,13 @@ class Plant:
         pressure_total = actuator.supply_pressure_pa + actuator.return_pressure_pa
         self._passive_pressure = (pressure_total * actuator.rod_area_m2, actuator.cap_area_m2 + actuator.rod_area_m2,
                                   pressure_total)
+        # Load (or compile) the numba kernels now, not inside an engine's timed step loop: one period on
+        # scratch copies, which leaves this plant's state untouched.
+        _advance(self.state.copy(), np.zeros(n), self.rated_current_a, np.zeros(n), self._prm, self._geo,
+                 self._tables, self._ramps, 0.0, self.integration_step_s, 1, np.zeros(self.layout.size),
+                 np.zeros((AUX_COUNT, n)))
+        self._signal_row()
+        self._aux_step = self._row_step = -1   # evaluate afresh on first use (a caller may set the state)
 
     # --- time ---------------------------------------------------------------------------------------
     @property
