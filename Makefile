@@ -37,8 +37,9 @@ venv: $(STAMP_PKG)
 test: venv
 	$(VENV)/bin/python -m pytest -q test
 
+DEMO_PARAMS ?= --params config/dcc_tuned.yaml
 demo: venv
-	$(VENV)/bin/vehicle-dcc compare --engine ros --scenario convex10 --record out/convex10 --plots out/plots --json out/compare_convex10.json
+	$(VENV)/bin/vehicle-dcc compare --engine ros --scenario convex10 $(DEMO_PARAMS) --record out/convex10 --plots out/plots --json out/compare_convex10.json
 
 bench: venv
 	$(VENV)/bin/python bench/run_benchmarks.py
