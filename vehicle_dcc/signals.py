@@ -93,6 +93,20 @@ def quaternion_from_pitch_roll(pitch_rad: float, roll_rad: float) -> tuple[float
 def pitch_roll_from_quaternion(q_xyzw: tuple[float, float, float, float]) -> tuple[float, float]:
     """Inverse of :func:`quaternion_from_pitch_roll`: (pitch nose-up, roll left-up) in rad."""
     x, y, z, w = q_xyzw
+    largest = max(abs(x), abs(y), abs(z), abs(w))
+    if largest > 1e150:  # an absurd (far from unit) quaternion: scale it so the products below cannot overflow
+        x, y, z, w = x / largest, y / largest, z / largest, w / largest
     ry = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     return -ry, roll
+
+
+def guard_command(command: CornerCommand) -> CornerCommand:
+    """The last line before a valve: a non-finite current (a law that overflowed on absurd but finite
+    input, e.g. a stroke rate near 1e308 m/s) becomes valve null with fallback and FAULT_NONFINITE_INPUT."""
+    if math.isfinite(command.current_a):
+        return command
+    from dataclasses import replace  # noqa: PLC0415
+
+    return replace(command, current_a=0.0, saturated=False, fallback=True,
+                   faults=command.faults | FAULT_NONFINITE_INPUT)
