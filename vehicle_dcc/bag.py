@@ -560,7 +560,12 @@ class TopicInfo:
 
 
 def _read_errors() -> tuple[type[BaseException], ...]:
-    return (McapError, ValueError, EOFError, KeyError, struct.error, OSError, RuntimeError)
+    # MemoryError/OverflowError: a corrupt length field asks the reader for an absurd buffer;
+    # ZstdError: a corrupt compressed chunk.
+    from zstandard import ZstdError  # noqa: PLC0415 - the mcap reader's own zstd backend
+
+    return (McapError, ValueError, EOFError, KeyError, struct.error, OSError, RuntimeError, MemoryError,
+            OverflowError, ZstdError, yaml.YAMLError)
 
 
 def _check_magic(path: Path) -> None:
@@ -620,25 +625,11 @@ class BagReader:
         self.run_metadata: dict[str, str] = {}
         self.rosbag2_metadata: dict[str, Any] = {}
         for f in self.files:
-            with open(f, "rb") as stream:
-                reader = make_reader(stream)
-                summary = reader.get_summary()
-                assert summary is not None and summary.statistics is not None
-                for cid, ch in summary.channels.items():
-                    schema = summary.schemas[ch.schema_id]
-                    info = self.topics.get(ch.topic)
-                    count = summary.statistics.channel_message_counts.get(cid, 0)
-                    if info is None:
-                        self.topics[ch.topic] = TopicInfo(ch.topic, schema.name, count,
-                                                          ch.metadata.get("offered_qos_profiles", ""),
-                                                          schema.data.decode())
-                    else:
-                        info.message_count += count
-                for md in reader.iter_metadata():
-                    if md.name == RUN_METADATA_NAME and not self.run_metadata:
-                        self.run_metadata = dict(md.metadata)
-                    elif md.name == ROSBAG2_METADATA_NAME and not self.rosbag2_metadata:
-                        self.rosbag2_metadata = yaml.safe_load(md.metadata.get("serialized_metadata", "")) or {}
+            try:
+                self._read_summary(f)
+            except _read_errors() as err:  # a finished file whose summary or metadata is damaged
+                raise BagError(f"{f} is corrupt ({type(err).__name__}: {err}); `vehicle-dcc bag recover` "
+                               "may still rescue its messages") from err
         if topics is not None:
             wanted = list(topics)
             unknown = [t for t in wanted if t not in self.topics]
@@ -648,6 +639,28 @@ class BagReader:
             self.selected: set[str] | None = set(wanted)
         else:
             self.selected = None
+
+    def _read_summary(self, f: Path) -> None:
+        with open(f, "rb") as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                raise ValueError("the summary or its statistics record is missing")
+            for cid, ch in summary.channels.items():
+                schema = summary.schemas[ch.schema_id]
+                info = self.topics.get(ch.topic)
+                count = summary.statistics.channel_message_counts.get(cid, 0)
+                if info is None:
+                    self.topics[ch.topic] = TopicInfo(ch.topic, schema.name, count,
+                                                      ch.metadata.get("offered_qos_profiles", ""),
+                                                      schema.data.decode())
+                else:
+                    info.message_count += count
+            for md in reader.iter_metadata():
+                if md.name == RUN_METADATA_NAME and not self.run_metadata:
+                    self.run_metadata = dict(md.metadata)
+                elif md.name == ROSBAG2_METADATA_NAME and not self.rosbag2_metadata:
+                    self.rosbag2_metadata = yaml.safe_load(md.metadata.get("serialized_metadata", "")) or {}
 
     def __enter__(self) -> "BagReader":
         return self

@@ -126,10 +126,12 @@ class ActuatorParams:
         hi_limit = self.rod_volume_m3 / self.rod_area_m2
         if not lo_limit < self.stroke_min_m < 0.0:
             raise ConfigError(f"actuator.stroke_min_m = {self.stroke_min_m}: must lie in ({lo_limit:.4f}, 0) m, "
-                              "inside the cylinder")
+                              f"inside the cylinder (-cap_volume_m3 / cap_area_m2 = -{self.cap_volume_m3} / "
+                              f"{self.cap_area_m2})")
         if not 0.0 < self.stroke_max_m < hi_limit:
             raise ConfigError(f"actuator.stroke_max_m = {self.stroke_max_m}: must lie in (0, {hi_limit:.4f}) m, "
-                              "inside the cylinder")
+                              f"inside the cylinder (rod_volume_m3 / rod_area_m2 = {self.rod_volume_m3} / "
+                              f"{self.rod_area_m2})")
         if self.min_pressure_pa >= self.supply_pressure_pa:
             raise ConfigError(f"actuator.min_pressure_pa = {self.min_pressure_pa}: must be below the supply "
                               "pressure")
@@ -437,6 +439,9 @@ def nested_from_params_file(path: Path) -> dict[str, dict[str, Any]]:
 
 def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
     """The one loader: the built-in file for ``axles`` (default 3), then each of ``paths`` on top."""
+    for p in paths:
+        if not str(p).strip():
+            raise ConfigError(f"parameter file {str(p)!r}: an empty path")
     layers = [default_params_file(axles or 3), *[Path(p) for p in paths]]
     nested: dict[str, dict[str, Any]] = {}
     for path in layers:
