@@ -1,0 +1,86 @@
+"""The fault campaign on a short run, and "nothing lost": a SIGKILLed logger leaves a bag readable up
+to its last finished chunk, its restart appends a new file instead of overwriting, and a plant crash
+leaves every corner's last valve command at null (sensor watchdog), not at whatever it last was."""
+import math
+from dataclasses import replace
+
+import pytest
+from mcap.reader import breakup_chunk
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader
+
+from vehicle_dcc.bag import BagReader
+from vehicle_dcc.fault_campaign import CampaignSettings, campaign_table, run_campaign
+from vehicle_dcc.params import load_config
+from vehicle_dcc.scenarios import load_scenario
+
+
+def messages_in_finished_chunks(path) -> int:
+    """Messages in every chunk of a (truncated) file that can be read whole, counted with mcap alone."""
+    count = 0
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    count += sum(isinstance(r, Message) for r in breakup_chunk(record))
+                elif isinstance(record, Message):
+                    count += 1
+        except Exception:  # noqa: BLE001 - the torn chunk at the end of a killed recording
+            pass
+    return count
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=3.0)
+    settings = CampaignSettings(scenario=scenario, fault_time_s=1.2, restart_after_s=0.5, step_timeout_s=1.0,
+                                architectures=("dcc",), cases=("kill_logger", "kill_plant"))
+    work = tmp_path_factory.mktemp("campaign")
+    return config, run_campaign(config, settings, work), work
+
+
+def case(campaign_result, name):
+    return next(c for c in campaign_result["cases"] if c["case"] == name)
+
+
+def test_killed_logger_leaves_its_finished_chunks_readable_and_the_restart_appends_a_file(campaign):
+    config, result, work = campaign
+    entry = case(result, "kill_logger")
+    assert entry["finished"] is True
+    recording = entry["recording"]
+    first, second = recording["per_file"]
+    assert (first["file"], second["file"]) == ("bag_0.mcap", "bag_1.mcap")  # appended, not overwritten
+    assert first["recovered"] and not second["recovered"]
+    truncated = work / "dcc_kill_logger" / "bag" / "bag_0.mcap.truncated"
+    assert truncated.exists()
+    # readable up to the last finished chunk: exactly the messages of the chunks mcap itself can read whole
+    assert first["messages"] == messages_in_finished_chunks(truncated) > 0
+    assert BagReader(work / "dcc_kill_logger" / "bag").message_count == recording["messages"]
+    # the first file holds every step from 0 to where its last chunk ended, no holes; that is at most
+    # a flush interval before the kill; the restarted logger picks up later steps only
+    kill_step = math.ceil(next(e for e in entry["events"] if e["kind"] == "killed")["time_s"]
+                          / config.simulation.control_period_s)
+    lo, hi = first["plant_steps"]
+    assert lo == 0 and hi < kill_step and second["plant_steps"][0] > hi
+    # a dying recorder never touches control: the ride is the fault-free ride, bit for bit
+    assert entry["metrics"] == case(result, "none")["metrics"]
+    assert all(c["fallback_steps"] == 0 for c in entry["corners"].values())
+
+
+def test_plant_crash_leaves_every_valve_commanded_to_null_by_the_sensor_watchdog(campaign):
+    config, result, _ = campaign
+    entry = case(result, "kill_plant")
+    assert entry["finished"] is False and "error" in entry
+    assert entry["safe_stop"] == {c: True for c in config.vehicle.geometry.ids}
+    assert all(c["watchdog_trips"] == 1 for c in entry["corners"].values())
+    # the slowest corner's watchdog fired within its timeout (0.5 s) plus scheduling slack of the kill
+    assert 0.0 < entry["fallback_engaged"]["wall_s"] < 1.5
+
+
+def test_campaign_table_puts_every_case_in_one_row(campaign):
+    _, result, _ = campaign
+    table = campaign_table(result)
+    rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
+    assert [r.split("|")[1].strip() for r in rows] == ["none", "kill_logger", "kill_plant"]
+    assert "6/6 valves at null" in table
