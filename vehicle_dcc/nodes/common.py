@@ -154,44 +154,6 @@ class BusLink:
         return self.held
 
 
-def declare_bus_impairment(node: Node, stream: str):
-    """The shared-bus impairment this receiver applies to ``stream``, or None on an ideal bus.
-
-    Declared on the receiving node: delay and jitter in control cycles, loss probability, seed.
-    """
-    from ..impairment import BusImpairment  # noqa: PLC0415
-
-    delay = declare(node, "bus_delay_cycles", 0, "shared-bus delay of received control samples [cycles]")
-    jitter = declare(node, "bus_jitter_cycles", 0, "extra random delay of 0..N cycles [cycles]")
-    loss = declare(node, "bus_loss_probability", 0.0, "probability that a shared-bus sample is lost [-]")
-    seed = declare(node, "bus_seed", 0, "seed of the impairment's random draws")
-    impairment = BusImpairment(delay, jitter, loss, seed)
-    return None if impairment.is_ideal else impairment.for_stream(stream)
-
-
-class BusLink:
-    """What a receiver makes of one shared-bus stream: every sample of step k is offered to the
-    impairment in step k, and the receiver uses the newest one delivered by then (held otherwise).
-
-    The receiver still waits in lockstep for the sample of step k to arrive over DDS before it
-    answers, so an impaired run stays deterministic; only what it then *uses* is delayed or lost.
-    """
-
-    def __init__(self, impairment) -> None:
-        self.impairment = impairment
-        self.held = None
-
-    def use(self, step: int, sample):
-        """``sample`` is what DDS delivered for ``step``; None means the sender is gone (not a bus loss)."""
-        if self.impairment is None or sample is None:
-            return sample
-        self.impairment.send(step, sample)
-        delivered = self.impairment.latest(step)
-        if delivered is not None:
-            self.held = delivered
-        return self.held
-
-
 class PublisherGuard:
     """Detects a second, foreign publisher on a control-critical topic this node subscribes to.
 
