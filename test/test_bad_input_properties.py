@@ -442,15 +442,12 @@ def test_mpid_law_answers_any_imu_sample_with_finite_references_inside_the_strok
 
 # --------------------------------------------------------------------------- summary
 
-def test_zz_summary_of_generated_cases(request):
+def test_zz_summary_of_generated_cases(capsys):
     """Runs last in this module: prints how many cases each property ran (the figure for the report)."""
     total = sum(CASES.values())
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
     lines = [f"bad-input cases: {total} in all"] + [f"  {name}: {count}" for name, count in sorted(CASES.items())]
-    if reporter is not None:
-        reporter.write_line("")
-        for line in lines:
-            reporter.write_line(line)
+    with capsys.disabled():
+        print("\n" + "\n".join(lines))
     if len(CASES) >= 10:  # the whole module ran (not a -k selection): every property produced cases
         assert all(count > 0 for name, count in CASES.items() if "overflowed" not in name), CASES
         assert total >= 1000, CASES
