@@ -36,7 +36,10 @@ class MpidControllerNode(Node):
         self._gravity = self.config.vehicle.gravity_m_s2
         self._last_step = -1
         self._last_answer: list[StrokeReference] = []
-        self._freshness = 0
+        # Freshness starts from the wall clock in ns (SecOC's time-based freshness), not 0: a restarted
+        # central node must count above what the corners accepted from its predecessor, or every
+        # reference it sends is rejected as a replay.
+        self._freshness = time.time_ns()
         self.reference_pubs = [self.create_publisher(StrokeReference, topics.corner_stroke_reference(c), CONTROL_QOS)
                                for c in self.corners]
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
