@@ -108,6 +108,8 @@ class CornerControllerNode(Node):
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(min(0.05, self.sensor_timeout_s / 4.0), self._check_sensor_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
+            self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
 
     def _sensor_arrived(self) -> None:
@@ -145,11 +147,16 @@ class CornerControllerNode(Node):
                 "foreign_publisher_detections": sum(g.detections for g in self.publisher_guards),
                 "references": dict(self.verifier.counts) if self.verifier is not None else None}
 
+    def _write_stats(self) -> None:
+        path = Path(self.stats_path)
+        partial = path.with_name(path.name + ".partial")
+        partial.write_text(json.dumps(self.totals(), indent=1))
+        partial.replace(path)  # atomic: a reader never sees half a file
+
     def close(self) -> None:
-        totals = self.totals()
-        print(f"corner totals: {json.dumps(totals)}", flush=True)
+        print(f"corner totals: {json.dumps(self.totals())}", flush=True)
         if self.stats_path:
-            Path(self.stats_path).write_text(json.dumps(totals, indent=1))
+            self._write_stats()
 
     def _on_pressure(self, msg: ChamberPressures) -> None:
         self._sensor_arrived()
