@@ -84,3 +84,26 @@ def test_campaign_table_puts_every_case_in_one_row(campaign):
     rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
     assert [r.split("|")[1].strip() for r in rows] == ["none", "kill_logger", "kill_plant"]
     assert "6/6 valves at null" in table
+
+
+def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on(tmp_path):
+    """SecOC freshness across a sender restart: the new M-PID process must count above what the
+    corners accepted from the killed one (time-based freshness), or every reference is a 'replay'."""
+    import json
+
+    import numpy as np
+
+    from vehicle_dcc.orchestrate import run_ros
+
+    config = load_config()
+    result = run_ros(config, replace(load_scenario("convex10"), duration_s=3.0), "mpid", run_dir=tmp_path,
+                     faults=["kill:mpid@1.0+0.5"], step_timeout_s=1.0)
+    assert result.extra["completed"] is True
+    kinds = [f["kind"] for f in result.extra["faults"]]
+    assert "killed" in kinds and "restarted" in kinds
+    for corner in config.vehicle.geometry.ids:
+        counts = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())["references"]
+        assert counts["replayed"] == 0 and counts["forged"] == 0, (corner, counts)
+    # the corners held null while the central node was gone, and track its references again afterwards
+    fallback = result.record.signals["fallback"]
+    assert np.any(np.all(fallback, axis=1)) and not np.any(fallback[-100:])
