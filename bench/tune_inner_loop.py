@@ -3,7 +3,7 @@
 It never looks at a road scenario or at the paper's Table 2/3: the only inputs are stroke-tracking
 tests on the full nonlinear truck standing on a flat road and a standstill stability check of the
 DCC force loop. Run: ``.venv/bin/python bench/tune_inner_loop.py [--samples N] [--refine M]``
-(a few minutes on one core with the defaults: most draws fail the first grid point and stop early;
+(5-20 minutes on one core with the defaults, depending on load: most draws fail the first grid point and stop early;
 deterministic: fixed seeds).
 
 Test bench. Corner l1 servo-tracks x_d = A sin(2 pi f t) for 3 s, then x_d = 0 for 1.5 s, while the
@@ -14,7 +14,12 @@ the valve's no-load rate at 10 mA) are reported but not scored (40 mm at 2 and 3
 Criterion. J = mean over the scored points of RMS(x1 - x_d) / A over t in [1, 3) s. Feasible only if,
 at every scored point, (a) the valve of l1 is saturated <= 2 % of the tracking steps, (b) in the
 last 0.75 s (after the sine stopped) every corner's stroke stays within 2 mm and its current within
-0.5 mA peak-to-peak (no limit cycle, the failure of the first tuned set), and (c) the DCC with
+0.5 mA peak-to-peak (no large oscillation, the failure of the first tuned set), (b') standstill:
+after the 10 mm, 1 Hz sine all six servos hold x_d = 0 on the standing truck for 10 s more, and over the
+last 2 s every stroke is within 0.2 mm peak-to-peak and has not stopped decaying (its PTP at most half of
+that 4 s earlier, or below 0.01 mm: the noise floor). (b) alone let a ~2 mm, 24 Hz limit cycle of the
+second tuned set pass (the 4 ms sample destabilizes the velocity-error feedback at the wheel/oil mode;
+the fractional rate term's falling gain outside its linear zone bounds it at ~2 mm), and (c) the DCC with
 these inner-loop gains on ``block_l1`` cut to 6 s (a 50 mm block ramped in under l1 of the standing
 truck) ends with body acceleration RMS < 0.05 m/s^2 and every stroke within 1 mm peak-to-peak over
 the last 1.5 s, both with the nominal b0 and with b0 / 1.5 (an inner loop 1.5x more aggressive than
@@ -56,6 +61,8 @@ FLAT = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 6.0, "road": {"com
                              default_name="flat", where="tune_inner_loop")
 POINTS = [(a, f) for a in (0.005, 0.01, 0.02, 0.04) for f in (0.5, 1.0, 2.0, 3.0)]
 SCORED = [(a, f) for a, f in POINTS if a * 2.0 * math.pi * f <= 0.3]
+STANDSTILL_HOLD_S = 10.0    # criterion (b'): six servos hold 0 this long after the sine
+STANDSTILL_PTP_M = 0.2e-3   # ... and end within this stroke peak-to-peak
 
 
 def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, total_s: float = 4.5):
@@ -88,6 +95,42 @@ def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, 
             float(np.max(np.ptp(np.array(late_stroke), axis=0))), float(np.max(np.ptp(np.array(late_current), axis=0))))
 
 
+def servo_standstill(config, hold_s: float = STANDSTILL_HOLD_S) -> tuple[float, float]:
+    """(max stroke PTP [m] over the last 2 s, the same 4 s earlier) of six servos holding 0 after the
+    10 mm, 1 Hz sine on l1 (3 s): a real standstill criterion, not a snapshot."""
+    plant = Plant(config, dataclasses.replace(FLAT, duration_s=3.0 + hold_s), suspension="active")
+    controllers = [CornerController(c, config, "servo") for c in config.vehicle.geometry.ids]
+    w = 2.0 * math.pi * 1.0
+    amplitude = 0.01
+    period = config.simulation.control_period_s
+    currents = np.zeros(len(controllers))
+    strokes = []
+    steps = int(round((3.0 + hold_s) / period))
+    for k in range(steps):
+        t = k * period
+        if t < 3.0:
+            first = StrokeReferenceSample(k, amplitude * math.sin(w * t), amplitude * w * math.cos(w * t),
+                                          -amplitude * w * w * math.sin(w * t))
+        else:
+            first = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
+        hold = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
+        cap, rod, stroke, rate = plant.sensor_lists()
+        for i, c in enumerate(controllers):
+            currents[i] = c.update_values(k, cap[i], rod[i], stroke[i], rate[i], first if i == 0 else hold)
+        strokes.append(stroke)
+        plant.advance(currents)
+    strokes = np.array(strokes)
+    window = int(round(2.0 / period))
+    last = float(np.max(np.ptp(strokes[-window:], axis=0)))
+    earlier = float(np.max(np.ptp(strokes[-3 * window:-2 * window], axis=0)))
+    return last, earlier
+
+
+def at_standstill(last_ptp_m: float, earlier_ptp_m: float) -> bool:
+    """Criterion (b'): small and still decaying (or at the noise floor)."""
+    return last_ptp_m <= STANDSTILL_PTP_M and (last_ptp_m <= 0.5 * earlier_ptp_m or last_ptp_m <= 1e-5)
+
+
 def dcc_standstill(config, seconds: float = 6.0) -> tuple[float, float]:
     """(body accel RMS [m/s^2], max stroke PTP [m]) over the last 1.5 s of block_l1 with the DCC."""
     result = run_inproc(config, dataclasses.replace(load_scenario("block_l1"), duration_s=seconds), "dcc")
@@ -99,15 +142,21 @@ def dcc_standstill(config, seconds: float = 6.0) -> tuple[float, float]:
 
 def evaluate(config) -> dict:
     """Score one gain set; stops at the first scored point that breaks a constraint."""
-    table, ok = {}, True
+    table, ok, standstill = {}, True, None
     for point in [(0.01, 1.0)] + [p for p in POINTS if p != (0.01, 1.0)]:
         table[point] = track(config, *point)
         rms, sat, stroke_ptp, current_ptp = table[point]
         if point in SCORED and (sat > 0.02 or stroke_ptp > 2e-3 or current_ptp > 0.5e-3):
             ok = False
             break
+        if point == (0.01, 1.0):
+            standstill = servo_standstill(config)
+            if not at_standstill(*standstill):
+                ok = False
+                break
     scored = [p for p in SCORED if p in table]
     out = {"J": float(np.mean([table[p][0] / p[0] for p in scored])), "feasible": False,
+           "servo_standstill_mm": [round(v * 1e3, 4) for v in standstill] if standstill else None,
            "table": {f"{a * 1e3:g} mm {f:g} Hz": [round(v * s, 4) for v, s in zip(table[(a, f)], (1e3, 1, 1e3, 1e3))]
                      for a, f in table}}
     if ok:
@@ -186,6 +235,7 @@ def main() -> int:
     print("tracking per point [RMS mm, saturated fraction, late stroke PTP mm, late current PTP mA]:")
     for point, values in best["table"].items():
         print(f"  {point:>12s}: {values}")
+    print(f"servo standstill [stroke PTP mm, last 2 s and 4 s earlier]: {best['servo_standstill_mm']}")
     print(f"DCC standstill [accel RMS, stroke PTP mm] nominal and b0/1.5: {best['dcc_standstill']}")
     print("overlay (/**: ros__parameters: dcc:):")
     for key, value in gains_of(best["design"]).items():

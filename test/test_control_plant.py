@@ -74,6 +74,17 @@ def test_tuned_servo_loops_come_to_rest_after_a_large_fast_sine(amplitude_m, fre
     assert late_ptp < 3e-3, f"stroke still moving {late_ptp * 1e3:.1f} mm peak-to-peak after the sine"
 
 
+def test_tuned_servo_loops_holding_zero_on_the_standing_truck_come_to_a_standstill():
+    """Regression: the second tuned set (b0 2921, k1 0.99, sigma1 69, sigma2 0.38) passed the 2 mm "at
+    rest" check above yet all six loops holding x_d = 0 sustained a ~2 mm, 24 Hz limit cycle for ever
+    (0.41 m/s^2 body acceleration RMS on a flat road), which inflated M-PID's metrics. A truck standing
+    on a flat road with every set-point at 0 must come to rest: after a 10 mm, 1 Hz excursion of l1 and
+    10 s of holding, no corner may move more than 0.2 mm peak-to-peak (a 24 Hz cycle fills 0.75 s)."""
+    config = load_config(TUNED)
+    _, _, late_ptp = sine_tracking_rms(config, 0.01, 1.0, seconds=3.0, rest_s=10.0)
+    assert late_ptp < 0.2e-3, f"stroke still moving {late_ptp * 1e3:.2f} mm peak-to-peak 10 s after the sine"
+
+
 def test_paper_gains_in_si_give_a_poor_position_loop():
     """reading.md §2.4 warns the paper's inner-loop gains read in SI are unusable; this pins it down."""
     config = load_config()
