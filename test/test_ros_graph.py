@@ -82,8 +82,9 @@ def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffec
 
 
 def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(config, tmp_path):
+    # the plant waits longer than the corners wait for their references, so the corners answer first
     result = run_ros(config, short("convex10", 2.0), "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"],
-                     step_timeout_s=1.0)
+                     step_timeout_s=4.0)
     assert result.extra["completed"] is True
     assert ("killed", "mpid") in [(f["kind"], f["where"]) for f in result.extra["faults"]]
     # every corner lost its references and held its valve at null, reporting the fault

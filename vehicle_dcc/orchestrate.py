@@ -274,7 +274,7 @@ def load_record(path: Path) -> RunRecord:
 
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
-            timing: str = "lockstep", step_timeout_s: float = 2.0, run_dir: str | os.PathLike | None = None,
+            timing: str = "lockstep", step_timeout_s: float = 5.0, run_dir: str | os.PathLike | None = None,
             domain_id: int | None = None, authenticate: bool = True, impairment=None, process_env: Mapping[str, str] | None = None,
             process_prefix: Callable[[str, str], Sequence[str]] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.

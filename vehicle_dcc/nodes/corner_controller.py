@@ -48,7 +48,7 @@ class CornerControllerNode(Node):
         self.corner = declare(self, "corner", corner_hint or "l1", "corner id this module controls (l1, r1, l2 ...)")
         self.mode = declare(self, "mode", "dcc", "dcc: compliance control; servo: track central stroke references")
         self.reference_timeout_s = declare(
-            self, "reference_timeout_s", 0.5,
+            self, "reference_timeout_s", 2.0,
             "[s] wall time a servo-mode step waits for its stroke reference before holding the valve at null")
         self.sensor_timeout_s = declare(
             self, "sensor_timeout_s", 0.5,
@@ -73,6 +73,9 @@ class CornerControllerNode(Node):
         self._strokes: dict[int, StrokeState] = {}
         self._references: dict[int, StrokeReference] = {}
         self._waiting_since: dict[int, float] = {}
+        # After one reference timeout the central node counts as silent: later steps do not wait for
+        # it (a SIGKILLed node stays in the graph until its DDS lease expires), until a reference arrives.
+        self._central_silent = False
         self._last_step = -1
         self._last_answer: tuple[ValveCommand, CornerTelemetry] | None = None
         self._period_ns = period_ns(self.config)
@@ -181,6 +184,7 @@ class CornerControllerNode(Node):
                                           f"(totals {self.verifier.counts})", throttle_duration_sec=1.0)
                 return
         self._last_reference_identity = identity
+        self._central_silent = False
         self._references[int(msg.step)] = msg
         self._try_answer(int(msg.step))
 
@@ -188,6 +192,10 @@ class CornerControllerNode(Node):
         now = time.monotonic()
         for step, since in list(self._waiting_since.items()):
             if now - since >= self.reference_timeout_s:
+                if not self._central_silent:
+                    self.get_logger().warning(f"no stroke reference for step {step} within reference_timeout_s = "
+                                              f"{self.reference_timeout_s} s: valve held at null until one arrives")
+                self._central_silent = True
                 self._try_answer(step, give_up_on_reference=True)
 
     def _try_answer(self, step: int, *, give_up_on_reference: bool = False) -> None:
@@ -201,7 +209,7 @@ class CornerControllerNode(Node):
         if self.mode == "servo":
             ref_msg = self._references.get(step)
             if ref_msg is None:
-                central_gone = self.reference_sub.get_publisher_count() == 0
+                central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
                     self._waiting_since.setdefault(step, time.monotonic())
                     return

@@ -103,7 +103,7 @@ class PlantSimNode(Node):
         self.controller = check_controller(declare(self, "controller", "hps",
                                                    "hps (passive, no controllers), dcc or mpid"))
         self.timing = declare(self, "timing", "lockstep", "lockstep (deterministic) or realtime (wall clock)")
-        self.step_timeout_s = declare(self, "step_timeout_s", 2.0,
+        self.step_timeout_s = declare(self, "step_timeout_s", 5.0,
                                       "[s] wall time to wait for a corner's answer before its fallback")
         self.startup_timeout_s = declare(self, "startup_timeout_s", 120.0,
                                          "[s] wall time to wait for every controller to answer step 0")
