@@ -184,6 +184,10 @@ class PublisherGuard:
             infos = self.node.get_publishers_info_by_topic(self.topic)
             foreign = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
                               if i.node_name != self.expected_node})
+            if any(i.node_name == "_NODE_NAME_UNKNOWN_" for i in infos):
+                # Discovery has not told us who this writer is yet (a restart does this for a moment):
+                # hold it for foreign now, but ask again next step instead of caching the verdict.
+                self._checked_count = -1
             if foreign and not self._foreign:
                 self.detections += 1
                 self.node.get_logger().error(f"foreign publisher(s) {', '.join(foreign)} on {self.topic}: "
