@@ -34,7 +34,8 @@ def main(argv: list[str] | None = None) -> int:
         rt = result.extra["realtime"]
         lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
         print(f"ros realtime {controller:4s} convex10 {result.sim_time_s:.0f} s: {result.steps} steps, deadline "
-              f"misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / result.steps:.1f} %), late answers "
+              f"misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / result.steps:.1f} %: plant late "
+              f"{rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
               f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
               f"p99 {lat['p99']} max {lat['p100']}")
     return 0

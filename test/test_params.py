@@ -76,3 +76,15 @@ def test_any_value_for_any_parameter_is_accepted_validly_or_rejected_by_name(nam
     section, key = name.split(".")
     loaded = getattr(getattr(cfg, section), key)
     assert isinstance(loaded, float) and math.isfinite(loaded)
+
+
+def test_two_runs_never_claim_the_same_domain(tmp_path):
+    from vehicle_dcc.ros_env import DomainClaim
+
+    with DomainClaim(lock_dir=str(tmp_path)) as first, DomainClaim(lock_dir=str(tmp_path)) as second:
+        assert first.domain_id != second.domain_id
+        with pytest.raises(ConfigError, match=f"ROS_DOMAIN_ID = {first.domain_id}: another vehicle_dcc run"):
+            with DomainClaim(first.domain_id, lock_dir=str(tmp_path)):
+                pass
+    with DomainClaim(first.domain_id, lock_dir=str(tmp_path)) as again:  # released on exit
+        assert again.domain_id == first.domain_id

@@ -40,7 +40,7 @@ from .errors import GraphError
 from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
-from .ros_env import isolated_environment, pick_domain_id, validate_domain_id
+from .ros_env import DomainClaim, isolated_environment
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up this long, so their watchdogs' safe output is observable.
@@ -282,7 +282,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
     specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
     parameter file, the logs and the plant's record go (default: a new temporary folder).
-    ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a random one).
+    ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a free one); either way the
+    run claims it (vehicle_dcc.ros_env.DomainClaim) and fails clearly if another run holds it.
     ``authenticate``: sign and verify the centralized stroke references (vehicle_dcc.secoc).
     ``impairment``: a :class:`vehicle_dcc.impairment.BusImpairment` applied by every receiver of a
     shared-bus control stream (M-PID's IMU input, the corners' stroke references). DCC corners
@@ -292,15 +293,24 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     ``process_prefix(kind, target)``: a command prefix per node process (e.g. ``ip netns exec NS``
     to run a corner in its own network namespace); kind and target as in :class:`NodeProcess`.
     """
-    from .metrics import compute_metrics  # noqa: PLC0415
-
     check_controller(controller)
     specs = parse_faults(list(faults), config.axles)
     run_path = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="vehicle_dcc_run_"))
     run_path.mkdir(parents=True, exist_ok=True)
-    if domain_id is None:
-        domain_id = int(os.environ["ROS_DOMAIN_ID"]) if os.environ.get("ROS_DOMAIN_ID") else pick_domain_id()
-    domain_id = validate_domain_id(domain_id)
+    if domain_id is None and os.environ.get("ROS_DOMAIN_ID"):
+        domain_id = os.environ["ROS_DOMAIN_ID"]
+    with DomainClaim(domain_id) as claim:
+        return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
+                                  progress=progress, timing=timing, step_timeout_s=step_timeout_s,
+                                  authenticate=authenticate, impairment=impairment, process_env=process_env,
+                                  process_prefix=process_prefix)
+
+
+def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controller: str, specs, run_path: Path, *,
+                       record, progress, timing, step_timeout_s, authenticate, impairment, process_env,
+                       process_prefix) -> RunResult:
+    from .metrics import compute_metrics  # noqa: PLC0415
+
     env = isolated_environment(domain_id)
     env.update(process_env or {})
     # The run's SecOC key reaches only the processes that sign or verify references.

@@ -42,3 +42,55 @@ def isolated_environment(domain_id: int, base: dict[str, str] | None = None, *,
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+class DomainClaim:
+    """Holds a DDS domain id for one run, so two concurrent runs on this machine never share one.
+
+    The claim is an exclusive ``flock`` on ``<tmp>/vehicle_dcc_domain_<id>.lock``; the kernel
+    releases it when the process ends, however it ends, so a crashed run leaves no stale claim.
+    Two runs with identical node names on one domain would drive each other's plants.
+    """
+
+    def __init__(self, preferred: int | None = None, *, lock_dir: str | None = None) -> None:
+        import tempfile  # noqa: PLC0415
+
+        self.lock_dir = lock_dir or tempfile.gettempdir()
+        self.preferred = None if preferred is None else validate_domain_id(preferred)
+        self.domain_id: int | None = None
+        self._file = None
+
+    def _try(self, domain: int) -> bool:
+        import fcntl  # noqa: PLC0415
+
+        handle = open(os.path.join(self.lock_dir, f"vehicle_dcc_domain_{domain}.lock"), "a+")  # noqa: SIM115
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            return False
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        self._file = handle
+        self.domain_id = domain
+        return True
+
+    def __enter__(self) -> "DomainClaim":
+        if self.preferred is not None:
+            if not self._try(self.preferred):
+                raise ConfigError(f"ROS_DOMAIN_ID = {self.preferred}: another vehicle_dcc run on this machine is using "
+                                  "it; give another id or unset ROS_DOMAIN_ID to pick a free one")
+            return self
+        candidates = list(range(1, MAX_DOMAIN_ID + 1))
+        random.Random(pick_domain_id()).shuffle(candidates)
+        for domain in candidates:
+            if self._try(domain):
+                return self
+        raise ConfigError(f"no free ROS domain id in 1..{MAX_DOMAIN_ID}: every one is claimed by a vehicle_dcc run")
+
+    def __exit__(self, *exc) -> None:
+        if self._file is not None:
+            self._file.close()  # closing the descriptor releases the flock
+            self._file = None

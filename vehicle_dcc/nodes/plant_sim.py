@@ -155,7 +155,9 @@ class PlantSimNode(Node):
         self._published_at = 0.0
         self.faults: list[dict] = []
         self.latencies_s: list[float] = []
-        self.deadline_misses = 0
+        self.deadline_misses = 0      # steps that missed their deadline, for either reason below
+        self.late_steps = 0           # steps the plant itself began after their deadline
+        self.missed_answer_steps = 0  # steps without every corner's answer by the deadline
         self.late_answers = 0
 
     # -- messages ---------------------------------------------------------------------------------
@@ -304,8 +306,8 @@ class PlantSimNode(Node):
         start = time.monotonic()
         while rclpy.ok() and not self.plant.finished:
             step_deadline = start + (self.plant.step + 1) * period
-            if time.monotonic() > step_deadline:
-                self.deadline_misses += 1
+            started_late = time.monotonic() > step_deadline
+            self.late_steps += started_late
             self._publish_step()
             while rclpy.ok():
                 remaining = step_deadline - time.monotonic()
@@ -313,9 +315,9 @@ class PlantSimNode(Node):
                     break
                 executor.spin_once(timeout_sec=remaining)
             if self.expects_answers:
-                missed = [i for i, a in enumerate(self._answers) if a is None]
-                if missed and self.plant.step > 0:
-                    self.deadline_misses += 1
+                missed = any(a is None for a in self._answers) and self.plant.step > 0
+                self.missed_answer_steps += missed
+                started_late = started_late or missed
                 commands = [command_from_valve(a) if a is not None else
                             replace(null_command(self.plant.step), current_a=float(self._latest_current[i]),
                                     fallback=False)
@@ -325,6 +327,7 @@ class PlantSimNode(Node):
             else:
                 self._record(None)
                 currents = np.zeros(len(self.corners))
+            self.deadline_misses += started_late
             self._answers = [None] * len(self.corners)
             while time.monotonic() < step_deadline:
                 executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
@@ -363,6 +366,8 @@ class PlantSimNode(Node):
             "faults": self.faults,
             "realtime": None if self.timing != "realtime" else {
                 "deadline_misses": self.deadline_misses,
+                "late_steps": self.late_steps,
+                "missed_answer_steps": self.missed_answer_steps,
                 "late_answers": self.late_answers,
                 "latency_s": {f"p{q}": float(np.nanpercentile(lat, q)) for q in (50, 90, 99, 100)},
             },
