@@ -102,6 +102,16 @@ class CornerController:
                              self.stroke_reference_rate_m_s, self.sliding_variable, self.disturbance_estimate,
                              self.faults)
 
+    def _hold_at_null(self, faults: int) -> float:
+        """Valve to null and report ``faults``; the observer and the sliding integral restart on the next
+        good sample, and telemetry repeats the last good values (never NaN)."""
+        self._resume = True
+        self.current_a = 0.0
+        self.saturated = False
+        self.fallback = True
+        self.faults = faults
+        return 0.0
+
     def update_values(self, step: int, cap_pressure_pa: float, rod_pressure_pa: float, stroke_m: float,
                       stroke_rate_m_s: float, reference: StrokeReferenceSample | None = None) -> float:
         """:meth:`update` on plain numbers: returns the valve current [A]; the rest of the command is left
@@ -125,13 +135,7 @@ class CornerController:
                 faults |= FAULT_REFERENCE_REJECTED
         self.step = step
         if faults:
-            # Valve to null and report; telemetry repeats the last good values (never NaN).
-            self._resume = True
-            self.current_a = 0.0
-            self.saturated = False
-            self.fallback = True
-            self.faults = faults
-            return 0.0
+            return self._hold_at_null(faults)
 
         force = p1 * self._cap_area - p2 * self._rod_area
         force_error = force - self._force_target  # e_f of eq. 20
@@ -159,13 +163,8 @@ class CornerController:
         current = smc.update(error, error_rate, xd_acc, disturbance)
         if not _isfinite(current):
             # Absurd but finite input (e.g. a stroke rate near 1e308 m/s) can overflow the law: hold the
-            # valve at null like for a non-finite input, and restart the observer and the integral next time.
-            self._resume = True
-            self.current_a = 0.0
-            self.saturated = False
-            self.fallback = True
-            self.faults = FAULT_NONFINITE_INPUT
-            return 0.0
+            # valve at null like for a non-finite input.
+            return self._hold_at_null(FAULT_NONFINITE_INPUT)
         observer.update(x2, current)
         self.current_a = current
         self.saturated = smc.saturated
