@@ -7,10 +7,14 @@ import os
 
 import pytest
 
-from vehicle_dcc.ros_env import isolated_environment, pick_domain_id
+from vehicle_dcc.ros_env import CLAIMED_ENV, DomainClaim, isolated_environment
 
-SESSION_DOMAIN_ID = pick_domain_id()
+# Claimed for the whole session (a free id, locked), so no concurrent run or session on this machine
+# shares it; the runs the tests start use it through VEHICLE_DCC_DOMAIN_CLAIMED.
+_SESSION_CLAIM = DomainClaim().__enter__()
+SESSION_DOMAIN_ID = _SESSION_CLAIM.domain_id
 os.environ.update(isolated_environment(SESSION_DOMAIN_ID))
+os.environ[CLAIMED_ENV] = str(SESSION_DOMAIN_ID)
 
 
 @pytest.fixture(scope="session")

@@ -78,8 +78,10 @@ def test_any_value_for_any_parameter_is_accepted_validly_or_rejected_by_name(nam
     assert isinstance(loaded, float) and math.isfinite(loaded)
 
 
-def test_two_runs_never_claim_the_same_domain(tmp_path):
-    from vehicle_dcc.ros_env import DomainClaim
+def test_two_runs_never_claim_the_same_domain(tmp_path, monkeypatch):
+    from vehicle_dcc.ros_env import CLAIMED_ENV, DomainClaim
+
+    monkeypatch.delenv(CLAIMED_ENV, raising=False)  # no enclosing claim: this test plays two separate runs
 
     with DomainClaim(lock_dir=str(tmp_path)) as first, DomainClaim(lock_dir=str(tmp_path)) as second:
         assert first.domain_id != second.domain_id

@@ -163,3 +163,24 @@ def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(conf
         same = json.dumps(ideal.metrics, sort_keys=True) == json.dumps(bad_bus.metrics, sort_keys=True)
         assert same is expect_same, controller
         assert np.all(np.isfinite(bad_bus.record.signals["current_a"]))
+
+
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
+def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, how):
+    script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
+              "from vehicle_dcc.scenarios import load_scenario; from vehicle_dcc.orchestrate import run_ros;"
+              f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
+        time.sleep(0.2)
+    assert (tmp_path / "logs" / "plant_sim.log").exists()
+    time.sleep(2.0)
+    proc.send_signal(how)
+    proc.wait(timeout=60)
+    deadline = time.monotonic() + 30  # SIGKILL: the nodes get SIGTERM from the kernel and shut down
+    leftovers = ["?"]
+    while time.monotonic() < deadline and leftovers:
+        leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+        time.sleep(0.5)
+    assert leftovers == []

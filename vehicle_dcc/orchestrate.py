@@ -26,6 +26,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -67,7 +68,8 @@ class NodeProcess:
         log = open(self.log_path, "ab")  # noqa: SIM115 - handed to the child; closed below
         try:
             self.process = subprocess.Popen(self.argv, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                            stdin=subprocess.DEVNULL, start_new_session=True)
+                                            stdin=subprocess.DEVNULL, start_new_session=True,
+                                            preexec_fn=terminate_with_parent)
         finally:
             log.close()
 
@@ -80,6 +82,19 @@ class NodeProcess:
             return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
         except OSError:
             return "(no log)"
+
+
+def terminate_with_parent() -> None:
+    """In the child, before exec: get SIGTERM if the orchestrator dies, however it dies (Linux
+    PR_SET_PDEATHSIG), so a SIGKILLed orchestrator leaves no node running."""
+    import ctypes  # noqa: PLC0415
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+
+
+class _Terminated(Exception):
+    """SIGTERM reached the orchestrator: stop the run like Ctrl-C does."""
 
 
 def _node_argv(module: str, node_name: str, params_file: Path, *extra_params: str, use_sim_time: bool) -> list[str]:
@@ -299,11 +314,24 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     run_path.mkdir(parents=True, exist_ok=True)
     if domain_id is None and os.environ.get("ROS_DOMAIN_ID"):
         domain_id = os.environ["ROS_DOMAIN_ID"]
-    with DomainClaim(domain_id) as claim:
-        return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
+    # SIGTERM (e.g. `timeout`, a CI runner) must stop the children like Ctrl-C: Python's default
+    # would end this process at once and skip the shutdown in _run_ros_on_domain.
+    restore = None
+    if threading.current_thread() is threading.main_thread():
+        def on_sigterm(signum, frame):
+            raise _Terminated()
+        restore = signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        with DomainClaim(domain_id) as claim:
+            return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
                                   progress=progress, timing=timing, step_timeout_s=step_timeout_s,
                                   authenticate=authenticate, impairment=impairment, process_env=process_env,
                                   process_prefix=process_prefix)
+    except _Terminated:
+        raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None
+    finally:
+        if restore is not None:
+            signal.signal(signal.SIGTERM, restore)
 
 
 def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controller: str, specs, run_path: Path, *,

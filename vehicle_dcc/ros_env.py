@@ -44,12 +44,17 @@ def isolated_environment(domain_id: int, base: dict[str, str] | None = None, *,
     return env
 
 
+CLAIMED_ENV = "VEHICLE_DCC_DOMAIN_CLAIMED"
+
+
 class DomainClaim:
     """Holds a DDS domain id for one run, so two concurrent runs on this machine never share one.
 
     The claim is an exclusive ``flock`` on ``<tmp>/vehicle_dcc_domain_<id>.lock``; the kernel
     releases it when the process ends, however it ends, so a crashed run leaves no stale claim.
     Two runs with identical node names on one domain would drive each other's plants.
+    A process that holds a claim for runs it starts itself (a test session) sets
+    ``VEHICLE_DCC_DOMAIN_CLAIMED`` to the id; runs in it and its children then use that domain.
     """
 
     def __init__(self, preferred: int | None = None, *, lock_dir: str | None = None) -> None:
@@ -78,6 +83,11 @@ class DomainClaim:
         return True
 
     def __enter__(self) -> "DomainClaim":
+        inherited = os.environ.get(CLAIMED_ENV, "")
+        if self.preferred is not None and inherited == str(self.preferred):
+            # An enclosing process (a test session, an orchestrating script) holds this claim for us.
+            self.domain_id = self.preferred
+            return self
         if self.preferred is not None:
             if not self._try(self.preferred):
                 raise ConfigError(f"ROS_DOMAIN_ID = {self.preferred}: another vehicle_dcc run on this machine is using "

@@ -107,13 +107,16 @@ def host_of(kind: str, target: str) -> str:
 
 def _start_meter(axles: int, out: Path, env: dict[str, str], prefix: list[str], log: Path,
                  window: tuple[float, float]) -> subprocess.Popen:
+    from ..orchestrate import terminate_with_parent  # noqa: PLC0415
+
     ready = out.with_suffix(".ready")
     ready.unlink(missing_ok=True)
     with open(log, "ab") as log_file:
         proc = subprocess.Popen([*prefix, sys.executable, "-m", "vehicle_dcc.nodes.traffic_meter", "--output",
                                  str(out), "--axles", str(axles), "--ready-file", str(ready),
                                  "--window-start", repr(window[0]), "--window-end", repr(window[1])],
-                                env=env, stdout=log_file, stderr=subprocess.STDOUT, start_new_session=True)
+                                env=env, stdout=log_file, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=terminate_with_parent)
     deadline = time.monotonic() + METER_READY_TIMEOUT_S
     while not ready.exists():
         if proc.poll() is not None or time.monotonic() > deadline:
