@@ -178,7 +178,7 @@ def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, ho
     time.sleep(2.0)
     proc.send_signal(how)
     proc.wait(timeout=60)
-    deadline = time.monotonic() + 30  # SIGKILL: the nodes get SIGTERM from the kernel and shut down
+    deadline = time.monotonic() + 30  # SIGKILL: the kernel kills the nodes (PR_SET_PDEATHSIG)
     leftovers = ["?"]
     while time.monotonic() < deadline and leftovers:
         leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()

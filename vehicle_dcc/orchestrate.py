@@ -85,12 +85,13 @@ class NodeProcess:
 
 
 def terminate_with_parent() -> None:
-    """In the child, before exec: get SIGTERM if the orchestrator dies, however it dies (Linux
-    PR_SET_PDEATHSIG), so a SIGKILLed orchestrator leaves no node running."""
+    """In the child, before exec: die with the orchestrator if it is killed without its shutdown
+    path (Linux PR_SET_PDEATHSIG). SIGKILL, because a node still importing when SIGTERM arrives may
+    not exit in time; a killed logger's bag stays readable to its last chunk (bag.recover)."""
     import ctypes  # noqa: PLC0415
 
     libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
 
 
 class _Terminated(Exception):

@@ -51,6 +51,8 @@ from .recording import plant_state_message
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
 GRAPH_CHECK_AFTER_S = 0.05
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # what the graph says of a writer it has not yet named
+FOREIGN_NAME_WAIT_STEPS = 250
 
 
 def command_from_valve(msg: ValveCommand) -> CornerCommand:
@@ -152,6 +154,7 @@ class PlantSimNode(Node):
         self._latest_current = np.zeros(len(self.corners))
         self._lost = [False] * len(self.corners)
         self._foreign_reported = [False] * len(self.corners)
+        self._foreign_steps = [0] * len(self.corners)
         self._published_at = 0.0
         self.faults: list[dict] = []
         self.latencies_s: list[float] = []
@@ -265,13 +268,18 @@ class PlantSimNode(Node):
         for i, answer in enumerate(self._answers):
             foreign = self.valve_guards[i].foreign_publishers()
             if foreign:
-                if not self._foreign_reported[i]:
+                # The valve is held at null at once; the report waits (a few steps at most) until the graph
+                # has resolved the intruder's name, which a freshly matched writer lacks.
+                self._foreign_steps[i] += 1
+                named = any(UNKNOWN_NODE_NAME not in f for f in foreign)
+                if not self._foreign_reported[i] and (named or self._foreign_steps[i] > FOREIGN_NAME_WAIT_STEPS):
                     self._fault("foreign_publisher", self.corners[i],
                                 f"{', '.join(foreign)} also publish its valve current; valve held at null")
-                self._foreign_reported[i] = True
+                    self._foreign_reported[i] = True
                 commands.append(replace(null_command(self.plant.step), faults=FAULT_FOREIGN_PUBLISHER))
                 continue
             self._foreign_reported[i] = False
+            self._foreign_steps[i] = 0
             commands.append(command_from_valve(answer) if answer is not None else null_command(self.plant.step))
         return commands
 
