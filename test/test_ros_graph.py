@@ -118,7 +118,8 @@ def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
     assert "Traceback" not in proc.stderr
 
 
-def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
+def _orchestrator_running_a_long_run(tmp_path) -> subprocess.Popen:
+    """A separate orchestrator process whose 600 s DCC run has started its plant."""
     script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
               "from vehicle_dcc.scenarios import load_scenario; from vehicle_dcc.orchestrate import run_ros;"
               f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
@@ -128,6 +129,11 @@ def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
         time.sleep(0.2)
     assert (tmp_path / "logs" / "plant_sim.log").exists()
     time.sleep(2.0)
+    return proc
+
+
+def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
+    proc = _orchestrator_running_a_long_run(tmp_path)
     proc.send_signal(signal.SIGINT)
     proc.wait(timeout=60)
     leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
@@ -167,15 +173,7 @@ def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(conf
 
 @pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
 def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, how):
-    script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
-              "from vehicle_dcc.scenarios import load_scenario; from vehicle_dcc.orchestrate import run_ros;"
-              f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
-        time.sleep(0.2)
-    assert (tmp_path / "logs" / "plant_sim.log").exists()
-    time.sleep(2.0)
+    proc = _orchestrator_running_a_long_run(tmp_path)
     proc.send_signal(how)
     proc.wait(timeout=60)
     deadline = time.monotonic() + 30  # SIGKILL: the kernel kills the nodes (PR_SET_PDEATHSIG)
