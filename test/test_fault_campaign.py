@@ -34,7 +34,9 @@ def messages_in_finished_chunks(path) -> int:
 def campaign(tmp_path_factory):
     config = load_config()
     scenario = replace(load_scenario("convex10"), duration_s=3.0)
-    settings = CampaignSettings(scenario=scenario, fault_time_s=1.2, restart_after_s=0.5, step_timeout_s=1.0,
+    # The production lockstep timeout: neither case needs a short one, and a peer that was only slow
+    # (CPU starvation on a loaded 2-core CI machine) must not count as a lost corner here.
+    settings = CampaignSettings(scenario=scenario, fault_time_s=1.2, restart_after_s=0.5, step_timeout_s=5.0,
                                 architectures=("dcc",), cases=("kill_logger", "kill_plant"))
     work = tmp_path_factory.mktemp("campaign")
     return config, run_campaign(config, settings, work), work
@@ -66,9 +68,13 @@ def test_killed_logger_leaves_its_finished_chunks_readable_and_the_restart_appen
     # (on an idle machine the short run may end before the restarted logger has subscribed: its file
     # then holds the run metadata and no step)
     assert second["plant_steps"] is None or second["plant_steps"][0] > hi
-    # a dying recorder never touches control: the ride is the fault-free ride, bit for bit
+    # a dying recorder never touches control: no corner timed out or fell back, and the ride is the
+    # fault-free ride, bit for bit
+    waited = entry["longest_answer_wait_s"]
+    assert [e for e in entry["events"] if e["kind"] not in ("killed", "restarted")] == [], (entry["events"], waited)
+    assert {c: v["fallback_steps"] for c, v in entry["corners"].items()} == dict.fromkeys(entry["corners"], 0), waited
+    assert 0.0 < waited < result["step_timeout_s"]
     assert entry["metrics"] == case(result, "none")["metrics"]
-    assert all(c["fallback_steps"] == 0 for c in entry["corners"].values())
 
 
 def test_plant_crash_leaves_every_valve_commanded_to_null_by_the_sensor_watchdog(campaign):

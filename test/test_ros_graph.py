@@ -66,7 +66,7 @@ def test_mpid_graph_has_the_central_node_and_servo_corners(config, tmp_path):
 
 def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffected(config, tmp_path):
     scenario = short("convex10", 3.0)
-    result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=1.0)
+    result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=2.5)
     assert result.extra["completed"] is True and result.steps == 750
     kinds = [(f["kind"], f["where"]) for f in result.extra["faults"]]
     assert ("killed", "l1") in kinds

@@ -178,6 +178,8 @@ def run_case(config, settings: CampaignSettings, architecture: str, case: FaultC
     out["finished"] = bool(result is not None and result.extra["completed"])
     out["events"] = [{k: e[k] for k in ("kind", "where", "time_s") if k in e} for e in events]
     out["steps"] = result.steps if result is not None else None
+    if result is not None and result.extra.get("lockstep"):
+        out["longest_answer_wait_s"] = result.extra["lockstep"]["longest_answer_wait_s"]
     stats = {c: _read_json(run_dir / f"corner_stats_{c}.json") or {} for c in corners}
 
     # When the fault took effect: a kill when the orchestrator carried it out, any other at its time.

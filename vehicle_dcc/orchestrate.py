@@ -430,8 +430,9 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     all_faults = sorted(summary["faults"] + events, key=lambda e: e["time_s"])
     extra = {"graph": graph, "faults": all_faults, "completed": bool(summary["completed"]),
              "domain_id": domain_id, "run_dir": str(run_path), "timing": timing}
-    if summary.get("realtime"):
-        extra["realtime"] = summary["realtime"]
+    for timing_summary in ("lockstep", "realtime"):
+        if summary.get(timing_summary):
+            extra[timing_summary] = summary[timing_summary]
     if record:
         extra["record"] = str(record)
     return RunResult(controller=controller, scenario=scenario.name, engine="ros", axles=config.axles,

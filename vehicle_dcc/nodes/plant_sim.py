@@ -162,6 +162,10 @@ class PlantSimNode(Node):
         self.late_steps = 0           # steps the plant itself began after their deadline
         self.missed_answer_steps = 0  # steps without every corner's answer by the deadline
         self.late_answers = 0
+        # Lockstep: the longest wall time one step waited for its answers, so a run shows how close it
+        # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
+        self.longest_wait_s = 0.0
+        self.longest_wait_step: int | None = None
 
     # -- messages ---------------------------------------------------------------------------------
     def _on_valve(self, index: int, msg: ValveCommand) -> None:
@@ -245,6 +249,7 @@ class PlantSimNode(Node):
         while rclpy.ok():
             pending = self._pending()
             if not pending:
+                self._note_wait(time.monotonic() - started)
                 return
             # Graph queries cost more than a whole step, so ask only once an answer is overdue.
             if not graph_checked and time.monotonic() - started > GRAPH_CHECK_AFTER_S:
@@ -260,8 +265,13 @@ class PlantSimNode(Node):
                     self._lost[i] = True
                     self._fault("timeout", self.corners[i],
                                 f"no answer within step_timeout_s = {self.step_timeout_s} s; valve held at null")
+                self._note_wait(time.monotonic() - started)
                 return
             executor.spin_once(timeout_sec=min(remaining, 0.05))
+
+    def _note_wait(self, waited_s: float) -> None:
+        if waited_s > self.longest_wait_s:
+            self.longest_wait_s, self.longest_wait_step = waited_s, self.plant.step
 
     def _commands_of_step(self) -> list[CornerCommand]:
         commands = []
@@ -372,6 +382,11 @@ class PlantSimNode(Node):
             "wall_time_s": self.wall_time_s,
             "timing": self.timing,
             "faults": self.faults,
+            "lockstep": None if self.timing != "lockstep" else {
+                "step_timeout_s": self.step_timeout_s,
+                "longest_answer_wait_s": self.longest_wait_s,
+                "longest_answer_wait_step": self.longest_wait_step,
+            },
             "realtime": None if self.timing != "realtime" else {
                 "deadline_misses": self.deadline_misses,
                 "late_steps": self.late_steps,
