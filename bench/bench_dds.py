@@ -6,7 +6,7 @@ and the ping-pong round trip to that process (wall time and the pinging process'
 Then it counts the deliveries one lockstep step needs on the DCC and the M-PID graph and
 prints the CPU those deliveries cost at the measured rate.
 
-Run alone: ``.venv/bin/python bench/bench_dds.py [--messages N]``. Figures are relative: the
+Run alone: ``.venv/bin/python bench/bench_dds.py [--messages N] [--transport SHM|UDPv4] [--depth N]``. Figures are relative: the
 two cores are shared, and on a virtual machine a cross-process wake-up is dear.
 """
 from __future__ import annotations
@@ -15,24 +15,27 @@ import argparse
 import subprocess
 import sys
 import time
+from copy import copy
 
 PONG_IDLE_EXIT_S = 3.0
 
 
-def _node_loop(role: str, messages: int) -> int:
+def _node_loop(role: str, messages: int, depth: int) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.experimental import EventsExecutor  # noqa: PLC0415
     from vehicle_dcc_msgs.msg import ValveCommand  # noqa: PLC0415
 
     from vehicle_dcc.nodes.common import CONTROL_QOS  # noqa: PLC0415
 
+    qos = copy(CONTROL_QOS)
+    qos.depth = depth
     rclpy.init()
     node = rclpy.create_node(f"bench_dds_{role}")
     executor = EventsExecutor()
     executor.add_node(node)
     received = [0]
     if role == "pong":
-        pub = node.create_publisher(ValveCommand, "bench_dds/pong", CONTROL_QOS)
+        pub = node.create_publisher(ValveCommand, "bench_dds/pong", qos)
         last = [time.monotonic() + 30.0]  # generous first wait: the pinger may still be starting
 
         def echo(msg):
@@ -40,13 +43,13 @@ def _node_loop(role: str, messages: int) -> int:
             last[0] = time.monotonic()
             pub.publish(msg)
 
-        node.create_subscription(ValveCommand, "bench_dds/ping", echo, CONTROL_QOS)
+        node.create_subscription(ValveCommand, "bench_dds/ping", echo, qos)
         while time.monotonic() - last[0] < PONG_IDLE_EXIT_S:
             executor.spin_once(timeout_sec=0.05)
         rclpy.shutdown()
         return 0
 
-    silent = node.create_publisher(ValveCommand, "bench_dds/nobody", CONTROL_QOS)
+    silent = node.create_publisher(ValveCommand, "bench_dds/nobody", qos)
     msg = ValveCommand()
     started = time.perf_counter()
     for k in range(messages):
@@ -54,9 +57,9 @@ def _node_loop(role: str, messages: int) -> int:
         silent.publish(msg)
     unsubscribed_us = 1e6 * (time.perf_counter() - started) / messages
 
-    pub = node.create_publisher(ValveCommand, "bench_dds/ping", CONTROL_QOS)
+    pub = node.create_publisher(ValveCommand, "bench_dds/ping", qos)
     node.create_subscription(ValveCommand, "bench_dds/pong",
-                             lambda _m: received.__setitem__(0, received[0] + 1), CONTROL_QOS)
+                             lambda _m: received.__setitem__(0, received[0] + 1), qos)
     deadline = time.monotonic() + 60.0
     while received[0] == 0:  # until the first echo: both directions matched
         if time.monotonic() > deadline:
@@ -106,21 +109,30 @@ def _node_loop(role: str, messages: int) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--messages", type=int, default=3000, help="round trips to time (default 3000)")
+    parser.add_argument("--transport", choices=("DEFAULT", "SHM", "UDPv4"), default="DEFAULT",
+                        help="Fast DDS builtin transports (FASTDDS_BUILTIN_TRANSPORTS); the graph uses DEFAULT")
+    parser.add_argument("--depth", type=int, default=200, help="QoS history depth (the graph's is 200)")
     parser.add_argument("--role", choices=("ping", "pong"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.messages < 100:
         parser.error(f"--messages = {args.messages}: give at least 100")
+    if args.depth < 1:
+        parser.error(f"--depth = {args.depth}: give at least 1")
     if args.role:
-        return _node_loop(args.role, args.messages)
+        return _node_loop(args.role, args.messages, args.depth)
 
     from vehicle_dcc.ros_env import DomainClaim, isolated_environment  # noqa: PLC0415
 
     with DomainClaim() as claim:
         env = isolated_environment(claim.domain_id)
-        pong = subprocess.Popen([sys.executable, __file__, "--role", "pong"], env=env)
+        if args.transport != "DEFAULT":
+            env["FASTDDS_BUILTIN_TRANSPORTS"] = args.transport
+        print(f"transport {args.transport}, depth {args.depth}, {args.messages} round trips", flush=True)
+        common = ["--messages", str(args.messages), "--depth", str(args.depth)]
+        pong = subprocess.Popen([sys.executable, __file__, "--role", "pong", *common], env=env)
         try:
-            return subprocess.run([sys.executable, __file__, "--role", "ping", "--messages", str(args.messages)],
-                                  env=env, check=False).returncode
+            return subprocess.run([sys.executable, __file__, "--role", "ping", *common], env=env,
+                                  check=False).returncode
         finally:
             pong.wait(timeout=60)
 
