@@ -113,14 +113,15 @@ def test_simulate_writes_the_documented_json(tmp_path):
     assert set(doc["metrics"]["actuator_force_ptp_n"]) == {"l1", "r1", "l2", "r2", "l3", "r3"}
 
 
-def object_interface_record(config, scenario, controller):
+def object_interface_record(config, scenario, controller, spill_to=None, capacity=7):
     """The brief's step loop on the object interface (what the ROS plant node does), recorded by RunRecorder.add."""
     from vehicle_dcc.engine import build_controllers  # noqa: PLC0415
     from vehicle_dcc.plant import Plant  # noqa: PLC0415
 
     plant = Plant(config, scenario, suspension="passive" if controller == "hps" else "active")
     central, corners = build_controllers(config, controller)
-    recorder = RunRecorder(config.vehicle.geometry.ids, config.simulation.control_period_s, capacity=7)
+    recorder = RunRecorder(config.vehicle.geometry.ids, config.simulation.control_period_s, capacity=capacity,
+                           spill_to=spill_to)
     while not plant.finished:
         measurements = plant.corner_measurements()
         imu = plant.imu_sample()
@@ -158,3 +159,58 @@ def test_recorder_grows_and_rejects_a_row_with_other_keys():
     assert record.signals["current_a"].shape == (5, 2) and not record.signals["saturated"].any()
     with pytest.raises(ConfigError, match="keys"):
         recorder.add({"time_s": 1.0}, None)
+
+
+@pytest.mark.parametrize("controller", ["hps", "dcc"])
+def test_a_recorder_that_spills_to_disk_gives_the_same_record(controller, tuned, tmp_path):
+    """The ROS plant keeps its record on disk in blocks (flat memory on long runs): same record, bit for bit."""
+    scenario = short("convex10", 2.5)  # 625 steps: 9 full blocks of 64 and a partial one
+    fast = run_inproc(tuned, scenario, controller).record
+    spilled = object_interface_record(tuned, scenario, controller, spill_to=tmp_path / "result", capacity=64)
+    assert set(spilled.signals) == set(fast.signals)
+    for key in fast.signals:
+        assert spilled.signals[key].dtype == fast.signals[key].dtype, key
+        np.testing.assert_array_equal(spilled.signals[key], fast.signals[key], err_msg=key)
+    assert (tmp_path / "result.rows.f64").stat().st_size == fast.steps * 8 * json.loads(
+        (tmp_path / "result.layout.json").read_text())["width"]
+
+
+def test_a_killed_recording_process_leaves_its_flushed_blocks_readable(tuned, tmp_path):
+    script = f"""
+import os, signal, numpy as np
+from vehicle_dcc.engine import RunRecorder
+r = RunRecorder(("l1", "r1"), 0.004, capacity=100, spill_to={str(tmp_path / "result")!r})
+class C:
+    current_a, saturated, fallback, faults = 0.5, True, False, 4
+    force_error_n = stroke_reference_m = sliding_variable = disturbance_estimate = 0.0
+for k in range(350):
+    r.add({{"time_s": k * 0.004, "stroke_m": np.array([k, -k], dtype=float)}}, [C, C])
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == -9, proc.stderr
+    from vehicle_dcc.engine import recover_record  # noqa: PLC0415
+
+    record = recover_record(tmp_path / "result")
+    assert record.steps == 300  # three whole blocks; the 50 rows still in memory died with the process
+    assert record.signals["stroke_m"][:, 1].tolist() == [-float(k) for k in range(300)]
+    assert record.signals["saturated"].all() and (record.signals["faults"] == 4).all()
+    # a write cut short mid-row: the torn row is dropped, not misread
+    with open(tmp_path / "result.rows.f64", "ab") as f:
+        f.write(b"\x00" * 12)
+    assert recover_record(tmp_path / "result").steps == 300
+
+
+def test_recovering_a_record_that_is_not_there_names_the_path(tmp_path):
+    with pytest.raises(ConfigError, match="nothing.layout.json"):
+        from vehicle_dcc.engine import recover_record  # noqa: PLC0415
+
+        recover_record(tmp_path / "nothing")
+    # a new recorder on the same prefix starts afresh instead of appending to an older run
+    first = RunRecorder(("l1",), 0.004, capacity=2, spill_to=tmp_path / "r")
+    for k in range(5):
+        first.add({"time_s": float(k)}, None)
+    first.finish()
+    second = RunRecorder(("l1",), 0.004, capacity=2, spill_to=tmp_path / "r")
+    second.add({"time_s": 9.0}, None)
+    assert second.finish().signals["time_s"].tolist() == [9.0]

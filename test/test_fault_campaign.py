@@ -2,6 +2,9 @@
 to its last finished chunk, its restart appends a new file instead of overwriting, and a plant crash
 leaves every corner's last valve command at null (sensor watchdog), not at whatever it last was."""
 import math
+import os
+import sys
+import time
 from dataclasses import replace
 
 import pytest
@@ -11,7 +14,9 @@ from mcap.stream_reader import StreamReader
 
 from vehicle_dcc.bag import BagReader
 from vehicle_dcc.fault_campaign import CampaignSettings, campaign_table, run_campaign
+from vehicle_dcc.nodes.plant_sim import RECORD_BLOCK_STEPS
 from vehicle_dcc.params import load_config
+from vehicle_dcc.ros_env import READY_LOG_MARK
 from vehicle_dcc.scenarios import load_scenario
 
 
@@ -82,6 +87,12 @@ def test_plant_crash_leaves_every_valve_commanded_to_null_by_the_sensor_watchdog
     entry = case(result, "kill_plant")
     assert entry["finished"] is False and "error" in entry
     assert entry["safe_stop"] == {c: True for c in config.vehicle.geometry.ids}
+    # the plant's own run record survives its death: every whole block it had flushed before the kill
+    kill_step = round(next(e for e in entry["events"] if e["kind"] == "killed")["time_s"]
+                      / config.simulation.control_period_s)
+    flushed = (kill_step // RECORD_BLOCK_STEPS) * RECORD_BLOCK_STEPS
+    assert flushed > 0
+    assert flushed <= entry["recording"]["plant_record_steps"] <= flushed + RECORD_BLOCK_STEPS
     assert all(c["watchdog_trips"] == 1 for c in entry["corners"].values())
     # the slowest corner's watchdog fired within its timeout (0.5 s) plus scheduling slack of the kill
     assert 0.0 < entry["fallback_engaged"]["wall_s"] < 1.5
@@ -120,3 +131,66 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
         assert counts["accepted"] >= kill_step - 5, (corner, counts)
     # the corners held null while the central node was gone
     assert np.any(np.all(result.record.signals["fallback"], axis=1))
+
+
+def test_a_logger_restarted_late_in_the_run_still_closes_a_valid_file(tmp_path):
+    """Whether or not the run ends while the restarted logger is still starting, the restart leaves a
+    finished file (the orchestrator waits for its ready line before the final SIGTERM)."""
+    from vehicle_dcc.fault_campaign import bag_survival
+    from vehicle_dcc.orchestrate import run_ros
+
+    config = load_config()
+    result = run_ros(config, replace(load_scenario("convex10"), duration_s=2.5), "dcc", record=tmp_path / "bag",
+                     run_dir=tmp_path / "run", faults=["kill:logger@1.5+0.05"])
+    kinds = [e["kind"] for e in result.extra["faults"]]
+    assert "killed" in kinds and "restarted" in kinds and "restart_unfinished" not in kinds, kinds
+    per_file = bag_survival(tmp_path / "bag", result.steps)["per_file"]
+    assert [f["file"] for f in per_file] == ["bag_0.mcap", "bag_1.mcap"]
+    assert per_file[0]["recovered"] and not per_file[1]["recovered"]  # the restart's file is whole
+
+
+class _IdleWatcher:
+    def __init__(self):
+        self.sim_time_s = 2.5
+
+    def spin(self, timeout_s):
+        time.sleep(timeout_s)
+
+
+def _restarted_process(tmp_path, body: str):
+    from vehicle_dcc.orchestrate import NodeProcess
+
+    node = NodeProcess("slow_node", "logger", "logger", [sys.executable, "-c", body], tmp_path / "slow.log")
+    node.log_path.write_text(f"{READY_LOG_MARK} (the killed process's line: must not count)\n")
+    node.restarts = 1
+    node.start(dict(os.environ))
+    return node
+
+
+def test_the_final_stop_waits_for_a_restarted_node_to_come_up(tmp_path):
+    from vehicle_dcc.orchestrate import _let_restarted_nodes_come_up
+
+    node = _restarted_process(tmp_path, f"import time; time.sleep(1.5); print({READY_LOG_MARK!r}, flush=True); "
+                                        "time.sleep(60)")
+    try:
+        assert not node.ready  # the earlier process's ready line is before this start's offset
+        events = []
+        _let_restarted_nodes_come_up(_IdleWatcher(), [node], events)
+        assert node.ready and node.alive and events == []
+    finally:
+        node.process.kill()
+        node.process.wait()
+
+
+def test_a_restarted_node_that_never_comes_up_is_reported_not_waited_for(tmp_path, monkeypatch):
+    from vehicle_dcc import orchestrate
+
+    monkeypatch.setattr(orchestrate, "GRAPH_TIMEOUT_S", 0.5)
+    node = _restarted_process(tmp_path, "import time; time.sleep(60)")
+    try:
+        events = []
+        orchestrate._let_restarted_nodes_come_up(_IdleWatcher(), [node], events)
+        assert [(e["kind"], e["where"]) for e in events] == [("restart_unfinished", "logger")]
+    finally:
+        node.process.kill()
+        node.process.wait()

@@ -110,6 +110,13 @@ def test_bad_fault_spec_is_rejected_before_anything_starts(config, tmp_path):
     assert not (tmp_path / "logs").exists()
 
 
+def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:l1@30"])
+    assert result.extra["completed"] is True
+    assert [(f["kind"], f["where"]) for f in result.extra["faults"]] == [("fault_skipped", "l1")]
+    assert not np.any(result.record.signals["fallback"])
+
+
 def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
     proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.nodes.corner_controller", "--ros-args",
                            "-p", "corner:=z9"], capture_output=True, text=True, timeout=60)

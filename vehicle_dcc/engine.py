@@ -13,10 +13,12 @@ very same :class:`RunRecord` and :func:`vehicle_dcc.metrics.compute_metrics` see
 """
 from __future__ import annotations
 
+import json
 import math
 import operator
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -59,41 +61,119 @@ class RunRecord:
         np.savez(path, corners=np.array(self.corners), control_period_s=self.control_period_s, **self.signals)
 
 
+def _record_from_arrays(corners: tuple[str, ...], control_period_s: float,
+                        layout: tuple[tuple[str, int, int], ...], data: np.ndarray,
+                        commands: np.ndarray) -> RunRecord:
+    """A :class:`RunRecord` from row-major log rows and corner-major command rows of equal length."""
+    k = data.shape[0]
+    signals: dict[str, np.ndarray] = {}
+    for key, offset, size in layout:
+        signals[key] = data[:, offset].copy() if size == 0 else data[:, offset:offset + size].copy()
+    by_corner = commands.reshape(k, len(corners), len(COMMAND_FIELDS))
+    for j, (key, _, dtype) in enumerate(COMMAND_FIELDS):
+        signals[key] = by_corner[:, :, j].astype(dtype)
+    return RunRecord(tuple(corners), float(control_period_s), signals)
+
+
+def spill_paths(prefix: str | Path) -> dict[str, Path]:
+    """The three files of a spilled record: the layout (JSON), the log rows and the command rows."""
+    prefix = Path(prefix)
+    return {"layout": prefix.with_name(prefix.name + ".layout.json"),
+            "rows": prefix.with_name(prefix.name + ".rows.f64"),
+            "commands": prefix.with_name(prefix.name + ".commands.f64")}
+
+
+def recover_record(prefix: str | Path) -> RunRecord:
+    """The record a spilling :class:`RunRecorder` left on disk, also after its process was killed.
+
+    Only whole blocks reach the files (see ``RunRecorder``), so a killed run gives every step up to
+    its last flushed block; a torn trailing row (a write cut short) is dropped, not misread.
+    """
+    paths = spill_paths(prefix)
+    if not paths["layout"].exists():
+        raise ConfigError(f"{paths['layout']}: no spilled run record here (did the run take its first step?)")
+    meta = json.loads(paths["layout"].read_text())
+    layout = tuple((str(k), int(o), int(n)) for k, o, n in meta["layout"])
+    width, command_width = int(meta["width"]), int(meta["command_width"])
+    data = np.fromfile(paths["rows"], dtype=np.float64) if paths["rows"].exists() else np.zeros(0)
+    commands = np.fromfile(paths["commands"], dtype=np.float64) if paths["commands"].exists() else np.zeros(0)
+    steps = min(data.size // width, commands.size // command_width)
+    if steps == 0:
+        raise ConfigError(f"{paths['rows']}: the spilled run record holds no complete step yet")
+    return _record_from_arrays(tuple(meta["corners"]), meta["control_period_s"], layout,
+                               data[:steps * width].reshape(steps, width),
+                               commands[:steps * command_width].reshape(steps, command_width))
+
+
 class RunRecorder:
     """Collects ``plant.log_row()`` dicts and the step's corner commands; builds a :class:`RunRecord`.
 
     With no controller (HPS) pass ``commands=None``: currents are recorded as zeros. ``commands`` may
     be any objects with the COMMAND_FIELDS attributes (CornerCommand, or the corner controllers
-    themselves). Rows go into preallocated arrays (grown by doubling), laid out from the first row's
-    keys; :meth:`add_vector` is the in-process engine's fast path for a row already laid out as a
-    vector (``plant.log_vector()`` with ``plant.row_layout``).
+    themselves). Rows go into preallocated arrays, laid out from the first row's keys;
+    :meth:`add_vector` is the in-process engine's fast path for a row already laid out as a vector
+    (``plant.log_vector()`` with ``plant.row_layout``).
+
+    In memory (the default) the arrays grow by doubling. With ``spill_to`` (a path prefix) the
+    recorder keeps one block of ``capacity`` rows and appends each full block to files on disk
+    (:func:`spill_paths`), so a long graph run holds constant memory, and a killed process leaves
+    every flushed block readable with :func:`recover_record`. :meth:`finish` reads them back.
     """
 
-    def __init__(self, corners: tuple[str, ...], control_period_s: float, capacity: int = 1024) -> None:
+    def __init__(self, corners: tuple[str, ...], control_period_s: float, capacity: int = 1024,
+                 spill_to: str | Path | None = None) -> None:
         self.corners = tuple(corners)
         self.control_period_s = float(control_period_s)
         self._capacity = max(1, int(capacity))
         self._layout: tuple[tuple[str, int, int], ...] | None = None
         self._data: np.ndarray | None = None
         self._commands = np.zeros((self._capacity, len(COMMAND_FIELDS) * len(self.corners)))
-        self._count = 0
+        self._count = 0    # rows recorded in all
+        self._filled = 0   # rows in the in-memory block (all of them when not spilling)
+        self._spill_prefix = Path(spill_to) if spill_to is not None else None
+        self._spill = spill_paths(spill_to) if spill_to is not None else None
+        if self._spill is not None:
+            for path in self._spill.values():  # a new run: never append to an older run's rows
+                path.unlink(missing_ok=True)
 
     def _start(self, layout: tuple[tuple[str, int, int], ...]) -> None:
         self._layout = tuple(layout)
         width = max(offset + max(size, 1) for _, offset, size in self._layout)
         self._data = np.zeros((self._capacity, width))
+        if self._spill is not None:
+            self._spill["rows"].parent.mkdir(parents=True, exist_ok=True)
+            self._spill["layout"].write_text(json.dumps({
+                "corners": list(self.corners), "control_period_s": self.control_period_s,
+                "width": width, "command_width": self._commands.shape[1],
+                "layout": [list(entry) for entry in self._layout]}))
+
+    def _flush_block(self) -> None:
+        if self._filled == 0:
+            return
+        # Commands first: recover_record trusts the shorter file, so a kill between the two writes
+        # drops the block rather than pairing rows with zeros.
+        with open(self._spill["commands"], "ab") as f:
+            f.write(self._commands[:self._filled].tobytes())
+        with open(self._spill["rows"], "ab") as f:
+            f.write(self._data[:self._filled].tobytes())
+        self._filled = 0
 
     def _next_row(self) -> int:
-        k = self._count
+        k = self._filled
         if k == self._capacity:
-            self._capacity *= 2
-            grown = np.zeros((self._capacity, self._data.shape[1]))
-            grown[:k] = self._data
-            self._data = grown
-            commands = np.zeros((self._capacity, self._commands.shape[1]))
-            commands[:k] = self._commands
-            self._commands = commands
-        self._count = k + 1
+            if self._spill is not None:
+                self._flush_block()
+                k = 0
+            else:
+                self._capacity *= 2
+                grown = np.zeros((self._capacity, self._data.shape[1]))
+                grown[:k] = self._data
+                self._data = grown
+                commands = np.zeros((self._capacity, self._commands.shape[1]))
+                commands[:k] = self._commands
+                self._commands = commands
+        self._filled = k + 1
+        self._count += 1
         return k
 
     def _layout_of(self, row: dict[str, Any]) -> tuple[tuple[str, int, int], ...]:
@@ -136,6 +216,8 @@ class RunRecorder:
                 raise ConfigError(f"{len(commands)} commands for {len(self.corners)} corners")
             get = _COMMAND_GETTER
             self._commands[k] = [value for c in commands for value in get(c)]
+        else:
+            self._commands[k] = 0.0  # a reused block must not keep an older step's commands
 
     def __len__(self) -> int:
         return self._count
@@ -143,14 +225,18 @@ class RunRecorder:
     def finish(self) -> RunRecord:
         if self._count == 0:
             raise ConfigError("the run recorded no steps (scenario duration shorter than one control period?)")
+        if self._spill is not None:
+            self._flush_block()
+            return recover_record(self._spill_prefix)
         k = self._count
-        signals: dict[str, np.ndarray] = {}
-        for key, offset, size in self._layout:
-            signals[key] = (self._data[:k, offset].copy() if size == 0 else self._data[:k, offset:offset + size].copy())
-        by_corner = self._commands[:k].reshape(k, len(self.corners), len(COMMAND_FIELDS))
-        for j, (key, _, dtype) in enumerate(COMMAND_FIELDS):
-            signals[key] = by_corner[:, :, j].astype(dtype)
-        return RunRecord(self.corners, self.control_period_s, signals)
+        return _record_from_arrays(self.corners, self.control_period_s, self._layout, self._data[:k],
+                                   self._commands[:k])
+
+    def discard_spill(self) -> None:
+        """Remove the spill files (once the record is safely stored elsewhere)."""
+        if self._spill is not None:
+            for path in self._spill.values():
+                path.unlink(missing_ok=True)
 
 
 @dataclass

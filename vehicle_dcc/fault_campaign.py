@@ -33,6 +33,7 @@ import numpy as np
 
 from . import topics
 from .bag import BagReader, bag_files, recover
+from .engine import recover_record
 from .errors import BagError, ConfigError, GraphError
 from .signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST,
                       FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT)
@@ -229,6 +230,12 @@ def run_case(config, settings: CampaignSettings, architecture: str, case: FaultC
     if logger_stats:
         out["recording"]["last_logger_received"] = sum(s["received"] for s in logger_stats.values())
         out["recording"]["last_logger_written"] = sum(s["written"] for s in logger_stats.values())
+    if result is None:
+        # A plant that died leaves the run record of every block it had flushed (engine.recover_record).
+        try:
+            out["recording"]["plant_record_steps"] = recover_record(run_dir / "result").steps
+        except ConfigError:
+            out["recording"]["plant_record_steps"] = 0
     if case.name == "kill_plant":
         last = out["recording"].get("last_valve", {})
         out["safe_stop"] = {c: bool(c in last and last[c]["current_a"] == 0.0 and last[c]["fallback"]

@@ -36,12 +36,12 @@ import numpy as np
 import yaml
 
 from . import topics
-from .engine import RunRecord, RunResult, check_controller
-from .errors import GraphError
+from .engine import RunRecord, RunResult, check_controller, recover_record
+from .errors import ConfigError, GraphError
 from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
-from .ros_env import DomainClaim, isolated_environment
+from .ros_env import READY_LOG_MARK, DomainClaim, isolated_environment
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up this long, so their watchdogs' safe output is observable.
@@ -62,9 +62,11 @@ class NodeProcess:
     process: subprocess.Popen | None = None
     restarts: int = 0
     killed_by_fault: bool = False
+    log_offset: int = 0  # size of the (appended) log when this process started
 
     def start(self, env: dict[str, str]) -> None:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self.log_offset = self.log_path.stat().st_size if self.log_path.exists() else 0
         log = open(self.log_path, "ab")  # noqa: SIM115 - handed to the child; closed below
         try:
             self.process = subprocess.Popen(self.argv, env=env, stdout=log, stderr=subprocess.STDOUT,
@@ -76,6 +78,16 @@ class NodeProcess:
     @property
     def alive(self) -> bool:
         return self.process is not None and self.process.poll() is None
+
+    @property
+    def ready(self) -> bool:
+        """This process logged READY_LOG_MARK: built and spinning, so SIGTERM shuts it down cleanly."""
+        try:
+            with open(self.log_path, "rb") as f:
+                f.seek(self.log_offset)
+                return READY_LOG_MARK.encode() in f.read()
+        except OSError:
+            return False
 
     def log_tail(self, lines: int = 15) -> str:
         try:
@@ -288,6 +300,16 @@ def load_record(path: Path) -> RunRecord:
     return RunRecord(corners, period, signals)
 
 
+def _spilled_note(prefix: Path) -> str:
+    """Where a plant that died left the steps it had flushed, for the error message."""
+    try:
+        steps = recover_record(prefix).steps
+    except ConfigError:
+        return ""
+    return (f"\nthe plant's record of steps 0..{steps - 1} survived in {prefix}.*; "
+            "read it with vehicle_dcc.engine.recover_record")
+
+
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 5.0, run_dir: str | os.PathLike | None = None,
@@ -410,21 +432,30 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                 if progress is not None and now >= next_progress:
                     progress(sim_t, float(scenario.duration_s), now - started)
                     next_progress = now + 1.0
+            end_t = watcher.sim_time_s
+            for spec in kill_faults:  # the plant finished before the orchestrator saw their time on /clock
+                events.append({"kind": "fault_skipped", "where": spec.target, "time_s": end_t,
+                               "detail": f"{spec}: the run ended (last /clock seen {end_t:.3f} s) before its time"})
+            for _, victim in pending_restarts:
+                events.append({"kind": "restart_skipped", "where": victim.target, "time_s": end_t,
+                               "detail": f"{victim.name}: the run ended before its restart was due"})
             if plant.killed_by_fault:
                 watch_until = time.monotonic() + PLANT_LOSS_WATCH_S
                 while time.monotonic() < watch_until:
                     watcher.spin(0.05)
+            _let_restarted_nodes_come_up(watcher, nodes, events)
     finally:
         _stop(nodes)
         # The orchestrator's own events survive a run that leaves no record (a killed plant).
         (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:
         raise GraphError(f"plant_sim exited with code {plant.process.returncode}; its log "
-                         f"({plant.log_path}) ends:\n{plant.log_tail()}")
+                         f"({plant.log_path}) ends:\n{plant.log_tail()}{_spilled_note(run_path / 'result')}")
     summary_path = run_path / "result.json"
     record_path = run_path / "result.npz"
     if not record_path.exists():
-        raise GraphError(f"plant_sim left no run record in {record_path}; faults so far: {events}")
+        raise GraphError(f"plant_sim left no run record in {record_path}; faults so far: {events}"
+                         f"{_spilled_note(run_path / 'result')}")
     summary = json.loads(summary_path.read_text())
     run_record = load_record(record_path)
     all_faults = sorted(summary["faults"] + events, key=lambda e: e["time_s"])
@@ -446,6 +477,23 @@ def _bus_params(impairment) -> list[str]:
         return []
     return [f"bus_delay_cycles:={impairment.delay_cycles}", f"bus_jitter_cycles:={impairment.jitter_cycles}",
             f"bus_loss_probability:={float(impairment.loss_prob)}", f"bus_seed:={impairment.seed}"]
+
+
+def _let_restarted_nodes_come_up(watcher: _Watcher, nodes: Sequence[NodeProcess], events: list[dict]) -> None:
+    """Before the final SIGTERM: wait until every restarted node that is still starting is built.
+
+    A run that ends while a restarted node is still importing would kill it before it has
+    anything to finish (a restarted logger would leave no bag file at all). Bounded by
+    GRAPH_TIMEOUT_S; a node that does not come up in that time is reported, not waited for.
+    """
+    starting = [n for n in nodes if n.restarts > 0 and n.alive and not n.ready]
+    deadline = time.monotonic() + GRAPH_TIMEOUT_S
+    while starting and time.monotonic() < deadline:
+        watcher.spin(0.05)
+        starting = [n for n in starting if n.alive and not n.ready]
+    for n in starting:
+        events.append({"kind": "restart_unfinished", "where": n.target, "time_s": watcher.sim_time_s,
+                       "detail": f"{n.name} was still starting {GRAPH_TIMEOUT_S} s after the run ended"})
 
 
 def _wait_for_nodes(watcher: _Watcher, nodes: Sequence[NodeProcess]) -> None:

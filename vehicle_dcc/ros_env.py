@@ -13,6 +13,9 @@ import random
 from .errors import ConfigError
 
 MAX_DOMAIN_ID = 101
+# The line every node logs once it is built and about to spin: from then on SIGTERM is a clean
+# shutdown (a logger finishes its bag). The orchestrator looks for it in a restarted node's log.
+READY_LOG_MARK = "vehicle_dcc node ready"
 
 
 def validate_domain_id(value: int | str) -> int:

@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ..errors import VehicleDccError
 from ..params import ProjectConfig, config_from_flat, load_config, parameter_schema
+from ..ros_env import READY_LOG_MARK
 
 # Control traffic is reliable with a deep history: a lockstep step must never lose a sample, and
 # the recorder must keep up with 250 Hz bursts without the writer overwriting unacknowledged data.
@@ -96,6 +97,7 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
     code = 0
     try:
         node = factory()
+        node.get_logger().info(READY_LOG_MARK)
         executor = make_executor()
         if loop is None:
             spin_until_shutdown(node, executor)

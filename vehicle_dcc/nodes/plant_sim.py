@@ -14,9 +14,12 @@ Timing modes:
 - ``realtime``: step every control period on the wall clock with whatever current each corner
   last sent; reports deadline misses and sensor-to-command latency percentiles.
 
-At the end it writes the run record (``result_path`` + ``.npz``, the core RunRecord) and a JSON
-summary of faults and timing (``result_path`` + ``.json``), which the orchestrator turns into the
-same metrics the in-process engine computes.
+While it runs, the run record goes to disk in blocks of RECORD_BLOCK_STEPS steps (``result_path``
++ ``.rows.f64``, ``.commands.f64``, ``.layout.json``), so memory stays flat however long the run and
+a killed plant leaves every flushed step readable (``vehicle_dcc.engine.recover_record``). At the
+end it writes the run record (``result_path`` + ``.npz``, the core RunRecord, and removes the
+blocks) and a JSON summary of faults and timing (``result_path`` + ``.json``), which the
+orchestrator turns into the same metrics the in-process engine computes.
 
 Run alone:  plant_sim --ros-args -p scenario:=convex10 -p controller:=hps
 """
@@ -51,6 +54,7 @@ from .recording import plant_state_message
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
 GRAPH_CHECK_AFTER_S = 0.05
+RECORD_BLOCK_STEPS = 250  # run-record rows held in memory before they go to disk (1 s at 4 ms)
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # what the graph says of a writer it has not yet named
 FOREIGN_NAME_WAIT_STEPS = 250
 
@@ -132,7 +136,12 @@ class PlantSimNode(Node):
         self.sensor_faults = SensorFaults(parse_faults([f for f in fault_specs if f], self.config.axles),
                                           self.corners)
         self.period_ns = period_ns(self.config)
-        self.recorder = RunRecorder(self.corners, self.config.simulation.control_period_s)
+        # The record goes to disk block by block (result_path + .rows.f64/.commands.f64/.layout.json): memory
+        # stays flat on a long run, and a killed plant leaves its steps readable (engine.recover_record).
+        # Without result_path nothing is kept: there is nowhere to write it.
+        self.recorder = RunRecorder(self.corners, self.config.simulation.control_period_s, capacity=RECORD_BLOCK_STEPS,
+                                    spill_to=self.result_path) if self.result_path else None
+        self.recorded_steps = 0
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
         self.state_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, CONTROL_QOS) \
             if self.logger_attached else None
@@ -354,7 +363,9 @@ class PlantSimNode(Node):
     def _record(self, commands: list[CornerCommand] | None) -> None:
         """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
         row = self.plant.log_row()
-        self.recorder.add(row, commands)
+        self.recorded_steps += 1
+        if self.recorder is not None:
+            self.recorder.add(row, commands)
         if self.state_pub is not None:
             self.state_pub.publish(plant_state_message(self.plant.step, row, commands))
 
@@ -370,14 +381,15 @@ class PlantSimNode(Node):
             self.write_result()
 
     def write_result(self) -> None:
-        if not self.result_path or len(self.recorder) == 0:
+        if self.recorder is None or len(self.recorder) == 0:
             return
         path = Path(self.result_path)
         path.parent.mkdir(parents=True, exist_ok=True)
         self.recorder.finish().save_npz(path.with_suffix(".npz"))
+        self.recorder.discard_spill()
         lat = np.array(self.latencies_s) if self.latencies_s else np.array([math.nan])
         summary = {
-            "steps": len(self.recorder),
+            "steps": self.recorded_steps,
             "completed": self.plant.finished,
             "wall_time_s": self.wall_time_s,
             "timing": self.timing,
