@@ -7,9 +7,10 @@ time. Prints, per process: RSS at the start of the steady phase, at the end, the
 least-squares trend in MB per simulated hour over the steady phase (after --warmup-fraction of the
 run, which excludes imports, numba compilation and DDS discovery).
 
-The plant node keeps the run record (one log row and the applied commands per step) in memory until
-the end, by design; its trend is reported next to the bytes per step that record accounts for, so a
-leak shows as growth beyond it. Every other process has nothing to accumulate.
+No process should grow: the plant writes its run record (one log row and the applied commands per
+step, about 830 bytes) to disk in 1 s blocks instead of keeping it, the logger streams into its bag,
+and the corners keep only the current step. The plant's trend is also printed in bytes per control
+step, to compare with the size of a record row (the plant held the whole record in memory before).
 
     .venv/bin/python bench/soak.py                      # 30 min simulated (takes 10-30 min wall)
     .venv/bin/python bench/soak.py --duration 120 --json out/soak.json
@@ -141,7 +142,6 @@ def main(argv: list[str] | None = None) -> int:
     result = outcome["result"]
     summary = summarize(samples, args.warmup_fraction, args.duration)
     steps = result.steps
-    # The plant's in-memory run record: what it holds per step by design (one log row + the commands).
     plant = summary.get("plant_sim", {})
     plant_bytes_per_step = (plant.get("trend_mb_per_sim_hour", float("nan")) * MB
                             / (3600.0 / config.simulation.control_period_s))
@@ -162,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, s in summary.items():
         print(f"{name:28s} {s['start_mb']:9.1f} {s['end_mb']:9.1f} {s['max_mb']:9.1f} "
               f"{s['trend_mb_per_sim_hour']:9.2f} {s['trend_mb_per_wall_hour']:10.2f}")
-    print(f"plant_sim growth per control step: {plant_bytes_per_step:.0f} bytes (it keeps the run record in memory)")
+    print(f"plant_sim growth per control step: {plant_bytes_per_step:.1f} bytes (a run-record row is about 830 bytes; "
+          "the record goes to disk in 1 s blocks)")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({

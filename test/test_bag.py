@@ -295,3 +295,64 @@ def test_cli_report_and_bag_info(run_bag, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "replay", str(tmp_path / "nothing")],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "no bag at" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def _write_clock_messages(writer: BagWriter, count: int, spacing_ns: int) -> list[int]:
+    writer.add_topic(topics.CLOCK, "rosgraph_msgs/msg/Clock")
+    writer.add_topic(topics.IMU, "sensor_msgs/msg/Imu")
+    stamps = []
+    for k in range(count):
+        t_ns = 1_700_000_000_000_000_000 + k * spacing_ns
+        writer.write(topics.CLOCK, serialize_message(Clock(clock=stamp(divmod(k * spacing_ns, 10**9)))), t_ns)
+        stamps.append(t_ns)
+    return stamps
+
+
+def test_a_bag_split_by_duration_reads_back_whole_and_every_file_stands_alone(tmp_path):
+    bag = tmp_path / "split"
+    with BagWriter(bag, max_file_duration_s=1.0, chunk_size_bytes=4096) as writer:
+        stamps = _write_clock_messages(writer, 1000, 4_000_000)  # 4 s of /clock at 250 Hz
+        assert writer.message_count == 1000
+    names = [p.name for p in writer.files]
+    assert names == ["split_0.mcap", "split_1.mcap", "split_2.mcap", "split_3.mcap"]
+    reader = BagReader(bag)
+    assert [m.log_time_ns for m in reader.messages()] == stamps  # nothing lost or doubled at a split
+    for path in writer.files:  # each file is a finished bag of its own, with every declared topic
+        alone = BagReader(path)
+        assert set(alone.topics) == {topics.CLOCK, topics.IMU}
+        assert 0 < alone.message_count <= 251
+    import yaml  # noqa: PLC0415
+
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == names and info["message_count"] == 1000
+    with Rosbag2Reader(bag) as listed:  # rosbags reads the split bag through metadata.yaml
+        assert listed.message_count == 1000
+        assert sum(1 for _ in listed.messages()) == 1000
+
+
+def test_a_bag_split_by_size_keeps_files_near_the_limit(tmp_path):
+    with BagWriter(tmp_path / "bysize", max_file_bytes=64 * 1024, chunk_size_bytes=4096,
+                   compression="none") as writer:
+        _write_clock_messages(writer, 5000, 4_000_000)
+    sizes = [p.stat().st_size for p in writer.files]
+    assert len(sizes) > 2
+    assert all(size < 64 * 1024 + 16 * 1024 for size in sizes)  # at most a chunk and a summary beyond
+    assert BagReader(tmp_path / "bysize").message_count == 5000
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"max_file_bytes": -1}, "max_file_bytes = -1"),
+    ({"max_file_bytes": 1.5}, "max_file_bytes = 1.5"),
+    ({"max_file_bytes": True}, "max_file_bytes = True"),
+    ({"max_file_duration_s": float("nan")}, "max_file_duration_s = nan"),
+    ({"max_file_duration_s": -2.0}, "max_file_duration_s = -2.0"),
+])
+def test_bad_split_limits_are_rejected_by_name(tmp_path, kwargs, needle):
+    with pytest.raises(BagError, match=needle):
+        BagWriter(tmp_path / "bad", **kwargs)
+    assert not list((tmp_path).glob("bad/*.mcap"))  # nothing created
+
+
+def test_a_single_file_bag_cannot_be_split(tmp_path):
+    with pytest.raises(BagError, match="single-file bag cannot be split"):
+        BagWriter(tmp_path / "one.mcap", max_file_duration_s=60.0)

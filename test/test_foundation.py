@@ -126,3 +126,34 @@ def test_cli_help_lists_itself():
     out = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "--help"], capture_output=True, text=True,
                          check=True).stdout
     assert "vehicle-dcc" in out
+
+
+def test_node_parameters_take_an_integer_for_a_double_and_name_a_wrong_type():
+    """`-p step_timeout_s:=5` is 5.0 s (as in YAML), not an rclpy type-exception traceback; a string is
+    a one-line ConfigError naming the parameter."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+
+    from vehicle_dcc.errors import ConfigError
+    from vehicle_dcc.nodes.common import declare, declare_project_parameters
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("parameter_types", context=context, parameter_overrides=[
+            Parameter("step_timeout_s", value=5), Parameter("label", value=3),
+            Parameter("vehicle.body_mass_kg", value=33000)])
+        value = declare(node, "step_timeout_s", 1.0, "")
+        assert value == 5.0 and isinstance(value, float)
+        with pytest.raises(ConfigError, match=r"label = 3: expected a string \(parameter of node parameter_types\)"):
+            declare(node, "label", "x", "")
+        assert declare_project_parameters(node).vehicle.body_mass_kg == 33000.0
+        node.destroy_node()
+        bad = rclpy.create_node("bad_types", context=context,
+                                parameter_overrides=[Parameter("vehicle.body_mass_kg", value="heavy")])
+        with pytest.raises(ConfigError, match="vehicle.body_mass_kg = 'heavy'"):
+            declare_project_parameters(bad)
+        bad.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

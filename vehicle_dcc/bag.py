@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import re
 import struct
@@ -302,11 +303,18 @@ class BagWriter:
     ``path`` is a bag directory (created if missing; an existing one gets the next ``<name>_<i>.mcap``)
     or a path ending in ``.mcap`` for a single file (which must not exist yet).
     Use as a context manager, or call :meth:`close`; close also runs from atexit as a last resort.
+
+    ``max_file_bytes`` / ``max_file_duration_s`` split a directory bag as ``ros2 bag record
+    --max-bag-size / --max-bag-duration`` do: when the open file reaches either (0: no limit) it is
+    finished and the next ``<name>_<i+1>.mcap`` continues with the same topics. Besides smaller
+    files this bounds the writer's memory: the MCAP writer keeps an index entry per chunk until the
+    file is finished (a few kB each, tens of MB per hour at full rate).
     """
 
     def __init__(self, path: Path | str, *, run_metadata: Mapping[str, str] | None = None,
                  compression: str = "zstd", chunk_size_bytes: int = 512 * 1024,
-                 flush_interval_s: float = 1.0, selection: TopicSelection | None = None) -> None:
+                 flush_interval_s: float = 1.0, selection: TopicSelection | None = None,
+                 max_file_bytes: int = 0, max_file_duration_s: float = 0.0) -> None:
         compressions = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         if compression not in compressions:
             raise BagError(f"compression {compression!r} unknown (known: {', '.join(compressions)})")
@@ -314,7 +322,16 @@ class BagWriter:
             raise BagError(f"chunk_size_bytes = {chunk_size_bytes}: must be >= 1024")
         if not flush_interval_s > 0:
             raise BagError(f"flush_interval_s = {flush_interval_s}: must be > 0")
+        if isinstance(max_file_bytes, bool) or not isinstance(max_file_bytes, int) or max_file_bytes < 0:
+            raise BagError(f"max_file_bytes = {max_file_bytes!r}: must be a whole number of bytes >= 0 (0: no limit)")
+        if not (isinstance(max_file_duration_s, (int, float)) and math.isfinite(max_file_duration_s)
+                and max_file_duration_s >= 0):
+            raise BagError(f"max_file_duration_s = {max_file_duration_s!r}: must be a finite number of seconds "
+                           ">= 0 (0: no limit)")
         path = Path(path)
+        if path.suffix == ".mcap" and (max_file_bytes or max_file_duration_s):
+            raise BagError(f"{path}: a single-file bag cannot be split; record into a directory to use "
+                           "max_file_bytes / max_file_duration_s")
         if path.suffix == ".mcap":
             self.directory: Path | None = None
             self.file_path = path
@@ -325,32 +342,70 @@ class BagWriter:
             path.mkdir(parents=True, exist_ok=True)
             self.directory = path
             self.file_path = _next_file(path)
+        self.compression = compression
+        self._compression_type = compressions[compression]
+        self._chunk_size_bytes = chunk_size_bytes
+        self.selection = selection or TopicSelection()
+        self._flush_interval_ns = int(flush_interval_s * 1e9)
+        self._max_file_bytes = max_file_bytes
+        self._max_file_duration_ns = int(max_file_duration_s * 1e9)
+        self.topics: dict[str, tuple[str, tuple[QosProfile, ...]]] = {}
+        self.counts: dict[str, int] = {}           # messages per topic in the open file
+        self._earlier_files_messages = 0           # messages in the files this writer already finished
+        self.files: list[Path] = []                # every file this writer created, in order
+        self.run_metadata = dict(run_metadata or {})
+        self._start_file()
+        self._closed = False
+        import atexit  # noqa: PLC0415
+
+        atexit.register(self.close)
+
+    def _start_file(self) -> None:
+        """Open ``self.file_path`` and declare in it every topic declared so far."""
         try:
             self._stream = _WriteThrough(self.file_path)
         except FileExistsError as err:
             raise BagError(f"{self.file_path} already exists; a recording never overwrites one") from err
         except OSError as err:
             raise BagError(f"cannot create {self.file_path}: {err.strerror}") from err
-        self.compression = compression
-        self.selection = selection or TopicSelection()
-        self._writer = Writer(self._stream, chunk_size=chunk_size_bytes, compression=compressions[compression])
+        self.files.append(self.file_path)
+        self._writer = Writer(self._stream, chunk_size=self._chunk_size_bytes, compression=self._compression_type)
         self._writer.start(profile=PROFILE, library=f"vehicle_dcc/{__version__} (mcap-python)")
-        self._flush_interval_ns = int(flush_interval_s * 1e9)
         self._last_flush_ns = time.monotonic_ns()
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self.topics: dict[str, tuple[str, tuple[QosProfile, ...]]] = {}
-        self.counts: dict[str, int] = {}
         self._first_log_ns: int | None = None
         self._last_log_ns: int | None = None
-        self.run_metadata = dict(run_metadata or {})
         if self.run_metadata:
             # Written first, outside any chunk, so even a killed recording keeps its run description.
             self._writer.add_metadata(RUN_METADATA_NAME, self.run_metadata)
-        self._closed = False
-        import atexit  # noqa: PLC0415
+        declared, self.topics = self.topics, {}
+        for topic, (type_name, offered_qos) in declared.items():
+            self._declare(topic, type_name, offered_qos)
 
-        atexit.register(self.close)
+    def _finish_file(self) -> None:
+        try:
+            info = self._file_info()
+            self._writer.add_metadata(ROSBAG2_METADATA_NAME, {
+                "serialized_metadata": yaml.safe_dump(
+                    _bag_metadata([info], self.run_metadata), sort_keys=False)})
+            self._writer.finish()
+        finally:
+            self._stream.close()
+
+    def _roll_over(self) -> None:
+        """Finish the open file and continue in the bag's next one (a split, not a restart)."""
+        self._finish_file()
+        self._earlier_files_messages += sum(self.counts.values())
+        self.file_path = _next_file(self.directory)
+        self._start_file()
+        write_metadata_yaml(self.directory)
+
+    def _file_is_full(self) -> bool:
+        if self._max_file_bytes and self._stream.tell() >= self._max_file_bytes:
+            return True
+        return bool(self._max_file_duration_ns and self._first_log_ns is not None
+                    and self._last_log_ns - self._first_log_ns >= self._max_file_duration_ns)
 
     # The context manager closes on every exit path, exceptions and KeyboardInterrupt included.
     def __enter__(self) -> "BagWriter":
@@ -369,6 +424,10 @@ class BagWriter:
             if self.topics[topic][0] != type_name:
                 raise BagError(f"topic {topic} already recorded as {self.topics[topic][0]}, not {type_name}")
             return True
+        self._declare(topic, type_name, tuple(offered_qos))
+        return True
+
+    def _declare(self, topic: str, type_name: str, offered_qos: tuple[QosProfile, ...]) -> None:
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding=SCHEMA_ENCODING, data=message_definition_text(type_name).encode())
@@ -376,9 +435,8 @@ class BagWriter:
             topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=self._schemas[type_name],
             metadata={"offered_qos_profiles": qos_profiles_yaml(offered_qos),
                       "topic_type_hash": type_description_hash(type_name)})
-        self.topics[topic] = (type_name, tuple(offered_qos))
+        self.topics[topic] = (type_name, offered_qos)
         self.counts[topic] = 0
-        return True
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None,
               sequence: int = 0) -> None:
@@ -397,6 +455,9 @@ class BagWriter:
             self._first_log_ns = log_time_ns
         self._first_log_ns = min(self._first_log_ns, log_time_ns)
         self._last_log_ns = log_time_ns if self._last_log_ns is None else max(self._last_log_ns, log_time_ns)
+        if (self._max_file_bytes or self._max_file_duration_ns) and self._file_is_full():
+            self._roll_over()
+            return
         now = time.monotonic_ns()
         if now - self._last_flush_ns >= self._flush_interval_ns:
             self.flush()
@@ -409,7 +470,8 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        return sum(self.counts.values())
+        """Messages written into every file of this writer."""
+        return self._earlier_files_messages + sum(self.counts.values())
 
     @property
     def closed(self) -> bool:
@@ -423,14 +485,7 @@ class BagWriter:
         import atexit  # noqa: PLC0415
 
         atexit.unregister(self.close)
-        try:
-            info = self._file_info()
-            self._writer.add_metadata(ROSBAG2_METADATA_NAME, {
-                "serialized_metadata": yaml.safe_dump(
-                    _bag_metadata([info], self.run_metadata), sort_keys=False)})
-            self._writer.finish()
-        finally:
-            self._stream.close()
+        self._finish_file()
         if self.directory is not None:
             write_metadata_yaml(self.directory)
 

@@ -18,7 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..errors import VehicleDccError
+from ..errors import ConfigError, VehicleDccError
 from ..params import ProjectConfig, config_from_flat, load_config, parameter_schema
 from ..ros_env import READY_LOG_MARK
 
@@ -30,20 +30,31 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=R
                        durability=DurabilityPolicy.VOLATILE)
 
 
+# Parameters are declared with dynamic typing and checked by our own validation instead of rclpy's
+# static types: `-p vehicle.body_mass_kg:=33000` (an integer for a double) is then taken as 33000.0,
+# as the YAML loader takes it, and a string where a number belongs is a one-line error naming the
+# parameter, not an InvalidParameterTypeException traceback.
 def declare_project_parameters(node: Node) -> ProjectConfig:
     """Declare the whole schema on ``node`` and return the validated configuration it resolves to."""
     builtin = load_config().to_flat()
     schema = parameter_schema()
     for name, (_, description) in schema.items():
-        node.declare_parameter(name, builtin[name], ParameterDescriptor(description=description))
+        node.declare_parameter(name, builtin[name], ParameterDescriptor(description=description, dynamic_typing=True))
     flat = {name: node.get_parameter(name).value for name in schema}
     return config_from_flat(flat, source=f"parameters of node {node.get_name()}")
 
 
 def declare(node: Node, name: str, default, description: str):
-    """Declare one node-specific parameter and return its value."""
-    node.declare_parameter(name, default, ParameterDescriptor(description=description))
-    return node.get_parameter(name).value
+    """Declare one node-specific parameter and return its value, of the default's type."""
+    node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True))
+    value = node.get_parameter(name).value
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if type(value) is not type(default):
+        kinds = {bool: "true or false", int: "a whole number", float: "a number", str: "a string"}
+        raise ConfigError(f"{name} = {value!r}: expected {kinds.get(type(default), type(default).__name__)} "
+                          f"(parameter of node {node.get_name()})")
+    return value
 
 
 def step_stamp(step: int, period_ns: int) -> tuple[int, int]:

@@ -32,11 +32,18 @@ class ImuLoggerNode(Node):
         controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
         regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
         self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
+        # As ros2 bag record --max-bag-duration / --max-bag-size: a long run goes into several files, which
+        # also bounds the MCAP writer's memory (it indexes every chunk until its file is finished).
+        max_duration_s = declare(self, "max_bag_duration_s", 600.0,
+                                 "start the bag's next file after this many seconds of receive time [s] (0: never)")
+        max_size = declare(self, "max_bag_size_bytes", 0,
+                           "start the bag's next file once the open one reaches this size [bytes] (0: no limit)")
         if not output:
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
         metadata = run_metadata(scenario=scenario, controller=controller, parameters=self.config.to_nested())
-        self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection)
+        self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection,
+                                max_file_duration_s=max_duration_s, max_file_bytes=max_size)
         self.recorder = RawTopicRecorder(self, self.writer, type_names=default_record_topics(self.config.axles))
         self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
                                f"{self.writer.file_path}")

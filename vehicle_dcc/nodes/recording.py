@@ -224,6 +224,10 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--stats-file", type=Path, default=None,
                         help="write per-topic received/written counts as JSON here on exit")
     parser.add_argument("--metadata-json", default=None, help="run metadata (JSON object of strings)")
+    parser.add_argument("--max-bag-duration", type=float, default=0.0, metavar="S",
+                        help="start the bag's next file after S seconds of receive time (0: never)")
+    parser.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                        help="start the bag's next file once the open one reaches BYTES (0: no limit)")
     parser.add_argument("--ready-file", type=Path, default=None,
                         help="created once every typed topic is subscribed (for scripts that wait on it)")
     return parser.parse_args(argv)
@@ -253,7 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         writer = BagWriter(args.output, run_metadata=metadata,
                            selection=TopicSelection(names=tuple(wanted) if args.regex else (),
-                                                    regex=args.regex, exclude_regex=args.exclude_regex))
+                                                    regex=args.regex, exclude_regex=args.exclude_regex),
+                           max_file_duration_s=args.max_bag_duration, max_file_bytes=args.max_bag_size)
         recorder = RawTopicRecorder(node, writer, wanted, type_names, discover=args.regex is not None,
                                     message_info=args.executor == "single")
         if args.executor == "events":
