@@ -6,8 +6,17 @@ starts, so concurrent test sessions (and anything else on the machine) never see
 import os
 
 import pytest
+from hypothesis import settings
 
 from vehicle_dcc.ros_env import CLAIMED_ENV, DomainClaim, isolated_environment
+
+# Property tests draw the same cases on every run ("ci", the default), so a red CI run can be re-run
+# and a green one is not luck; HYPOTHESIS_PROFILE=explore searches new cases (random seed, example
+# database) for finding bugs on purpose. A case explore finds belongs in the code fix and, if the
+# fixed seed does not reach it, in an @example.
+settings.register_profile("ci", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 # Claimed for the whole session (a free id, locked), so no concurrent run or session on this machine
 # shares it; the runs the tests start use it through VEHICLE_DCC_DOMAIN_CLAIMED.

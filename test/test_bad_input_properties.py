@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from vehicle_dcc import cli
@@ -87,6 +87,9 @@ def _write_yaml(doc) -> Path:
 
 @PROPERTY
 @given(entries=st.lists(parameter_entry(), min_size=1, max_size=3))
+# found by a random search: keys that YAML would read as numbers must be named as written
+@example(entries=[("vehicle", "0e0", 0.0)])
+@example(entries=[("vehicle", "00", []), ("0e0", "00", 0.0)])
 def test_parameter_file_with_random_keys_and_values_is_taken_exactly_or_rejected_by_name(entries):
     CASES["parameter files"] += 1
     doc: dict = {}

@@ -379,7 +379,25 @@ class _Yaml12FloatLoader(yaml.SafeLoader):
     """SafeLoader that reads ``1.9e6`` and ``1e-3`` as floats, as YAML 1.2 and ROS 2's parser do.
 
     PyYAML follows YAML 1.1, where an exponent needs a sign and a dot, so it would read them as strings.
+    Mapping keys stay the text that was written: every key we know is a name, and an error about an
+    unknown key ``0e0`` must say ``0e0``, not the float ``0.0`` the resolver would make of it.
     """
+
+    def construct_mapping(self, node, deep=False):
+        if not isinstance(node, yaml.MappingNode):
+            raise yaml.constructor.ConstructorError(None, None, f"expected a mapping, found {node.id}",
+                                                    node.start_mark)
+        self.flatten_mapping(node)  # YAML merge keys (<<), as SafeLoader does
+        mapping = {}
+        for key_node, value_node in node.value:
+            if isinstance(key_node, yaml.ScalarNode):
+                key = key_node.value
+            else:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"a {key_node.id} cannot be a key: keys are names", key_node.start_mark)
+            mapping[key] = self.construct_object(value_node, deep=deep)
+        return mapping
 
 
 _Yaml12FloatLoader.add_implicit_resolver(
