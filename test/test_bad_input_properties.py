@@ -222,6 +222,11 @@ class _WouldRun(Exception):
     """Raised instead of starting a simulation: the arguments were accepted."""
 
 
+# Random words never start with "/": an accepted command may write its output where a word points,
+# and it must land in the scratch folder the CLI cases run in, not anywhere on the machine.
+words = st.text(max_size=6).filter(lambda t: not t.startswith("/"))
+
+
 @st.composite
 def cli_argv(draw):
     command = draw(st.sampled_from(sorted(SUBCOMMANDS)))
@@ -230,9 +235,9 @@ def cli_argv(draw):
         argv.append(draw(st.sampled_from(action.option_strings)))
         if action.nargs != 0:
             choices = list(action.choices) if action.choices else []
-            argv.append(draw(st.sampled_from(GARBAGE + choices) | st.text(max_size=6)))
+            argv.append(draw(st.sampled_from(GARBAGE + choices) | words))
     if draw(st.booleans()):
-        argv.append(draw(st.sampled_from(GARBAGE) | st.text(max_size=6)))
+        argv.append(draw(st.sampled_from(GARBAGE) | words))
     return argv
 
 
@@ -251,6 +256,8 @@ def _run_cli_in_process(argv: list[str]) -> tuple[int | str, str]:
     previous = signal.signal(signal.SIGALRM, would_run)
     signal.setitimer(signal.ITIMER_REAL, 1.0)
     err, out = io.StringIO(), io.StringIO()
+    cwd = os.getcwd()
+    os.chdir(tempfile.mkdtemp(dir=SCRATCH, prefix="cli_"))  # relative output paths land here
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
             try:
@@ -260,6 +267,7 @@ def _run_cli_in_process(argv: list[str]) -> tuple[int | str, str]:
             except _WouldRun:
                 code = "accepted"
     finally:
+        os.chdir(cwd)
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
         engine.run_inproc, orchestrate.run_ros, campaign.run_campaign = saved

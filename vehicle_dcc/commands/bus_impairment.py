@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -55,8 +56,8 @@ def run(args: argparse.Namespace) -> int:
     from ..params import load_config  # noqa: PLC0415
     from ..scenarios import load_scenario  # noqa: PLC0415
 
-    if not (args.duration > 0.0):
-        raise ConfigError(f"--duration {args.duration!r}: must be > 0 s")
+    if not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
+        raise ConfigError(f"--duration {args.duration!r}: must be a finite number in (0, 3600] s")
     config = load_config(*args.params)
     scenario = replace(load_scenario(args.scenario), duration_s=float(args.duration))
     cases = _cases(args)
