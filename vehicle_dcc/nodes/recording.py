@@ -102,6 +102,21 @@ def subscription_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
 
 
+def new_graph_topics(node: Node, known) -> list[tuple[str, str]]:
+    """(topic, type) of every topic ``node``'s graph shows that is not in ``known`` (first type listed)."""
+    return [(topic, canonical_type_name(types[0])) for topic, types in node.get_topic_names_and_types()
+            if topic not in known and types]
+
+
+def subscribe_raw(node: Node, topic: str, type_name: str, callback, depth: int):
+    """A subscription to ``topic`` that hands ``callback`` the serialized bytes, with a QoS every current
+    publisher's offer matches; returns it and those offers."""
+    offers = [info.qos_profile for info in node.get_publishers_info_by_topic(topic)]
+    subscription = node.create_subscription(message_class(type_name), topic, callback,
+                                            subscription_qos(offers, depth), raw=True)
+    return subscription, offers
+
+
 class RawTopicRecorder:
     """Records topics of ``node``'s graph into ``writer`` without deserializing a single message.
 
@@ -146,17 +161,14 @@ class RawTopicRecorder:
 
     def discover_topics(self) -> None:
         """Subscribe to graph topics that are wanted (or selected, with discover=True) and not yet recorded."""
-        for topic, types in self.node.get_topic_names_and_types():
-            if topic in self._subscriptions or not types:
-                continue
+        for topic, type_name in new_graph_topics(self.node, self._subscriptions):
             if topic in self.wanted or (self._discover and self.writer.selection.selects(topic)):
-                self._subscribe(topic, canonical_type_name(types[0]))
+                self._subscribe(topic, type_name)
 
     def _subscribe(self, topic: str, type_name: str) -> None:
         if not self.writer.selection.selects(topic):
             return
-        msg_type = message_class(type_name)
-        offers = [info.qos_profile for info in self.node.get_publishers_info_by_topic(topic)]
+        offers: list = []  # filled by subscribe_raw below, before any message can arrive
         self.type_names[topic] = type_name
         self.received[topic] = 0
         self.written[topic] = 0
@@ -190,8 +202,8 @@ class RawTopicRecorder:
             def callback(data: bytes) -> None:
                 store(data, None, self.received[topic])
 
-        self._subscriptions[topic] = self.node.create_subscription(
-            msg_type, topic, callback, subscription_qos(offers, self.depth), raw=True)
+        self._subscriptions[topic], found = subscribe_raw(self.node, topic, type_name, callback, self.depth)
+        offers.extend(found)
 
     def publisher_counts(self) -> dict[str, int]:
         return {t: self.node.count_publishers(t) for t in self._subscriptions}

@@ -30,7 +30,7 @@ from .. import topics as topic_names
 from ..bag import canonical_type_name
 from ..traffic import TopicCount, classify, summarize
 from .common import make_executor
-from .recording import default_record_topics, message_class, subscription_qos
+from .recording import default_record_topics, new_graph_topics, subscribe_raw
 
 # The meter's own output is not part of the traffic it measures.
 OWN_TOPICS = frozenset({topic_names.BUS_STATISTICS})
@@ -84,15 +84,13 @@ class TrafficMeter:
         return sorted(self._subscriptions)
 
     def discover_topics(self) -> None:
-        for topic, types in self.node.get_topic_names_and_types():
-            if topic not in self._subscriptions and topic not in self.exclude and types:
-                self._subscribe(topic, canonical_type_name(types[0]))
+        for topic, type_name in new_graph_topics(self.node, self._subscriptions):
+            if topic not in self.exclude:
+                self._subscribe(topic, type_name)
 
     def _subscribe(self, topic: str, type_name: str) -> None:
         if topic in self._subscriptions or topic in self.exclude:
             return
-        msg_type = message_class(type_name)
-        offers = [info.qos_profile for info in self.node.get_publishers_info_by_topic(topic)]
         self.messages[topic] = 0
         self.payload_bytes[topic] = 0
         self.warmup_messages[topic] = 0
@@ -113,8 +111,7 @@ class TrafficMeter:
             self.messages[topic] += 1
             self.payload_bytes[topic] += len(data)
 
-        self._subscriptions[topic] = self.node.create_subscription(
-            msg_type, topic, count, subscription_qos(offers, self.depth), raw=True)
+        self._subscriptions[topic], _ = subscribe_raw(self.node, topic, type_name, count, self.depth)
 
     def counts(self) -> dict[str, TopicCount]:
         return {t: TopicCount(self.messages[t], self.payload_bytes[t]) for t in sorted(self._subscriptions)}
