@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 import time
 from dataclasses import replace
 
@@ -189,3 +190,29 @@ def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, ho
         leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
         time.sleep(0.5)
     assert leftovers == []
+
+
+def test_the_demo_command_records_plots_and_compares_on_the_graph(config, tmp_path):
+    """`make demo`'s command on a short convex10: one finished single-file bag per controller (the
+    logger's default file split applies to bag directories only), plots, the JSON and the table."""
+    import json
+
+    from vehicle_dcc.bag import BagReader
+    from vehicle_dcc.orchestrate import write_scenario_file
+
+    scenario_file = write_scenario_file(short("convex10", 0.6), tmp_path / "convex10_short.yaml")
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "compare", "--engine", "ros",
+                           "--scenario", str(scenario_file), "--params", "config/dcc_tuned.yaml",
+                           "--record", str(out / "bags"), "--plots", str(out / "plots"),
+                           "--json", str(out / "compare.json")],
+                          capture_output=True, text=True, timeout=600, cwd=Path(__file__).resolve().parent.parent)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    doc = json.loads((out / "compare.json").read_text())
+    assert set(doc["results"]) == {"hps", "mpid", "dcc"}, doc.keys()
+    bags = sorted((out / "bags").glob("*.mcap"))
+    assert [b.name.rsplit("_", 1)[-1] for b in bags] == ["dcc.mcap", "hps.mcap", "mpid.mcap"]
+    for bag in bags:
+        assert BagReader(bag).message_count > 0
+    assert list((out / "plots").glob("*.png"))
+    assert "body accel PTP [m/s^2]" in proc.stdout  # the printed table

@@ -23,6 +23,9 @@ from .common import declare, declare_project_parameters, run_node
 from .recording import RawTopicRecorder, default_record_topics
 
 
+DEFAULT_MAX_BAG_DURATION_S = 600.0
+
+
 class ImuLoggerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.LOGGER_NODE)
@@ -34,10 +37,14 @@ class ImuLoggerNode(Node):
         self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
         # As ros2 bag record --max-bag-duration / --max-bag-size: a long run goes into several files, which
         # also bounds the MCAP writer's memory (it indexes every chunk until its file is finished).
-        max_duration_s = declare(self, "max_bag_duration_s", 600.0,
-                                 "start the bag's next file after this many seconds of receive time [s] (0: never)")
+        max_duration_s = declare(self, "max_bag_duration_s", DEFAULT_MAX_BAG_DURATION_S,
+                                 "start the bag's next file after this many seconds of receive time [s] (0: never); "
+                                 "a bag directory only")
         max_size = declare(self, "max_bag_size_bytes", 0,
-                           "start the bag's next file once the open one reaches this size [bytes] (0: no limit)")
+                           "start the bag's next file once the open one reaches this size [bytes] (0: no limit); "
+                           "a bag directory only")
+        if Path(output).suffix == ".mcap" and max_duration_s == DEFAULT_MAX_BAG_DURATION_S and max_size == 0:
+            max_duration_s = 0.0  # one file was asked for: the default split applies to bag directories
         if not output:
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
