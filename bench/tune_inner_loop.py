@@ -65,14 +65,16 @@ STANDSTILL_HOLD_S = 10.0    # criterion (b'): six servos hold 0 this long after 
 STANDSTILL_PTP_M = 0.2e-3   # ... and end within this stroke peak-to-peak
 
 
-def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, total_s: float = 4.5):
-    """(RMS error [m], saturated fraction, late stroke PTP [m], late current PTP [A]) of one grid point."""
-    plant = Plant(config, FLAT, suspension="active")
+def _sine_on_l1(config, scenario, amplitude_m: float, frequency_hz: float, sine_s: float, total_s: float):
+    """Six servo corners on the standing truck: l1 tracks a sine for ``sine_s`` then 0, the others hold 0.
+
+    Yields (t, l1's reference, strokes, currents, l1's controller) each step, before the plant
+    advances with ``currents`` (an array reused every step: copy it to keep it)."""
+    plant = Plant(config, scenario, suspension="active")
     controllers = [CornerController(c, config, "servo") for c in config.vehicle.geometry.ids]
     w = 2.0 * math.pi * frequency_hz
     period = config.simulation.control_period_s
     currents = np.zeros(len(controllers))
-    errors, saturated, late_stroke, late_current = [], 0, [], []
     for k in range(int(round(total_s / period))):
         t = k * period
         if t < sine_s:
@@ -84,13 +86,20 @@ def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, 
         cap, rod, stroke, rate = plant.sensor_lists()
         for i, c in enumerate(controllers):
             currents[i] = c.update_values(k, cap[i], rod[i], stroke[i], rate[i], first if i == 0 else hold)
+        yield t, first, stroke, currents, controllers[0]
+        plant.advance(currents)
+
+
+def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, total_s: float = 4.5):
+    """(RMS error [m], saturated fraction, late stroke PTP [m], late current PTP [A]) of one grid point."""
+    errors, saturated, late_stroke, late_current = [], 0, [], []
+    for t, first, stroke, currents, l1 in _sine_on_l1(config, FLAT, amplitude_m, frequency_hz, sine_s, total_s):
         if 1.0 <= t < sine_s:
             errors.append(stroke[0] - first.stroke_m)
-            saturated += controllers[0].saturated
+            saturated += l1.saturated
         if t >= total_s - 0.75:
             late_stroke.append(stroke)
             late_current.append(currents.copy())
-        plant.advance(currents)
     return (math.sqrt(float(np.mean(np.square(errors)))), saturated / len(errors),
             float(np.max(np.ptp(np.array(late_stroke), axis=0))), float(np.max(np.ptp(np.array(late_current), axis=0))))
 
@@ -98,29 +107,10 @@ def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, 
 def servo_standstill(config, hold_s: float = STANDSTILL_HOLD_S) -> tuple[float, float]:
     """(max stroke PTP [m] over the last 2 s, the same 4 s earlier) of six servos holding 0 after the
     10 mm, 1 Hz sine on l1 (3 s): a real standstill criterion, not a snapshot."""
-    plant = Plant(config, dataclasses.replace(FLAT, duration_s=3.0 + hold_s), suspension="active")
-    controllers = [CornerController(c, config, "servo") for c in config.vehicle.geometry.ids]
-    w = 2.0 * math.pi * 1.0
-    amplitude = 0.01
-    period = config.simulation.control_period_s
-    currents = np.zeros(len(controllers))
-    strokes = []
-    steps = int(round((3.0 + hold_s) / period))
-    for k in range(steps):
-        t = k * period
-        if t < 3.0:
-            first = StrokeReferenceSample(k, amplitude * math.sin(w * t), amplitude * w * math.cos(w * t),
-                                          -amplitude * w * w * math.sin(w * t))
-        else:
-            first = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
-        hold = StrokeReferenceSample(k, 0.0, 0.0, 0.0)
-        cap, rod, stroke, rate = plant.sensor_lists()
-        for i, c in enumerate(controllers):
-            currents[i] = c.update_values(k, cap[i], rod[i], stroke[i], rate[i], first if i == 0 else hold)
-        strokes.append(stroke)
-        plant.advance(currents)
-    strokes = np.array(strokes)
-    window = int(round(2.0 / period))
+    total_s = 3.0 + hold_s
+    scenario = dataclasses.replace(FLAT, duration_s=total_s)
+    strokes = np.array([stroke for _, _, stroke, _, _ in _sine_on_l1(config, scenario, 0.01, 1.0, 3.0, total_s)])
+    window = int(round(2.0 / config.simulation.control_period_s))
     last = float(np.max(np.ptp(strokes[-window:], axis=0)))
     earlier = float(np.max(np.ptp(strokes[-3 * window:-2 * window], axis=0)))
     return last, earlier
