@@ -141,7 +141,6 @@ class PlantSimNode(Node):
         # Without result_path nothing is kept: there is nowhere to write it.
         self.recorder = RunRecorder(self.corners, self.config.simulation.control_period_s, capacity=RECORD_BLOCK_STEPS,
                                     spill_to=self.result_path) if self.result_path else None
-        self.recorded_steps = 0
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
         self.state_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, CONTROL_QOS) \
             if self.logger_attached else None
@@ -363,7 +362,6 @@ class PlantSimNode(Node):
     def _record(self, commands: list[CornerCommand] | None) -> None:
         """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
         row = self.plant.log_row()
-        self.recorded_steps += 1
         if self.recorder is not None:
             self.recorder.add(row, commands)
         if self.state_pub is not None:
@@ -389,7 +387,7 @@ class PlantSimNode(Node):
         self.recorder.discard_spill()
         lat = np.array(self.latencies_s) if self.latencies_s else np.array([math.nan])
         summary = {
-            "steps": self.recorded_steps,
+            "steps": len(self.recorder),
             "completed": self.plant.finished,
             "wall_time_s": self.wall_time_s,
             "timing": self.timing,
