@@ -59,6 +59,7 @@ class NodeProcess:
     argv: list[str]
     log_path: Path
     expected_subscriptions: tuple[str, ...] = ()
+    expected_publications: tuple[str, ...] = ()  # with the subscriptions: what the graph must show of it
     process: subprocess.Popen | None = None
     restarts: int = 0
     killed_by_fault: bool = False
@@ -177,7 +178,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 *bus_params, use_sim_time=True),
-                                     logs / f"{name}.log", expected_subscriptions=tuple(subs)))
+                                     logs / f"{name}.log", expected_subscriptions=tuple(subs),
+                                     expected_publications=(topics.corner_valve_current(corner),)))
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  _node_argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
@@ -193,7 +195,9 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                    f"logger_attached:={'true' if record else 'false'}",
                    # every other node follows /clock (use_sim_time), and so does the orchestrator
                    f"clock_subscribers:={len(nodes) + 1}", use_sim_time=False),
-        logs / f"{topics.PLANT_NODE}.log"))
+        logs / f"{topics.PLANT_NODE}.log",
+        expected_subscriptions=tuple(topics.corner_valve_current(c) for c in corners) if controller != "hps" else (),
+        expected_publications=(topics.CLOCK,)))
     return nodes
 
 
@@ -397,10 +401,12 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                 watcher.spin(0.05)
                 now = time.monotonic()
                 sim_t = watcher.sim_time_s
-                # Step 1 on /clock means every controller answered step 0: the graph is complete.
-                if graph_due and sim_t > 0.0:
+                # Read the graph once it shows every node with its expected endpoints: from the plant's
+                # ready line on (a short run can be over before this loop sees /clock move). Step 1 on
+                # /clock means every controller answered step 0: the read then is the last one tried.
+                if graph_due and (sim_t > 0.0 or plant.ready):
                     graph = watcher.read_graph([n.name for n in nodes])
-                    graph_due = False
+                    graph_due = sim_t == 0.0 and not _graph_shows(graph, nodes)
                 while kill_faults and sim_t >= kill_faults[0].time_s:
                     spec = kill_faults.pop(0)
                     victim = by_target[spec.target] if spec.target in by_target else None
@@ -477,6 +483,12 @@ def _bus_params(impairment) -> list[str]:
         return []
     return [f"bus_delay_cycles:={impairment.delay_cycles}", f"bus_jitter_cycles:={impairment.jitter_cycles}",
             f"bus_loss_probability:={float(impairment.loss_prob)}", f"bus_seed:={impairment.seed}"]
+
+
+def _graph_shows(graph: dict, nodes: Sequence[NodeProcess]) -> bool:
+    """Every node of the run is in ``graph`` with its expected subscriptions and publications."""
+    return all(set(n.expected_subscriptions) <= set(graph[n.name]["subscriptions"])
+               and set(n.expected_publications) <= set(graph[n.name]["publications"]) for n in nodes)
 
 
 def _let_restarted_nodes_come_up(watcher: _Watcher, nodes: Sequence[NodeProcess], events: list[dict]) -> None:
