@@ -292,6 +292,44 @@ def bag_files(path: Path | str) -> list[Path]:
     return files
 
 
+def _is_bag_dir(path: Path) -> bool:
+    return path.is_dir() and ((path / METADATA_FILE).is_file() or any(
+        p.suffix == ".mcap" and p.is_file() for p in path.iterdir()))
+
+
+def bag_runs(path: Path | str) -> list[Path]:
+    """The recordings ``path`` holds, one path per run, each readable by :class:`BagReader`.
+
+    - an ``.mcap`` file, or a bag directory (``metadata.yaml``, or ``<dir>_<i>.mcap`` files as a
+      recorder names them): that one bag;
+    - a directory of bag directories (``compare --record DIR`` writes ``DIR/hps/``, ``DIR/mpid/``,
+      ``DIR/dcc/``): each of them, HPS, M-PID, DCC first, then the rest by name;
+    - a directory of bare ``.mcap`` files named otherwise (``compare --record`` before it wrote bag
+      directories: ``convex10_hps.mcap`` ...): each file as a bag of its own, never one merged bag.
+    """
+    path = Path(path)
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise BagError(f"no bag at {path}: neither an .mcap file nor a bag directory")
+    if (path / METADATA_FILE).is_file():
+        return [path]
+    files = sorted(p for p in path.iterdir() if p.suffix == ".mcap" and p.is_file())
+    if files:
+        own = [p for p in files if (m := _FILE_INDEX.match(p.name)) and m.group("stem") == path.name]
+        if len(own) == len(files):
+            return [path]
+        if own:
+            raise BagError(f"{path} mixes the files of a bag ({', '.join(p.name for p in own)}) with other .mcap "
+                           f"files ({', '.join(p.name for p in files if p not in own)}); give each file by itself")
+        return files
+    order = {"hps": 0, "mpid": 1, "dcc": 2}
+    runs = sorted((p for p in path.iterdir() if _is_bag_dir(p)), key=lambda p: (order.get(p.name, 3), p.name))
+    if not runs:
+        raise BagError(f"no bag at {path}: it holds no .mcap file, no metadata.yaml and no bag directory")
+    return runs
+
+
 def _next_file(directory: Path) -> Path:
     used = [int(m.group("index")) for p in directory.iterdir() if (m := _FILE_INDEX.match(p.name))]
     return directory / f"{directory.name}_{max(used, default=-1) + 1}.mcap"
@@ -679,12 +717,21 @@ class BagReader:
         self.topics: dict[str, TopicInfo] = {}
         self.run_metadata: dict[str, str] = {}
         self.rosbag2_metadata: dict[str, Any] = {}
+        self.start_ns: int | None = None  # log time of the first and the last message of every file
+        self.end_ns: int | None = None
+        self._file_runs: dict[str, tuple[str, str]] = {}
         for f in self.files:
             try:
                 self._read_summary(f)
             except _read_errors() as err:  # a finished file whose summary or metadata is damaged
                 raise BagError(f"{f} is corrupt ({type(err).__name__}: {err}); `vehicle-dcc bag recover` "
                                "may still rescue its messages") from err
+        if len(set(self._file_runs.values())) > 1:
+            # Files of different runs (a directory of the old compare --record's bare .mcap files) would
+            # merge into one run with every step recorded several times.
+            described = ", ".join(f"{name}: {c or '?'} on {sc or '?'}" for name, (c, sc) in self._file_runs.items())
+            raise BagError(f"{self.path} holds the recordings of different runs ({described}); read each file by "
+                           f"itself (vehicle-dcc report and bag info take the directory and report each run)")
         if topics is not None:
             wanted = list(topics)
             unknown = [t for t in wanted if t not in self.topics]
@@ -711,7 +758,14 @@ class BagReader:
                                                       schema.data.decode())
                 else:
                     info.message_count += count
+            stats = summary.statistics
+            if stats.message_count:
+                self.start_ns = stats.message_start_time if self.start_ns is None else \
+                    min(self.start_ns, stats.message_start_time)
+                self.end_ns = stats.message_end_time if self.end_ns is None else max(self.end_ns, stats.message_end_time)
             for md in reader.iter_metadata():
+                if md.name == RUN_METADATA_NAME:
+                    self._file_runs[f.name] = (md.metadata.get("controller", ""), md.metadata.get("scenario", ""))
                 if md.name == RUN_METADATA_NAME and not self.run_metadata:
                     self.run_metadata = dict(md.metadata)
                 elif md.name == ROSBAG2_METADATA_NAME and not self.rosbag2_metadata:
@@ -759,6 +813,63 @@ class BagReader:
                 schema = Schema(id=len(decoders) + 1, name=info.type_name, encoding=SCHEMA_ENCODING, data=info.definition.encode())
                 decoder = decoders[msg.topic] = factory.decoder_for(MESSAGE_ENCODING, schema)
             yield msg, decoder(msg.data)
+
+
+def scenario_name(metadata: Mapping[str, str]) -> str:
+    """The scenario's name from a bag's run metadata; "" when the bag does not say.
+
+    Bags of this version store the name with the whole YAML (``scenario_yaml``). Older ones stored
+    what the logger was given: a built-in name, a user's YAML path (its stem is the scenario's default
+    name), or the orchestrator's temporary ``.../vehicle_dcc_run_*/scenario.yaml``, which names nothing.
+    """
+    value = str(metadata.get("scenario", ""))
+    if "scenario_yaml" in metadata or not value.endswith((".yaml", ".yml")):
+        return value
+    path = Path(value)
+    if path.stem == "scenario" and path.parent.name.startswith("vehicle_dcc_run_"):
+        return ""
+    return path.stem
+
+
+@dataclass
+class BagInfo:
+    """What ``vehicle-dcc bag info`` prints, as ``ros2 bag info`` prints it, plus per-topic rates."""
+
+    path: Path
+    files: list[Path]
+    size_bytes: int
+    message_count: int
+    start_ns: int | None
+    end_ns: int | None
+    topics: list[TopicInfo]
+    run_metadata: dict[str, str]
+
+    @property
+    def duration_s(self) -> float:
+        return 0.0 if self.start_ns is None else (self.end_ns - self.start_ns) / 1e9
+
+    def rate_hz(self, topic: TopicInfo) -> float | None:
+        """Messages per second of log time: (count - 1) intervals over the bag's duration; None for fewer
+        than two messages or a bag of no duration.
+
+        Exact for a topic that runs at a steady rate from the bag's first message to its last, as every
+        per-step topic of a run does (125 messages in 0.496 s are 250 Hz, not 252); read from the
+        summary alone, so `bag info` stays instant on a long bag. A topic that starts late or stops
+        early shows a lower rate than it had while it ran.
+        """
+        if topic.message_count < 2 or self.duration_s <= 0.0:
+            return None
+        return (topic.message_count - 1) / self.duration_s
+
+
+def bag_info(path: Path | str) -> BagInfo:
+    """The summary of one bag (a directory or a file; see :func:`bag_runs` for a directory of runs)."""
+    reader = BagReader(path)
+    size = sum(f.stat().st_size for f in reader.files)
+    if reader.path.is_dir() and (reader.path / METADATA_FILE).is_file():
+        size += (reader.path / METADATA_FILE).stat().st_size
+    return BagInfo(reader.path, reader.files, size, reader.message_count, reader.start_ns, reader.end_ns,
+                   sorted(reader.topics.values(), key=lambda t: t.topic), dict(reader.run_metadata))
 
 
 def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
@@ -895,6 +1006,11 @@ def recover(path: Path | str, *, output: Path | str | None = None) -> list[Recov
     Finished files are left alone.
     """
     path = Path(path)
+    runs = bag_runs(path)
+    if runs != [path]:  # a directory of runs: each bag by itself
+        if output is not None:
+            raise BagError(f"{path} holds {len(runs)} recordings: recover them one by one to give an output")
+        return [report for run in runs for report in recover(run)]
     reports = []
     files = bag_files(path)
     for f in files:
@@ -950,7 +1066,8 @@ def recover(path: Path | str, *, output: Path | str | None = None) -> list[Recov
 
 __all__ = [
     "PLANT_STATE_TOPIC", "PLANT_STATE_TYPE", "pack_record_row", "record_from_bag", "unpack_record_row",
-    "BagMessage", "BagReader", "BagWriter", "QosProfile", "RecoveryReport", "TopicSelection", "bag_files",
+    "BagInfo", "BagMessage", "BagReader", "BagWriter", "QosProfile", "RecoveryReport", "TopicSelection", "bag_files",
+    "bag_info", "bag_runs", "scenario_name",
     "load_run_config", "message_definition_text", "qos_profiles_yaml", "read_bag", "recover", "run_metadata",
     "type_description_hash", "write_metadata_yaml",
 ]

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -43,6 +44,7 @@ from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
 from .ros_env import READY_LOG_MARK, DomainClaim, isolated_environment
+from .scenarios import scenario_to_mapping  # noqa: F401 - its old home; scripts import it from here
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
@@ -127,17 +129,6 @@ def write_params_file(config: ProjectConfig, path: Path) -> Path:
     """The one resolved parameter file every node of the run reads (all sections under ``/**``)."""
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": config.to_nested()}}, sort_keys=False))
     return path
-
-
-def scenario_to_mapping(scenario) -> dict:
-    """A scenario as the YAML document ``load_scenario`` reads back into an equal Scenario."""
-    from .road import COMPONENT_TYPES  # noqa: PLC0415
-
-    kinds = {cls: kind for kind, cls in COMPONENT_TYPES.items()}
-    components = [{"type": kinds[type(c)], **dataclasses.asdict(c)} for c in scenario.road.components]
-    return {"name": scenario.name, "description": scenario.description, "speed_m_s": scenario.speed_m_s,
-            "duration_s": scenario.duration_s,
-            "road": {"resolution_m": scenario.road.resolution_m, "components": components}}
 
 
 def write_scenario_file(scenario, path: Path) -> Path:
@@ -331,7 +322,11 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
 
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
     specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
-    parameter file, the logs and the plant's record go (default: a new temporary folder).
+    parameter file, the logs and the plant's record go, kept after the run (default: a new temporary
+    folder, removed when the run succeeds; ``extra["run_dir"]`` is then None). ``progress(sim_s,
+    total_s, wall_s)``: called about once a second; ``sim_s / wall_s`` is the rate the plant steps at
+    (measured from its first progress report, so node start-up does not count), the figure the
+    result's ``real_time_factor`` gives for the whole run.
     ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a free one); either way the
     run claims it (vehicle_dcc.ros_env.DomainClaim) and fails clearly if another run holds it.
     ``authenticate``: sign and verify the centralized stroke references (vehicle_dcc.secoc).
@@ -362,10 +357,17 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
         restore = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         with DomainClaim(domain_id) as claim:
-            return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
-                                  progress=progress, timing=timing, step_timeout_s=step_timeout_s,
-                                  authenticate=authenticate, impairment=impairment, process_env=process_env,
-                                  process_prefix=process_prefix, observers=observers)
+            result = _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
+                                        progress=progress, timing=timing, step_timeout_s=step_timeout_s,
+                                        authenticate=authenticate, impairment=impairment, process_env=process_env,
+                                        process_prefix=process_prefix, observers=observers)
+        if run_dir is None:
+            # The temporary run folder (parameter and scenario files, logs, the plant's record: ~3.7 MB
+            # per 20 s run) has served its purpose once the result is in memory. A run that fails keeps
+            # it: the error names the logs in it.
+            shutil.rmtree(run_path, ignore_errors=True)
+            result.extra["run_dir"] = None
+        return result
     except _Terminated:
         raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None
     finally:
@@ -399,7 +401,6 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     plant = by_target["plant"]
     events: list[dict] = []
     graph: dict = {}
-    started = time.monotonic()
     try:
         with _Watcher(domain_id) as watcher:
             for n in nodes[:-1]:
@@ -410,6 +411,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
             graph_read_since = 0.0
             pending_restarts: list[tuple[float, NodeProcess]] = []
             next_progress = time.monotonic() + 1.0
+            first_progress: tuple[float, float] | None = None  # (wall, sim) of the plant's first progress report
             while plant.alive:
                 watcher.spin(0.05)
                 now = time.monotonic()
@@ -450,8 +452,15 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                             not any(e.get("where") == n.target and e["kind"] == "exited" for e in events):
                         events.append({"kind": "exited", "where": n.target, "time_s": sim_t,
                                        "detail": f"{n.name} exited with code {n.process.returncode}"})
-                if progress is not None and now >= next_progress:
-                    progress(sim_t, float(scenario.duration_s), now - started)
+                if watcher.progress_messages and first_progress is None:
+                    first_progress = (now, sim_t)
+                if progress is not None and now >= next_progress and first_progress is not None \
+                        and sim_t > first_progress[1]:
+                    # The plant's stepping rate since its first report, extrapolated to the whole run so far:
+                    # node start-up (seconds of imports and discovery) is not simulation time's wall time, and
+                    # the result's real_time_factor (the plant's own stepping wall time) leaves it out too.
+                    t0, s0 = first_progress
+                    progress(sim_t, float(scenario.duration_s), (now - t0) * sim_t / (sim_t - s0))
                     next_progress = now + 1.0
             end_t = watcher.sim_time_s
             for spec in kill_faults:  # the plant finished before the orchestrator saw their time

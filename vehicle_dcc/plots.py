@@ -6,6 +6,7 @@ writes one file; :func:`write_comparison_plots` writes them all into a directory
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,14 @@ def _lines(ax, records, key, *, column=None, scale=1.0, window=None):
         ax.set_xlim(*window)
 
 
+def _legend(axes) -> None:
+    """The legend on the first panel that has lines (a flat first panel holds only its note)."""
+    for ax in axes.flat:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="best", fontsize=8)
+            return
+
+
 def event_window(records, *, key="body_accel_m_s2", before_s=0.5, after_s=1.5) -> tuple[float, float] | None:
     """The part of the run where something happens: where any run's |signal| reaches 10 % of its
     largest value, widened by ``before_s`` / ``after_s``; None when that is most of the run anyway."""
@@ -108,7 +117,7 @@ def body_motion_figure(records, path: Path, title: str) -> Path:
         ax.set_xlabel("time [s]")
     if window:
         axes[0, 2].set_title(f"event window {window[0]:.1f}-{window[1]:.1f} s", fontsize=9)
-    axes[0, 0].legend(loc="best", fontsize=8)
+    _legend(axes)
     note = f" ({', '.join(dropped)}: 0 in every run, not drawn)" if dropped and len(rows) < 3 else ""
     fig.suptitle(f"{title}: body motion and acceleration (cf. paper Fig. 6){note}")
     return _save(fig, plt, path)
@@ -135,7 +144,7 @@ def wheel_force_figure(records, path: Path, title: str) -> Path:
         ax.set_ylabel(f"{corner} = {corners[i + 1]} tire force [kN]" if symmetric else f"{corner} tire force [kN]")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    axes[0, 0].legend(loc="best", fontsize=8)
+    _legend(axes)
     note = " (left = right on every axle: symmetric road)" if symmetric else ""
     fig.suptitle(f"{title}: wheel vertical forces (cf. paper Fig. 7){note}")
     return _save(fig, plt, path)
@@ -155,7 +164,7 @@ def front_actuator_figure(records, path: Path, title: str) -> Path:
         _lines(axes[1, col], records, "stroke_m", column=col, scale=1e3)
         axes[1, col].set_ylabel(f"{corner} stroke [mm]")
         axes[1, col].set_xlabel("time [s]")
-    axes[0, 0].legend(loc="best", fontsize=8)
+    _legend(axes)
     fig.suptitle(f"{title}: front actuators (cf. paper Figs. 11, 13)")
     return _save(fig, plt, path)
 
@@ -174,22 +183,36 @@ def pitch_accel_figure(records, path: Path, title: str) -> Path:
         axes[1, col].set_xlabel("time [s]")
     if window:
         axes[0, 1].set_title(f"event window {window[0]:.1f}-{window[1]:.1f} s", fontsize=9)
-    axes[0, 0].legend(loc="best", fontsize=8)
+    _legend(axes)
     fig.suptitle(f"{title}: pitch and vertical acceleration (cf. paper Figs. 12, 14)")
     return _save(fig, plt, path)
 
 
+def file_stem(name: str) -> str:
+    """``name`` as the start of a file name inside the figure directory: no directory part, no separator.
+
+    A scenario name comes from a bag or a user's YAML; joined as it is, an absolute path would put the
+    figures outside ``--plots`` (pathlib drops the directory before an absolute part).
+    """
+    stem = re.sub(r"[^A-Za-z0-9_.+-]+", "_", name.replace("\\", "/").rsplit("/", 1)[-1]).strip("._")
+    return stem or "run"
+
+
 def write_comparison_plots(records, directory, scenario: str, fmt: str = "png") -> list[Path]:
-    """All comparison figures for one scenario into ``directory`` (created), as ``fmt`` (png, svg, pdf)."""
+    """All comparison figures for one scenario into ``directory`` (created), as ``fmt`` (png, svg, pdf).
+
+    Every file goes into ``directory`` itself, named ``<scenario>_<figure>.<fmt>`` (see :func:`file_stem`).
+    """
     if fmt not in FORMATS:
         raise ConfigError(f"figure format {fmt!r}: one of {', '.join(FORMATS)}")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    stem = file_stem(scenario)
     return [
-        body_motion_figure(records, directory / f"{scenario}_body_motion.{fmt}", scenario),
-        wheel_force_figure(records, directory / f"{scenario}_wheel_forces.{fmt}", scenario),
-        front_actuator_figure(records, directory / f"{scenario}_front_actuators.{fmt}", scenario),
-        pitch_accel_figure(records, directory / f"{scenario}_pitch_accel.{fmt}", scenario),
+        body_motion_figure(records, directory / f"{stem}_body_motion.{fmt}", scenario),
+        wheel_force_figure(records, directory / f"{stem}_wheel_forces.{fmt}", scenario),
+        front_actuator_figure(records, directory / f"{stem}_front_actuators.{fmt}", scenario),
+        pitch_accel_figure(records, directory / f"{stem}_pitch_accel.{fmt}", scenario),
     ]
 
 
@@ -252,5 +275,5 @@ def servo_response_figures(config, report: dict, directory: Path) -> list[Path]:
     return paths
 
 
-__all__ = ["body_motion_figure", "event_window", "front_actuator_figure", "pitch_accel_figure",
+__all__ = ["body_motion_figure", "event_window", "file_stem", "front_actuator_figure", "pitch_accel_figure",
            "servo_response_figures", "wheel_force_figure", "write_comparison_plots"]

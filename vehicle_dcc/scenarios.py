@@ -17,9 +17,12 @@ scenario name is accepted.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+
+import yaml
 
 from .errors import ConfigError
 from .params import default_config_dir, load_yaml
@@ -117,4 +120,51 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return scenario_from_mapping(doc, default_name=path.stem, where=f"scenario file {path}")
 
 
-__all__ = ["Scenario", "list_scenarios", "load_scenario", "scenario_from_mapping"]
+def scenario_to_mapping(scenario: Scenario) -> dict:
+    """A scenario as the YAML document ``load_scenario`` reads back into an equal Scenario."""
+    from .road import COMPONENT_TYPES  # noqa: PLC0415
+
+    kinds = {cls: kind for kind, cls in COMPONENT_TYPES.items()}
+    components = [{"type": kinds[type(c)], **dataclasses.asdict(c)} for c in scenario.road.components]
+    return {"name": scenario.name, "description": scenario.description, "speed_m_s": scenario.speed_m_s,
+            "duration_s": scenario.duration_s,
+            "road": {"resolution_m": scenario.road.resolution_m, "components": components}}
+
+
+def scenario_yaml(scenario: Scenario) -> str:
+    """The whole scenario as YAML text (what a bag stores, so the run is described without any file)."""
+    return yaml.safe_dump(scenario_to_mapping(scenario), sort_keys=False)
+
+
+def with_duration(scenario: Scenario, duration_s: float, control_period_s: float, *,
+                  flag: str = "--duration") -> Scenario:
+    """``scenario`` run for ``duration_s`` instead of its own duration (``--duration`` of simulate/compare).
+
+    The duration must be finite, at least one control period and at most 3600 s (the Scenario limit).
+    Longer than the scenario's own duration is allowed: the road is held level beyond its obstacles
+    (vehicle_dcc.road), so the truck simply drives on. The one road that ends is a random ISO 8608
+    stretch (start_m + length_m): a duration that takes the front axle past its end would turn the
+    rest of the run into a flat road without saying so, so it is refused, naming the longest one.
+    """
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) or not math.isfinite(duration_s):
+        raise ConfigError(f"{flag} {duration_s!r}: expected a finite number of seconds")
+    duration_s = float(duration_s)
+    if duration_s < control_period_s:
+        raise ConfigError(f"{flag} {duration_s:g}: must be at least one control period ({control_period_s:g} s)")
+    if duration_s > 3600.0:
+        raise ConfigError(f"{flag} {duration_s:g}: at most 3600 s")
+    speed = scenario.speed_m_s
+    for component in scenario.road.components:
+        if getattr(component, "kind", "") != "iso8608" or speed <= 0.0:
+            continue
+        end_m = component.start_m + component.length_m
+        longest = end_m / speed
+        if speed * duration_s > end_m and speed * scenario.duration_s <= end_m:
+            raise ConfigError(f"{flag} {duration_s:g}: at {speed:g} m/s the front axle leaves scenario "
+                              f"{scenario.name}'s random road (it ends at {end_m:g} m) after {longest:g} s; "
+                              f"give at most {longest:g} s")
+    return dataclasses.replace(scenario, duration_s=duration_s)
+
+
+__all__ = ["Scenario", "list_scenarios", "load_scenario", "scenario_from_mapping", "scenario_to_mapping",
+           "scenario_yaml", "with_duration"]

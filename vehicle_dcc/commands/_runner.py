@@ -1,8 +1,10 @@
 """Shared plumbing of ``simulate`` and ``compare``: loading, engine dispatch, progress, JSON output."""
 from __future__ import annotations
 
+import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -19,28 +21,102 @@ def load_run_inputs(params: list[str] | None, scenario_name: str):
     return config, load_scenario(scenario_name)
 
 
-def progress_printer(label: str):
-    """A progress callback printing one stderr line per call: sim time / total and real-time factor."""
-    def report(sim_s: float, total_s: float, wall_s: float) -> None:
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """--duration and --run-dir, shared by simulate and compare."""
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="simulated seconds to run instead of the scenario's own duration (> 0, at most "
+                             "3600; a random road must not end before it)")
+    parser.add_argument("--run-dir", metavar="DIR", dest="run_dir",
+                        help="ros engine: keep each run's folder (parameter and scenario files, node logs, the "
+                             "plant's record) here; by default a temporary folder, removed after the run")
+
+
+def apply_duration(scenario, duration_s: float | None, config):
+    """The scenario with --duration applied (vehicle_dcc.scenarios.with_duration), or as it is."""
+    if duration_s is None:
+        return scenario
+    from ..scenarios import with_duration  # noqa: PLC0415
+
+    return with_duration(scenario, duration_s, config.simulation.control_period_s)
+
+
+class Progress:
+    """Progress of a command's runs on stderr: ``[i/n] label: sim / total s, rate x real time``.
+
+    On a terminal it is ONE line, rewritten in place (``\\r``) about once a second and ended by the
+    run's final figures. Anywhere else (a log file, a CI pipe) a carriage return would pile up as one
+    endless line, so it prints a plain line every ``PLAIN_PERIOD_S`` of wall time and the final one.
+    The final line gives the run's ``real_time_factor`` exactly as the JSON reports it: simulated
+    time over the wall time of stepping, node start-up left out.
+    """
+
+    PLAIN_PERIOD_S = 10.0
+
+    def __init__(self, runs: int, stream=None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.runs = runs
+        self.index = 0
+        self.label = ""
+        self._next_plain = 0.0
+
+    def start(self, label: str):
+        """The callback ``(sim_s, total_s, wall_s)`` of the next run."""
+        self.index += 1
+        self.label = f"[{self.index}/{self.runs}] {label}"
+        self._next_plain = time.monotonic() + self.PLAIN_PERIOD_S
+        self._write(f"{self.label}: starting", final=False, force=self.tty)
+        return self.update
+
+    def update(self, sim_s: float, total_s: float, wall_s: float) -> None:
         rtf = sim_s / wall_s if wall_s > 0 else float("inf")
-        print(f"{label}: {sim_s:7.2f} / {total_s:.2f} s simulated, {rtf:6.1f}x real time", file=sys.stderr,
-              flush=True)
-    return report
+        now = time.monotonic()
+        if not self.tty:
+            if now < self._next_plain:
+                return
+            self._next_plain = now + self.PLAIN_PERIOD_S
+        self._write(f"{self.label}: {sim_s:6.2f} / {total_s:.2f} s simulated, {rtf:.2f}x real time", final=False,
+                    force=True)
+
+    def finish(self, result) -> None:
+        self._write(f"{self.label}: {result.sim_time_s:.2f} s simulated in {result.wall_time_s:.3f} s of stepping, "
+                    f"{result.real_time_factor:.2f}x real time", final=True, force=True)
+
+    def _write(self, text: str, *, final: bool, force: bool) -> None:
+        if not force:
+            return
+        if self.tty:
+            # \r back to the start, \x1b[K clears what a longer previous text left
+            self.stream.write(f"\r{text}\x1b[K" + ("\n" if final else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
 
 
 def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
-            faults: list[str] | None = None):
+            faults: list[str] | None = None, progress: Progress | None = None, run_dir: str | None = None):
     """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
-    progress = progress_printer(f"{engine} {controller} {scenario.name}")
+    progress = progress or Progress(1)
+    callback = progress.start(f"{engine} {controller} {scenario.name}")
+    result = _run_one(engine, config, scenario, controller, record=record, faults=faults, progress=callback,
+                      run_dir=run_dir)
+    progress.finish(result)
+    return result
+
+
+def _run_one(engine: str, config, scenario, controller: str, *, record, faults, progress, run_dir):
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
-        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress)
+        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
+                       run_dir=run_dir)
     if engine != "inproc":
         raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
     if faults:
         raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
                           "graph)")
+    if run_dir:
+        raise ConfigError(f"--run-dir {run_dir!r}: only the ros engine has run folders (node logs, files)")
     from ..engine import run_inproc  # noqa: PLC0415
 
     result = run_inproc(config, scenario, controller, progress=progress)

@@ -4,9 +4,14 @@ Body vertical acceleration PTP and RMS (with % change against HPS), pitch and ro
 actuator force PTP of each front corner. A fourth column, "ideal (DCC target)", is the impedance the
 DCC emulates, realised perfectly (vehicle_dcc.engine.run_ideal: the spring K_d/(K_f unit), damper
 B_d/(K_f unit) and force integral built into the plant, no servo); it always runs in process, also
-with --engine ros. --plots writes PNG figures like the paper's Figures 6, 7 and 11-14; --json writes
-{"scenario", "engine", "results": {"hps", "mpid", "dcc", "ideal"}}, every entry with the same keys
-("ideal" has engine "inproc").
+with --engine ros. --plots writes figures like the paper's Figures 6, 7 and 11-14 (--format png, svg
+or pdf); --json writes {"scenario", "engine", "results": {"hps", "mpid", "dcc", "ideal"}}, every entry
+with the same keys ("ideal" has engine "inproc").
+
+--record DIR, ros engine: one rosbag2 directory per controller, DIR/hps/, DIR/mpid/, DIR/dcc/ (each
+with its metadata.yaml; `report DIR` and `bag info DIR` report each run), and the in-process ideal
+run as DIR/ideal.npz. In process: DIR/hps.npz, DIR/mpid.npz, DIR/dcc.npz, DIR/ideal.npz.
+--run-dir DIR keeps each ROS run's folder as DIR/<controller>/.
 """
 from __future__ import annotations
 
@@ -14,8 +19,9 @@ import argparse
 
 from ..engine import CONTROLLERS, run_ideal
 from ..errors import ConfigError
-from ._runner import (ENGINES, load_run_inputs, output_directory, progress_printer, recording_gaps, run_one,
-                      text_table, write_json)
+from ..plots import FORMATS
+from ._runner import (ENGINES, Progress, add_run_options, apply_duration, load_run_inputs, output_directory,
+                      recording_gaps, run_one, text_table, write_json)
 
 NAME = "compare"
 HELP = "run hps, mpid, dcc and the ideal impedance on one scenario and print the paper-style comparison table"
@@ -27,8 +33,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", action="append", metavar="FILE",
                         help="parameter file layered over the built-in one (repeatable, later wins)")
     parser.add_argument("--json", metavar="FILE", help="write the comparison JSON here")
-    parser.add_argument("--plots", metavar="DIR", help="write comparison PNG figures into this directory")
-    parser.add_argument("--record", metavar="DIR", help="record every run into this directory")
+    parser.add_argument("--plots", metavar="DIR", help="write the comparison figures into this directory")
+    parser.add_argument("--format", choices=FORMATS, default="png", dest="fmt",
+                        help="figure file format (default png)")
+    parser.add_argument("--record", metavar="DIR",
+                        help="record every run: ros engine DIR/<controller>/ bag directories, in process "
+                             "DIR/<controller>.npz")
+    add_run_options(parser)
 
 
 COLUMN_TITLES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC", "ideal": "ideal (DCC target)"}
@@ -78,15 +89,29 @@ def format_table(scenario: str, results: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     config, scenario = load_run_inputs(args.params, args.scenario)
+    scenario = apply_duration(scenario, args.duration, config)
+    if args.run_dir and args.engine != "ros":
+        raise ConfigError(f"--run-dir {args.run_dir!r}: only the ros engine has run folders (node logs, files)")
     record_dir = output_directory(args.record, "--record") if args.record else None
-    suffix = ".npz" if args.engine == "inproc" else ".mcap"
+    run_root = output_directory(args.run_dir, "--run-dir") if args.run_dir else None
+    if record_dir is not None and args.engine == "ros":
+        taken = [str(record_dir / c) for c in CONTROLLERS if (record_dir / c).exists()]
+        if taken:  # a bag directory that exists would get this run as its next file: two runs in one bag
+            raise ConfigError(f"--record {args.record!r}: {', '.join(taken)} already exist(s); record into a new "
+                              "directory")
+    progress = Progress(len(CONTROLLERS) + 1)
     results = {}
     for controller in CONTROLLERS:
-        record = str(record_dir / f"{scenario.name}_{controller}{suffix}") if record_dir else None
-        results[controller] = run_one(args.engine, config, scenario, controller, record=record)
-    results["ideal"] = run_ideal(config, scenario, progress=progress_printer(f"inproc ideal {scenario.name}"))
+        record = None
+        if record_dir is not None:
+            record = str(record_dir / controller) if args.engine == "ros" else str(record_dir / f"{controller}.npz")
+        results[controller] = run_one(args.engine, config, scenario, controller, record=record, progress=progress,
+                                      run_dir=str(run_root / controller) if run_root else None)
+    callback = progress.start(f"inproc ideal {scenario.name}")
+    results["ideal"] = run_ideal(config, scenario, progress=callback)
+    progress.finish(results["ideal"])
     if record_dir is not None:
-        path = record_dir / f"{scenario.name}_ideal.npz"
+        path = record_dir / "ideal.npz"
         try:
             results["ideal"].record.save_npz(path)
         except OSError as err:
@@ -98,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         from ..plots import write_comparison_plots  # noqa: PLC0415
 
         records = {c: r.record for c, r in results.items()}
-        for path in write_comparison_plots(records, args.plots, scenario.name):
+        for path in write_comparison_plots(records, output_directory(args.plots, "--plots"), scenario.name,
+                                           fmt=args.fmt):
             print(f"wrote {path}")
     return recording_gaps(results.values())

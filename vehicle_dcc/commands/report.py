@@ -1,9 +1,11 @@
 """Compute a run's metrics (and plots) from its bag alone, without re-running anything.
 
 The bag's /plant/state topic holds the plant's per-step record (log row and the commands it
-applied) and its vehicle_dcc metadata the parameters, so the rebuilt record is the live run's
-record value for value and vehicle_dcc.metrics gives identical numbers. Several bags (say one per
-controller) give the comparison figures of `vehicle-dcc compare --plots`.
+applied) and its vehicle_dcc metadata the parameters and the scenario, so the rebuilt record is the
+live run's record value for value and vehicle_dcc.metrics gives identical numbers. A PATH is a bag
+(directory or .mcap file) or a directory of bags as `compare --record DIR` writes it (DIR/hps,
+DIR/mpid, DIR/dcc): each run is reported by itself. Several runs give the comparison figures of
+`vehicle-dcc compare --plots`, written into the --plots directory and nowhere else.
 """
 from __future__ import annotations
 
@@ -12,26 +14,30 @@ import json
 from pathlib import Path
 
 from ..errors import BagError
+from ..plots import FORMATS
 
 NAME = "report"
 HELP = "metrics and plots of a recorded run, from the bag alone"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("paths", nargs="+", type=Path, metavar="PATH", help="bag directory or .mcap file (one or more)")
+    parser.add_argument("paths", nargs="+", type=Path, metavar="PATH",
+                        help="bag directory, .mcap file, or a directory of bags (compare --record DIR); one or more")
     parser.add_argument("--json", metavar="FILE", help="write the metrics JSON here")
-    parser.add_argument("--plots", metavar="DIR", help="write the PNG figures into this directory")
+    parser.add_argument("--plots", metavar="DIR", help="write the figures into this directory")
+    parser.add_argument("--format", choices=FORMATS, default="png", dest="fmt",
+                        help="figure file format (default png)")
 
 
 def report_bag(path: Path) -> tuple[dict, object]:
     """(the run's JSON as `simulate --json` writes it, with engine "bag", the rebuilt RunRecord)."""
-    from ..bag import record_from_bag  # noqa: PLC0415
+    from ..bag import record_from_bag, scenario_name  # noqa: PLC0415
     from ..metrics import compute_metrics  # noqa: PLC0415
 
     record, config, metadata = record_from_bag(path)
     payload = {
         "controller": metadata.get("controller", ""),
-        "scenario": metadata.get("scenario", ""),
+        "scenario": scenario_name(metadata),
         "engine": "bag",
         "bag": str(path),
         "axles": config.axles,
@@ -45,8 +51,11 @@ def report_bag(path: Path) -> tuple[dict, object]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..bag import bag_runs  # noqa: PLC0415
+
+    runs = [run for path in args.paths for run in bag_runs(path)]
     payloads, records = [], {}
-    for path in args.paths:
+    for path in runs:
         payload, record = report_bag(path)
         label = payload["controller"] or path.name
         if label in records:
@@ -63,8 +72,11 @@ def run(args: argparse.Namespace) -> int:
     print(text)
     if args.plots:
         from ..plots import write_comparison_plots  # noqa: PLC0415
+        from ._runner import output_directory  # noqa: PLC0415
 
-        scenario = payloads[0]["scenario"] or "run"
-        for figure in write_comparison_plots(records, args.plots, scenario):
+        names = sorted({p["scenario"] for p in payloads if p["scenario"]})
+        scenario = names[0] if len(names) == 1 else "+".join(names) if names else "run"
+        for figure in write_comparison_plots(records, output_directory(args.plots, "--plots"), scenario,
+                                             fmt=args.fmt):
             print(f"wrote {figure}")
     return 0

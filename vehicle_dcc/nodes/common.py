@@ -28,6 +28,9 @@ CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability
                          durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+# The traffic meter's low-rate /bus_statistics: rclpy's default profile for a plain depth of 10.
+BUS_STATISTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
 
 
 # Parameters are declared with dynamic typing and checked by our own validation instead of rclpy's

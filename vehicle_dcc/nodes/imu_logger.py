@@ -1,7 +1,8 @@
 """imu_logger: the PC104 monitor stand-in. It records the IMU, every corner topic, the clock and
 the telemetry into an MCAP bag (rosbag2 layout) from raw subscriptions, as rosbag2 records.
 
-The bag's run metadata (scenario, controller, every parameter, project version) lets
+The bag's run metadata (the scenario's name and whole YAML, controller, every parameter, project
+version) lets
 ``vehicle-dcc report`` and ``replay --verify-controller`` rebuild the run from the bag alone.
 SIGTERM and Ctrl-C finish the file; a restarted logger starts a new ``<name>_<i>.mcap`` in the
 same bag directory instead of overwriting.
@@ -45,12 +46,32 @@ WRITTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
                          durability=DurabilityPolicy.VOLATILE)
 
 
+def scenario_description(scenario: str) -> tuple[str, str]:
+    """(name, whole YAML) of the run's scenario, for the bag; a label that names no scenario is kept as is.
+
+    The orchestrator hands the logger the scenario file it wrote for the plant (a temporary path): the
+    bag stores the scenario's own name and its full text instead, so it describes the run by itself and
+    no temporary path ends up in reports or figure titles. A label that is no scenario (a bench
+    recording's "bench") is stored as the name, with no YAML.
+    """
+    from ..scenarios import load_scenario, scenario_yaml  # noqa: PLC0415
+
+    if not scenario:
+        return "", ""
+    try:
+        loaded = load_scenario(scenario)
+    except VehicleDccError:
+        return scenario, ""
+    return loaded.name, scenario_yaml(loaded)
+
+
 class ImuLoggerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.LOGGER_NODE)
         self.config = declare_project_parameters(self)
         output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
-        scenario = declare(self, "scenario", "", "scenario of the run, stored in the bag's metadata")
+        scenario = declare(self, "scenario", "", "scenario of the run (built-in name or YAML path); its name and "
+                           "whole YAML go into the bag's metadata")
         controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
         regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
         self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
@@ -67,7 +88,9 @@ class ImuLoggerNode(Node):
         if not output:
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
-        metadata = run_metadata(scenario=scenario, controller=controller, parameters=self.config.to_nested())
+        name, text = scenario_description(scenario)
+        metadata = run_metadata(scenario=name, controller=controller, parameters=self.config.to_nested(),
+                                extra={"scenario_yaml": text} if text else None)
         self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection,
                                 max_file_duration_s=max_duration_s, max_file_bytes=max_size)
         record_types = default_record_topics(self.config.axles)

@@ -86,13 +86,41 @@ def plant_state_message(step: int, row, commands):
     return msg
 
 
-def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
-    """rclpy's QoSProfile (as the graph reports a publisher's offer) in rosbag2's vocabulary."""
+def project_writer_qos(topic: str) -> QoSProfile | None:
+    """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic."""
+    from .common import BUS_STATISTICS_QOS, CLOCK_QOS, CONTROL_QOS  # noqa: PLC0415
+
+    if topic in (topic_names.CLOCK, topic_names.PLANT_PROGRESS):
+        return CLOCK_QOS
+    if topic == topic_names.BUS_STATISTICS:
+        return BUS_STATISTICS_QOS
+    if topic in (topic_names.IMU, PLANT_STATE_TOPIC):
+        return CONTROL_QOS
+    corner_roles = set(CORNER_ROLE_TYPES)
+    parts = topic.split("/")
+    if len(parts) == 4 and parts[1] == "corner" and parts[3] in corner_roles:
+        return CONTROL_QOS
+    return None
+
+
+def qos_from_rclpy(profile: QoSProfile, writer: QoSProfile | None = None) -> QosProfile:
+    """rclpy's QoSProfile (as the graph reports a publisher's offer) in rosbag2's vocabulary.
+
+    DDS discovery does not carry a writer's history kind and depth (they are local to the writer), so
+    the graph reports ``history: unknown, depth: 0`` for every remote publisher, and rosbag2 stores
+    just that. For the topics of this project's own nodes the writer's QoS is known (``writer``, from
+    :func:`project_writer_qos`): its history and depth replace the unknown ones, so metadata.yaml says
+    what the writers really offer. Everything else (reliability, durability, deadlines, liveliness)
+    comes from the graph as it is.
+    """
     def duration(d) -> tuple[int, int]:
         return divmod(int(d.nanoseconds), 1_000_000_000)
 
+    history, depth = profile.history, int(profile.depth)
+    if writer is not None and history in (HistoryPolicy.UNKNOWN, HistoryPolicy.SYSTEM_DEFAULT):
+        history, depth = writer.history, int(writer.depth)
     return QosProfile(
-        history=profile.history.name.lower(), depth=int(profile.depth),
+        history=history.name.lower(), depth=depth,
         reliability=profile.reliability.name.lower(), durability=profile.durability.name.lower(),
         deadline=duration(profile.deadline), lifespan=duration(profile.lifespan),
         liveliness=profile.liveliness.name.lower(),
@@ -199,9 +227,10 @@ class RawTopicRecorder:
 
         def declare_once() -> None:
             if topic not in self._declared:
-                offered = [qos_from_rclpy(info.qos_profile)
+                ours = project_writer_qos(topic)
+                offered = [qos_from_rclpy(info.qos_profile, ours)
                            for info in self.node.get_publishers_info_by_topic(topic)] or [
-                    qos_from_rclpy(o) for o in offers]
+                    qos_from_rclpy(o, ours) for o in offers]
                 writer.add_topic(topic, type_name, offered_qos=offered or (QosProfile(),))
                 self._declared.add(topic)
 

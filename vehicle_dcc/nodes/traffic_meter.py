@@ -29,7 +29,7 @@ from rclpy.node import Node
 from .. import topics as topic_names
 from ..bag import canonical_type_name
 from ..traffic import TopicCount, classify, summarize
-from .common import make_executor
+from .common import BUS_STATISTICS_QOS, make_executor
 from .recording import default_record_topics, new_graph_topics, subscribe_raw
 
 # The meter's own output is not part of the traffic it measures.
@@ -175,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.statistics_period > 0.0:
         from vehicle_dcc_msgs.msg import BusStatistics  # noqa: PLC0415
 
-        pub = node.create_publisher(BusStatistics, topic_names.BUS_STATISTICS, 10)
+        pub = node.create_publisher(BusStatistics, topic_names.BUS_STATISTICS, BUS_STATISTICS_QOS)
         node.create_timer(args.statistics_period, lambda: pub.publish(bus_statistics_message(
             meter, args.architecture, max(time.monotonic() - started, 1e-9), node.get_clock().now().to_msg())))
     # A lockstep graph runs faster than real time: 25 topics at several hundred steps/s. The
