@@ -70,9 +70,26 @@ def test_modes_command_json(tmp_path, capsys):
     assert main(["modes", "--axles", "3", "--json", str(out)]) == 0
     payload = json.loads(out.read_text())
     assert {"name", "undamped_hz", "damped_hz", "damping_ratio"} <= set(payload["modes"][0])
-    assert len(payload["undamped_modes"]) == 9
+    assert sum(m["multiplicity"] for m in payload["undamped_modes"]) == 9  # coincident modes are one entry
+    # every eigenvalue of the 18-state first-order system once: a complex pair is one mode of two roots
+    assert sum(m["multiplicity"] * (2 if m["damped_hz"] > 0 else 1) for m in payload["modes"]) == 18
     names = [m["name"] for m in payload["undamped_modes"]]
     assert {"heave", "pitch", "roll"} <= set(names)
     assert "Damped modes" in capsys.readouterr().out
     assert main(["modes", "--axles", "7"]) == 2
     assert "--axles = 7" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("axles", [2, 3, 4, 5, 6])
+def test_mode_labels_are_unique_and_say_what_tells_them_apart(axles):
+    """No "#2" labels: 2N - 3 wheel patterns leave the body still (orthogonal to the three columns of
+    T), share one frequency and are one entry; the wheel's slow and fast real roots are named so."""
+    config = load_config(axles=axles)
+    damped, undamped = vehicle_modes(config), undamped_modes(config)
+    for names in ([m.name for m in damped], [n for n, _ in undamped]):
+        assert len(names) == len(set(names)), names
+        assert not any("#" in n for n in names)
+    at_rest = [m for m in damped if m.name.startswith("wheel hop with the body at rest")]
+    assert [m.multiplicity for m in at_rest] == [2 * axles - 3] * 2
+    assert ["slow" in at_rest[0].name, "fast" in at_rest[1].name] == [True, True]
+    assert at_rest[0].undamped_hz < at_rest[1].undamped_hz

@@ -11,7 +11,9 @@ static equilibrium, passive corners (k_s, b_s), tires in contact (k_t, b_t)::
 with T the corner matrix [1, x_i, y_i] (corners.CornerGeometry.body_to_corner). Undamped modes solve
 K phi = w^2 Mq phi; damped ones are the eigenvalues of the first-order system. Every mode is named
 from where its kinetic energy sits (heave, pitch, roll, or wheel hop of an axle, in phase or in
-anti-phase = tramp). With the paper's b_s = 1e5 N s/m most suspension motions are overdamped (real
+anti-phase = tramp; now: the heave, pitch or roll pattern the wheels move in, or none, with the
+body at rest). Coincident roots are one entry: their eigenvectors are an arbitrary basis of one
+eigenspace. With the paper's b_s = 1e5 N s/m most suspension motions are overdamped (real
 roots), and the only oscillating body modes are the body and wheels bouncing together on the tires
 (1.9-3.3 Hz): the damped modes are not the undamped ones with some damping added, so both lists
 are reported.
@@ -78,13 +80,37 @@ class Mode:
     undamped_hz: float
     damped_hz: float
     damping_ratio: float
+    multiplicity: int = 1   # coincident roots listed as one mode (a degenerate eigenspace)
 
-    def as_dict(self) -> dict[str, float | str]:
+    def as_dict(self) -> dict[str, float | str | int]:
         return {"name": self.name, "undamped_hz": self.undamped_hz, "damped_hz": self.damped_hz,
-                "damping_ratio": self.damping_ratio}
+                "damping_ratio": self.damping_ratio, "multiplicity": self.multiplicity}
 
 
-def _mode_name(shape: np.ndarray, mass_diag: np.ndarray, ids: tuple[str, ...]) -> str:
+# Roots closer than this (relative) are one repeated root: their eigenvectors are any basis of one
+# eigenspace, so no single one of them is a mode of its own (numerically they split by ~1e-12).
+COINCIDENT_RTOL = 1e-6
+BODY_AT_REST = "with the body at rest"  # a wheel pattern no body motion follows (orthogonal to T)
+WHEEL_PATTERNS = ("all wheels in phase (heave pattern)", "front against rear (pitch pattern)",
+                  "left against right (roll pattern, tramp)")
+
+
+def _wheel_pattern(wheels: np.ndarray, t: np.ndarray) -> str:
+    """Which rigid-body pattern the wheels of a wheel-hop mode move in, or that they move in none.
+
+    The body couples to the wheels only through T (corner height = Z + x_i theta + y_i phi), so a wheel
+    motion is either (mostly) a heave, pitch or roll pattern of the corners, and then drags the body
+    a little, or orthogonal to all three and leaves the body at rest. 2N - 3 wheel modes are of the
+    second kind and share one frequency: that is why the old labels repeated.
+    """
+    coef, *_ = np.linalg.lstsq(t, wheels, rcond=None)
+    contributions = np.array([np.linalg.norm(t[:, j] * coef[j]) for j in range(3)])
+    if np.linalg.norm(t @ coef) ** 2 < 0.5 * float(wheels @ wheels):
+        return BODY_AT_REST
+    return WHEEL_PATTERNS[int(np.argmax(contributions))]
+
+
+def _mode_name(shape: np.ndarray, mass_diag: np.ndarray, t: np.ndarray) -> str:
     energy = mass_diag * shape ** 2
     energy = energy / energy.sum()
     body = energy[:3]
@@ -94,15 +120,17 @@ def _mode_name(shape: np.ndarray, mass_diag: np.ndarray, ids: tuple[str, ...]) -
         if body[order[1]] > 0.25 * body.sum():
             return f"{labels[order[0]]}-{labels[order[1]]}"
         return labels[order[0]]
-    wheels = shape[3:]
-    wheel_energy = energy[3:]
-    axles = len(ids) // 2
-    per_axle = wheel_energy.reshape(axles, 2).sum(axis=1)
-    main = [a for a in np.argsort(per_axle)[::-1] if per_axle[a] > 0.2 * wheel_energy.sum()]
-    axle_text = "+".join(str(a + 1) for a in sorted(main))
-    left, right = wheels[0::2][main], wheels[1::2][main]
-    in_phase = float(np.sum(left * right)) >= 0.0
-    return f"wheel hop axle {axle_text} {'in phase' if in_phase else 'anti-phase (tramp)'}"
+    pattern = _wheel_pattern(shape[3:], t)
+    return f"wheel hop {pattern}" if pattern == BODY_AT_REST else f"wheel hop, {pattern}"
+
+
+def _group_name(shapes: list[np.ndarray], mass_diag: np.ndarray, t: np.ndarray) -> str:
+    """The name of one root or of a group of coincident ones (every shape of the group, one name)."""
+    names = sorted({_mode_name(shape, mass_diag, t) for shape in shapes})
+    if len(shapes) == 1:
+        return names[0]
+    what = " / ".join(names)  # one name unless the group mixes kinds of motion
+    return f"{what}, {len(shapes)} coincident modes"
 
 
 def _real_shape(vector: np.ndarray) -> np.ndarray:
@@ -111,14 +139,29 @@ def _real_shape(vector: np.ndarray) -> np.ndarray:
     return (vector * np.conj(pivot) / abs(pivot)).real
 
 
+def _groups(values: list[complex]) -> list[list[int]]:
+    """Indices of ``values`` (sorted by modulus) in runs of coincident values (COINCIDENT_RTOL)."""
+    groups: list[list[int]] = []
+    for i, v in enumerate(values):
+        if groups and abs(v - values[groups[-1][0]]) <= COINCIDENT_RTOL * max(abs(v), 1e-12):
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return groups
+
+
 def undamped_modes(config: ProjectConfig) -> list[tuple[str, float]]:
-    """(name, frequency Hz) of K phi = w^2 Mq phi, lowest first: the classical natural frequencies."""
+    """(name, frequency Hz) of K phi = w^2 Mq phi, lowest first: the classical natural frequencies.
+
+    Coincident frequencies are one entry named "..., k coincident modes" (see :func:`vehicle_modes`).
+    """
     lin = linear_passive_vehicle(config)
     eigvals, shapes = scipy.linalg.eigh(lin.stiffness, lin.mass)
     mass_diag = np.diag(lin.mass)
-    ids = config.vehicle.geometry.ids
-    return [(_mode_name(shapes[:, m], mass_diag, ids), float(np.sqrt(max(eigvals[m], 0.0)) / (2 * np.pi)))
-            for m in range(lin.size)]
+    t = config.vehicle.geometry.body_to_corner()
+    hz = [float(np.sqrt(max(v, 0.0)) / (2 * np.pi)) for v in eigvals]
+    return [(_group_name([shapes[:, m] for m in group], mass_diag, t), hz[group[0]])
+            for group in _groups([complex(h) for h in hz])]
 
 
 def vehicle_modes(config: ProjectConfig) -> list[Mode]:
@@ -128,35 +171,40 @@ def vehicle_modes(config: ProjectConfig) -> list[Mode]:
     damping_ratio = -Re lambda/|lambda| (the usual ``damp`` convention, so damped = undamped
     sqrt(1 - zeta^2)). A real root (an overdamped motion) is its own entry with undamped_hz =
     |lambda|/2pi, damped_hz = 0 and damping_ratio = 1. Names come from each eigenvector's kinetic
-    energy distribution. :func:`undamped_modes` gives the classical K-M frequencies.
+    energy distribution: a body motion, or a wheel hop named by the pattern its wheels move in
+    (heave, pitch or roll pattern, or with the body at rest). Coincident roots (a repeated root: its
+    eigenvectors are any basis of one eigenspace, nothing tells one from another) are ONE entry with
+    ``multiplicity`` and a name saying so. :func:`undamped_modes` gives the classical K-M frequencies.
     """
     lin = linear_passive_vehicle(config)
     n = lin.size
     a, _ = lin.state_space()
     lam, vec = np.linalg.eig(a)
     mass_diag = np.diag(lin.mass)
-    ids = config.vehicle.geometry.ids
+    t = config.vehicle.geometry.body_to_corner()
+    vehicle = config.vehicle
+    wheel_wn = np.sqrt((config.passive.spring_stiffness_n_m + vehicle.tire_stiffness_n_m) / vehicle.unsprung_mass_kg)
+    kept = [j for j in np.argsort(np.abs(lam)) if not lam[j].imag < -1e-9 * abs(lam[j])]  # one of each pair
+    roots = [complex(lam[j]) for j in kept]
     modes = []
-    for j in np.argsort(np.abs(lam)):
-        root = lam[j]
-        if root.imag < -1e-9 * abs(root):
-            continue   # the conjugate of a pair already listed
+    for group in _groups(roots):
+        root = roots[group[0]]
         wn = abs(root)
-        shape = _real_shape(vec[:n, j])
+        name = _group_name([_real_shape(vec[:n, kept[i]]) for i in group], mass_diag, t)
         if root.imag > 1e-9 * wn:
-            name = _mode_name(shape, mass_diag, ids)
-            modes.append(Mode(name=name, undamped_hz=float(wn / (2 * np.pi)),
-                              damped_hz=float(root.imag / (2 * np.pi)), damping_ratio=float(-root.real / wn)))
+            modes.append(Mode(name=name, undamped_hz=float(wn / (2 * np.pi)), damped_hz=float(root.imag / (2 * np.pi)),
+                              damping_ratio=float(-root.real / wn), multiplicity=len(group)))
         else:
-            name = f"{_mode_name(shape, mass_diag, ids)} (real root)"
-            modes.append(Mode(name=name, undamped_hz=float(wn / (2 * np.pi)), damped_hz=0.0, damping_ratio=1.0))
-    counts: dict[str, int] = {}
-    named = []
-    for mode in modes:
-        counts[mode.name] = counts.get(mode.name, 0) + 1
-        suffix = f" #{counts[mode.name]}" if counts[mode.name] > 1 else ""
-        named.append(Mode(mode.name + suffix, mode.undamped_hz, mode.damped_hz, mode.damping_ratio))
-    return named
+            # An overdamped motion has two real roots whose product is its undamped w_n^2: the slow one
+            # (settling against the damper) lies below w_n, the fast one (the mass on the damper) above.
+            # For a wheel the reference is the wheel hop's sqrt((k_s + k_t) / m_u): that is what tells the
+            # 3.1 Hz wheel roots from the 33.5 Hz ones, which otherwise have the same shape.
+            kind = "real root"
+            if name.startswith("wheel hop"):
+                kind = "slow real root" if wn < wheel_wn else "fast real root"
+            modes.append(Mode(name=f"{name} ({kind})", undamped_hz=float(wn / (2 * np.pi)), damped_hz=0.0,
+                              damping_ratio=1.0, multiplicity=len(group)))
+    return modes
 
 
 def damped_eigenvalues(config: ProjectConfig) -> np.ndarray:

@@ -3,14 +3,17 @@
 Two tables: the damped modes (one per eigenvalue pair of the first-order system, or per real root
 of an overdamped motion) with natural frequency |lambda|, damped frequency |Im lambda| and damping
 ratio -Re lambda/|lambda|; then the classical undamped frequencies of K phi = w^2 M phi. Each mode
-is named after where its kinetic energy sits (heave, pitch, roll, wheel hop of an axle in phase or
-anti-phase). --json writes {"modes": [{"name", "undamped_hz", "damped_hz", "damping_ratio"}, ...],
-"undamped_modes": [{"name", "undamped_hz"}, ...]}.
+is named after where its kinetic energy sits (heave, pitch, roll, or a wheel hop named by the
+heave, pitch or roll pattern its wheels move in, or "with the body at rest"); coincident roots are
+one line, "k coincident modes", and a wheel's real roots say whether they are the slow or the fast
+one. --json writes {"modes": [{"name", "undamped_hz", "damped_hz", "damping_ratio", "multiplicity"},
+...], "undamped_modes": [{"name", "undamped_hz", "multiplicity"}, ...]}.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 from ..corners import MAX_AXLES, MIN_AXLES
@@ -30,6 +33,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="also write the modes as JSON here")
 
 
+def multiplicity(name: str) -> int:
+    """How many modes one undamped entry stands for (its name says "k coincident modes")."""
+    match = re.search(r"(\d+) coincident modes", name)
+    return int(match.group(1)) if match else 1
+
+
 def run(args: argparse.Namespace) -> int:
     if args.axles is not None and not MIN_AXLES <= args.axles <= MAX_AXLES:
         raise ConfigError(f"--axles = {args.axles}: must be from {MIN_AXLES} to {MAX_AXLES}")
@@ -38,15 +47,17 @@ def run(args: argparse.Namespace) -> int:
     classical = undamped_modes(config)
     print(f"Damped modes, {config.axles}-axle passive vehicle (k_s = {config.passive.spring_stiffness_n_m:g} N/m, "
           f"b_s = {config.passive.damping_n_s_m:g} N s/m):")
-    print(f"  {'mode':<52} {'f_n [Hz]':>9} {'f_d [Hz]':>9} {'zeta':>7}")
+    width = max(len(name) for name in [m.name for m in modes] + [n for n, _ in classical])
+    print(f"  {'mode':<{width}} {'f_n [Hz]':>9} {'f_d [Hz]':>9} {'zeta':>7}")
     for mode in modes:
-        print(f"  {mode.name:<52} {mode.undamped_hz:9.3f} {mode.damped_hz:9.3f} {mode.damping_ratio:7.3f}")
+        print(f"  {mode.name:<{width}} {mode.undamped_hz:9.3f} {mode.damped_hz:9.3f} {mode.damping_ratio:7.3f}")
     print("Undamped modes (K phi = w^2 M phi):")
     for name, hz in classical:
-        print(f"  {name:<52} {hz:9.3f}")
+        print(f"  {name:<{width}} {hz:9.3f}")
     if args.json:
         payload = {"modes": [m.as_dict() for m in modes],
-                   "undamped_modes": [{"name": name, "undamped_hz": hz} for name, hz in classical]}
+                   "undamped_modes": [{"name": name, "undamped_hz": hz, "multiplicity": multiplicity(name)}
+                                      for name, hz in classical]}
         try:
             Path(args.json).write_text(json.dumps(payload, indent=2) + "\n")
         except OSError as err:
