@@ -114,6 +114,10 @@ def test_campaign_table_puts_every_case_in_one_row(campaign):
     rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
     assert [r.split("|")[1].strip() for r in rows] == ["none", "kill_logger", "kill_plant"]
     assert "6/6 valves at null" in table
+    # in words, not abbreviations to look up: the killed plant's corners each tripped their watchdog once
+    plant_row = next(r for r in rows if r.split("|")[1].strip() == "kill_plant")
+    assert all(f"{c}: 1 watchdog trip" in plant_row for c in case(result, "kill_plant")["corners"]), plant_row
+    assert not any(word in table.replace("|", " ").split() for word in ("fb", "rej")) and "wd1" not in table
 
 
 def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on(tmp_path):

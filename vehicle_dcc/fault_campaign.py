@@ -282,21 +282,27 @@ def run_campaign(config, settings: CampaignSettings, work_dir: Path,
             "step_timeout_s": settings.step_timeout_s, "cases": results}
 
 
+def _plural(count: int, one: str, many: str) -> str:
+    return f"{count} {one if count == 1 else many}"
+
+
 def _cell_corners(entry: dict) -> str:
+    """What each corner did, in words (no abbreviations to look up): steps at null, watchdog trips,
+    references rejected; corners that did none of it are left out."""
     parts = []
     for corner, c in entry.get("corners", {}).items():
         bits = []
         if c.get("fallback_steps"):
-            bits.append(f"{c['fallback_steps']} fb")
+            bits.append(_plural(c["fallback_steps"], "step valve at null", "steps valve at null"))
         if c.get("watchdog_trips"):
-            bits.append(f"wd{c['watchdog_trips']}")
+            bits.append(_plural(c["watchdog_trips"], "watchdog trip", "watchdog trips"))
         refs = c.get("references") or {}
         rejected = sum(v for k, v in refs.items() if k != "accepted")
         if rejected:
-            bits.append(f"{rejected} rej")
+            bits.append(_plural(rejected, "reference rejected", "references rejected"))
         if bits:
-            parts.append(f"{corner}:{'/'.join(bits)}")
-    return ", ".join(parts) if parts else "all normal"
+            parts.append(f"{corner}: {', '.join(bits)}")
+    return "; ".join(parts) if parts else "all normal"
 
 
 def _cell_engaged(entry: dict) -> str:
@@ -347,8 +353,8 @@ def campaign_table(campaign: dict) -> str:
     header = ["case"]
     for a in archs:
         name = ARCHITECTURES[a]
-        header += [f"{name} finished", f"{name} corners", f"{name} fallback engaged", f"{name} recorded data",
-                   f"{name} ride metrics vs fault-free"]
+        header += [f"{name} finished", f"{name} what the corners did", f"{name} fallback engaged after",
+                   f"{name} recorded data", f"{name} ride metrics vs fault-free"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for case in CASE_NAMES:
         if case not in by_case:
@@ -367,9 +373,10 @@ def campaign_table(campaign: dict) -> str:
                     finished += f"; {safe}/{len(e['safe_stop'])} valves at null after the plant stopped"
                 row += [finished, _cell_corners(e), _cell_engaged(e), _cell_data(e), _cell_degradation(e)]
         lines.append("| " + " | ".join(row) + " |")
-    legend = ("fb = steps with the valve held at null (plant record); wd = sensor-watchdog trips; rej = stroke "
-              "references rejected (forged/replayed/stale). Times: from the fault to the first fallback step "
-              "(simulated) and from the kill to its detection (wall clock).")
+    legend = ("What the corners did: steps the plant's record shows with the valve held at null (the safe "
+              "fallback), trips of the corner's sensor watchdog, and stroke references the corner refused "
+              "(forged, replayed or stale). Fallback engaged after: from the fault to the first fallback step "
+              "(simulated time) and from the kill to its detection (wall clock).")
     return "\n".join(lines) + "\n\n" + legend + "\n"
 
 
