@@ -24,8 +24,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 
 from vehicle_dcc import topics
-from vehicle_dcc.bag import (PLANT_STATE_TOPIC, BagReader, BagWriter, TopicSelection, message_definition_text,
-                             read_bag, record_from_bag, recover, run_metadata)
+from vehicle_dcc.bag import (PLANT_STATE_TOPIC, BagReader, BagWriter, TopicSelection, bag_info, bag_runs,
+                             message_definition_text, read_bag, record_from_bag, recover, run_metadata, scenario_name)
 from vehicle_dcc.commands.replay import verify_controller
 from vehicle_dcc.control import CornerController
 from vehicle_dcc.engine import run_inproc
@@ -44,7 +44,8 @@ JAZZY = get_typestore(Stores.ROS2_JAZZY)
 
 
 def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: int | None = None,
-                         drop: frozenset = frozenset()):
+                         drop: frozenset = frozenset(), scenario_label: str | None = None,
+                         controller_label: str = "dcc"):
     """Step plant + DCC corner controllers like engine.run_inproc and store every message a graph run
     would publish (plus /plant/state), except the (topic, step) pairs in ``drop`` (a lossy recorder).
     Returns (config, scenario, what was published per topic)."""
@@ -55,7 +56,9 @@ def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: in
     laws = [CornerController(c, config, "dcc") for c in corners]
     step_ns = period_ns(config)
     published: dict[str, list] = {}
-    meta = run_metadata(scenario=scenario.name, controller="dcc", parameters=config.to_nested())
+    # scenario_label: what an older logger stored instead of the name (the orchestrator's temporary path)
+    meta = run_metadata(scenario=scenario.name if scenario_label is None else scenario_label,
+                        controller=controller_label, parameters=config.to_nested())
     with BagWriter(path, run_metadata=meta) as writer:
         for c in corners:
             for role, type_name in TYPES.items():
@@ -445,3 +448,76 @@ def test_bad_split_limits_are_rejected_by_name(tmp_path, kwargs, needle):
 def test_a_single_file_bag_cannot_be_split(tmp_path):
     with pytest.raises(BagError, match="single-file bag cannot be split"):
         BagWriter(tmp_path / "one.mcap", max_file_duration_s=60.0)
+
+
+def _cli(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", *argv], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_bag_info_shows_size_duration_start_and_per_topic_count_and_rate(run_bag):
+    path, config, _, published = run_bag
+    info = bag_info(path)
+    period = config.simulation.control_period_s
+    steps = len(published[topics.IMU])
+    assert info.size_bytes == sum(p.stat().st_size for p in path.iterdir())
+    # the synthetic run stamps step k at t0 + k * period (+ a few ns per topic inside the step)
+    assert info.duration_s == pytest.approx((steps - 1) * period, abs=1e-6)
+    imu = next(t for t in info.topics if t.topic == topics.IMU)
+    assert info.rate_hz(imu) == pytest.approx(1.0 / period, rel=1e-5)
+    proc = _cli("bag", "info", str(path))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    for field in ("Bag size:", "Duration:", "Start:", "End:", "Messages:", "Recorded:"):
+        assert field in out, field
+    assert f"Messages:          {sum(len(v) for v in published.values())}" in out
+    assert "UTC" in out.split("Start:")[1].splitlines()[0]  # a wall-clock stamp, not simulated time
+    line = next(l for l in out.splitlines() if f" {topics.IMU} " in l)
+    assert line.split()[-2:] == [str(steps), f"{1.0 / period:.2f}"]
+
+
+def test_a_directory_of_old_bare_mcap_files_is_reported_run_by_run(tmp_path):
+    """compare --record before bag directories: DIR/<scenario>_<controller>.mcap, no metadata.yaml, and a
+    logger that stored the orchestrator's temporary scenario path. Each file is its own run; the plots
+    stay inside --plots; a reader over the whole directory says it holds several runs."""
+    old = tmp_path / "old_compare"
+    old.mkdir()
+    temp_path = "/tmp/vehicle_dcc_run_k2j4/scenario.yaml"
+    for controller in ("hps", "dcc"):
+        record_synthetic_run(old / f"convex10_{controller}.mcap", duration_s=0.2, scenario_label=temp_path,
+                             controller_label=controller)
+    assert bag_runs(old) == [old / "convex10_dcc.mcap", old / "convex10_hps.mcap"]
+    with pytest.raises(BagError, match="holds the recordings of different runs"):
+        BagReader(old)
+    plots = tmp_path / "figures"
+    proc = _cli("report", str(old), "--json", str(tmp_path / "r.json"), "--plots", str(plots))
+    assert proc.returncode == 0, proc.stderr
+    import json
+
+    runs = json.loads((tmp_path / "r.json").read_text())["runs"]
+    assert [r["controller"] for r in runs] == ["dcc", "hps"]
+    assert [r["scenario"] for r in runs] == ["", ""]  # the temporary path names no scenario
+    written = sorted(p.name for p in plots.iterdir())
+    assert len(written) == 4 and all(n.startswith("run_") for n in written), written
+    assert not Path(temp_path).parent.exists()
+    proc = _cli("bag", "info", str(old))
+    assert proc.returncode == 0 and proc.stdout.count("Bag:") == 2, proc.stderr
+
+
+def test_scenario_name_of_old_and_new_metadata():
+    assert scenario_name({"scenario": "convex10"}) == "convex10"
+    assert scenario_name({"scenario": "/home/u/roads/my_road.yaml"}) == "my_road"
+    assert scenario_name({"scenario": "/tmp/vehicle_dcc_run_x1/scenario.yaml"}) == ""
+    assert scenario_name({"scenario": "bump10", "scenario_yaml": "name: bump10\n"}) == "bump10"
+
+
+def test_figure_files_stay_in_the_plots_directory_whatever_the_scenario_name(run_bag, tmp_path):
+    path, *_ = run_bag
+    record, _, _ = record_from_bag(path)
+    from vehicle_dcc.plots import file_stem, write_comparison_plots
+
+    assert file_stem("/tmp/vehicle_dcc_run_x/scenario.yaml") == "scenario.yaml"
+    assert file_stem("../../etc/x y") == "x_y"
+    written = write_comparison_plots({"dcc": record}, tmp_path / "p", "/abs/olé", fmt="svg")
+    assert [p.parent for p in written] == [tmp_path / "p"] * 4
+    assert all(p.suffix == ".svg" and p.stat().st_size > 0 for p in written)

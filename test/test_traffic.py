@@ -96,3 +96,35 @@ def test_bus_traffic_on_the_graph_with_one_namespace_per_ecu(tmp_path):
     assert entry["can_frames_per_cycle"] == can_bus.bus_load("centralized", 2).control_frames == 9
     mine = f"{netns.NAME_PREFIX}-{os.getpid()}-"
     assert not [n for n in netns.list_namespaces() if n.startswith(mine)]  # the run removed its namespaces
+
+
+def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and_a_named_100_percent_line():
+    from vehicle_dcc import can_bus
+    from vehicle_dcc.commands.bus_traffic import bus_figure
+
+    runs = []
+    for axles in (2, 3, 4, 5, 6):
+        for arch in ("dcc", "centralized"):
+            load = can_bus.bus_load(arch, axles)
+            # graph-side rates scaled from the CAN schedule: any positive numbers serve the layout check
+            frames = load.control_frames + axles
+            runs.append({"axles": axles, "architecture": arch, **load.as_dict(),
+                         "control_bus_bytes_per_s": 250.0 * 8 * load.control_frames,
+                         "bus_bytes_per_s": 250.0 * 8 * frames, "wire_bytes_per_s": 4e4 + 1e3 * frames})
+    result = {"runs": runs, "can_load_limit_pct": 50.0, "can_bitrate_bit_s": 500_000, "wire_mode": "lo tx bytes"}
+    fig = bus_figure(result)
+    try:
+        for ax in fig.axes:
+            assert list(ax.get_xticks()) == [2, 3, 4, 5, 6]
+            assert ax.get_ylim()[0] == 0.0
+            legend = ax.get_legend()
+            # the legend box lies below the axes, not over the lines
+            fig.canvas.draw()
+            box = legend.get_window_extent()
+            assert box.y1 <= ax.get_window_extent().y0
+        capacity = [line for line in fig.axes[2].get_lines() if line.get_label() == "bus capacity (100 %)"]
+        assert len(capacity) == 1 and list(capacity[0].get_ydata()) == [100.0, 100.0]
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
