@@ -53,6 +53,7 @@ colcon-check: venv
 # runs the paper's literal reading instead.
 DEMO_PARAMS ?=
 demo: venv
+	rm -rf out/convex10  # the bags of an earlier demo: a recording never adds a run to an existing bag
 	$(VENV)/bin/vehicle-dcc compare --engine ros --scenario convex10 $(DEMO_PARAMS) --record out/convex10 --plots out/plots --json out/compare_convex10.json
 
 bench: venv

@@ -58,8 +58,9 @@ def test_one_rosbag2_directory_per_controller_that_rosbags_opens(compared):
         with Rosbag2Reader(bag) as plain:  # reads metadata.yaml, not the MCAP summary
             steps = result["results"][controller]["steps"]
             assert plain.topics["/plant/state"].msgcount == steps
+            total = plain.message_count
         with AnyReader([bag], default_typestore=typestore) as reader:
-            assert reader.message_count == plain.message_count
+            assert reader.message_count == total
             assert {c.topic for c in reader.connections} >= {"/imu", "/clock", "/plant/state"}
 
 
