@@ -44,7 +44,7 @@ from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
 from .ros_env import READY_LOG_MARK, DomainClaim, isolated_environment
-from .scenarios import scenario_to_mapping  # noqa: F401 - its old home; scripts import it from here
+from .scenarios import scenario_to_mapping  # moved to scenarios.py (the logger needs it too); still importable here
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
