@@ -171,6 +171,8 @@ def test_run_dir_keeps_the_run_folder(tmp_path):
     (["compare", "--scenario", "convex10", "--duration", "5000"], "--duration 5000: at most 3600 s"),
     (["compare", "--scenario", "unpaved30", "--duration", "250"], "leaves scenario unpaved30's random road"),
     (["compare", "--scenario", "convex10", "--run-dir", "x"], "--run-dir 'x': only the ros engine"),
+    (["simulate", "--engine", "ros", "--controller", "hps", "--scenario", "convex10", "--record", "/"],
+     "--record '/' already exists"),
 ])
 def test_bad_duration_and_run_dir_are_one_line_errors(argv, needle):
     proc = cli(*argv, timeout=120)

@@ -108,6 +108,11 @@ def _run_one(engine: str, config, scenario, controller: str, *, record, faults, 
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
+        if record and Path(record).exists():
+            # The logger would add this run to the old bag as its next file (what a restarted logger does
+            # within one run): two runs in one bag, every step recorded twice.
+            raise ConfigError(f"--record {record!r} already exists; record into a new path")
+
         return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
                        run_dir=run_dir)
     if engine != "inproc":
