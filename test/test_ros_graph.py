@@ -209,8 +209,8 @@ def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, ho
 
 
 def test_the_demo_command_records_plots_and_compares_on_the_graph(config, tmp_path):
-    """`make demo`'s command on a short convex10: one finished single-file bag per controller (the
-    logger's default file split applies to bag directories only), plots, the JSON and the table."""
+    """`make demo`'s command on a short convex10: one finished bag directory per controller, plots, the
+    JSON and the table."""
     import json
 
     from vehicle_dcc.bag import BagReader
@@ -228,9 +228,11 @@ def test_the_demo_command_records_plots_and_compares_on_the_graph(config, tmp_pa
     # the three graph runs, and the ideal impedance the DCC emulates (always in process)
     assert set(doc["results"]) == {"hps", "mpid", "dcc", "ideal"}, doc.keys()
     assert doc["results"]["ideal"]["engine"] == "inproc"
-    bags = sorted((out / "bags").glob("*.mcap"))
-    assert [b.name.rsplit("_", 1)[-1] for b in bags] == ["dcc.mcap", "hps.mcap", "mpid.mcap"]
-    for bag in bags:
+    # one rosbag2 directory per controller (test_compare_record.py checks them with other readers)
+    assert sorted(p.name for p in (out / "bags").iterdir()) == ["dcc", "hps", "ideal.npz", "mpid"]
+    for controller in ("hps", "mpid", "dcc"):
+        bag = out / "bags" / controller
+        assert (bag / "metadata.yaml").is_file()
         assert BagReader(bag).message_count > 0
     assert list((out / "plots").glob("*.png"))
     assert "body accel PTP [m/s^2]" in proc.stdout  # the printed table

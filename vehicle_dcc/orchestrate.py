@@ -364,9 +364,11 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
         if run_dir is None:
             # The temporary run folder (parameter and scenario files, logs, the plant's record: ~3.7 MB
             # per 20 s run) has served its purpose once the result is in memory. A run that fails keeps
-            # it: the error names the logs in it.
-            shutil.rmtree(run_path, ignore_errors=True)
-            result.extra["run_dir"] = None
+            # it (the error names the logs in it), and so does a run whose recording has gaps: the
+            # logger's log and stats are what tells why (the incomplete-recording line names the folder).
+            if result.extra.get("recording", {}).get("complete", True):
+                shutil.rmtree(run_path, ignore_errors=True)
+                result.extra["run_dir"] = None
         return result
     except _Terminated:
         raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None

@@ -142,8 +142,10 @@ def recording_gaps(results) -> int:
     for result in results:
         check = result.extra.get("recording")
         if check is not None and not check["complete"]:
+            kept = f" (the run's folder with the node logs is kept: {result.extra['run_dir']})" \
+                if result.extra.get("run_dir") else ""
             print(f"error: the recording of {result.controller} ({result.extra.get('record')}) is incomplete: "
-                  f"{check['summary']}", file=sys.stderr)
+                  f"{check['summary']}{kept}", file=sys.stderr)
             code = 1
     return code
 
