@@ -2,6 +2,7 @@
 orchestrator compares what was published with what the bag holds. Checked under load (three busy
 loops beside the run) and with a logger starved of CPU on purpose."""
 import json
+import os
 import subprocess
 import sys
 from dataclasses import replace
@@ -108,3 +109,55 @@ def test_a_gap_in_the_bag_makes_the_command_fail_naming_topic_and_steps(capsys):
     assert "the recording of dcc (b) is incomplete: /corner/l1/stroke lacks 1 step(s) [7]" in capsys.readouterr().err
     whole = replace(result, extra={"recording": {"complete": True, "summary": ""}})
     assert recording_gaps([whole]) == 0
+
+
+_SLOW_TO_FINISH = """
+import signal, sys, time
+def finish(*_):
+    time.sleep(float(sys.argv[1]))  # as a logger closing its bag on a loaded machine
+    sys.exit(0)
+signal.signal(signal.SIGTERM, finish)
+print("up", flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+
+def _start_until_up(node) -> None:
+    """Start ``node`` and wait until its SIGTERM handler is installed (it printed "up")."""
+    import time
+
+    node.start(dict(os.environ))
+    deadline = time.monotonic() + 60
+    while b"up" not in node.log_path.read_bytes():
+        assert time.monotonic() < deadline, f"{node.name} did not start: {node.log_path.read_text()}"
+        time.sleep(0.05)
+
+
+def test_a_logger_slow_to_finish_its_bag_is_waited_for_and_a_killed_logger_is_named(tmp_path, monkeypatch):
+    """The orchestrator stops the logger first and gives it LOGGER_STOP_GRACE_S: a logger that needs
+    longer than the other nodes' STOP_GRACE_S to finish its bag is not SIGKILLed (which loses the bag's
+    last chunk). A node that outlives its grace is killed; a killed logger is named in the run's events."""
+    from vehicle_dcc import orchestrate
+
+    monkeypatch.setattr(orchestrate, "STOP_GRACE_S", 0.3)
+    monkeypatch.setattr(orchestrate, "LOGGER_STOP_GRACE_S", 20.0)
+    logger = orchestrate.NodeProcess("imu_logger", "logger", "logger",
+                                     [sys.executable, "-c", _SLOW_TO_FINISH, "1.0"], tmp_path / "logger.log")
+    stuck = orchestrate.NodeProcess("corner_controller_l1", "corner", "l1",
+                                    [sys.executable, "-c", _SLOW_TO_FINISH, "30"], tmp_path / "corner.log")
+    _start_until_up(logger)
+    _start_until_up(stuck)
+    events: list[dict] = []
+    orchestrate._stop([stuck, logger], events, end_time_s=2.5)
+    assert logger.process.returncode == 0, "the logger was killed before it finished"
+    assert stuck.process.returncode != 0
+    assert events == []
+
+    monkeypatch.setattr(orchestrate, "LOGGER_STOP_GRACE_S", 0.3)
+    stuck_logger = orchestrate.NodeProcess("imu_logger", "logger", "logger",
+                                           [sys.executable, "-c", _SLOW_TO_FINISH, "30"], tmp_path / "logger2.log")
+    _start_until_up(stuck_logger)
+    orchestrate._stop([stuck_logger], events, end_time_s=2.5)
+    assert [(e["kind"], e["where"], e["time_s"]) for e in events] == [("stop_killed", "logger", 2.5)]
+    assert "imu_logger" in events[0]["detail"] and "0.3 s" in events[0]["detail"]

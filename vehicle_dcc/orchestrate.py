@@ -20,7 +20,6 @@ No physics runs here: the plant node writes the core RunRecord, from which the s
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import shutil
@@ -47,6 +46,11 @@ from .ros_env import READY_LOG_MARK, DomainClaim, isolated_environment
 from .scenarios import scenario_to_mapping  # moved to scenarios.py (the logger needs it too); still importable here
 
 STOP_GRACE_S = 10.0
+# A logger given SIGTERM finishes its bag (last chunk, summary, metadata.yaml). On a loaded machine
+# (load 18 on two cores) that took longer than STOP_GRACE_S beside eight other nodes tearing down DDS,
+# and the SIGKILL lost the bag's last chunk: the M-PID bag of one demo test lacked steps 122-149 on
+# every topic. So the logger stops first, alone, and gets this long.
+LOGGER_STOP_GRACE_S = 60.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
 # its sensor watchdog fired (written after its null command went out), so their safe output is observable.
 PLANT_LOSS_WATCH_S = 2.0
@@ -273,15 +277,25 @@ class _Watcher:
         return graph
 
 
-def _stop(nodes: Sequence[NodeProcess]) -> None:
-    """SIGTERM every live process (nodes finish recordings on it), SIGKILL what is left after the grace."""
+def _stop(nodes: Sequence[NodeProcess], events: list[dict] | None = None, end_time_s: float = 0.0) -> None:
+    """Stop every live process with SIGTERM (nodes finish their recordings on it), the loggers first and
+    alone (LOGGER_STOP_GRACE_S), then the rest (STOP_GRACE_S); SIGKILL what outlives its grace. A killed
+    logger is appended to ``events`` (kind ``stop_killed``, at ``end_time_s``), so a run that lost a
+    bag's tail says why; a controller killed after the run has nothing left to lose."""
+    loggers = [n for n in nodes if n.kind == "logger"]
+    others = [n for n in nodes if n.kind != "logger"]
+    _terminate(loggers, LOGGER_STOP_GRACE_S, events, end_time_s)
+    _terminate(others, STOP_GRACE_S, None, end_time_s)
+
+
+def _terminate(nodes: Sequence[NodeProcess], grace_s: float, events: list[dict] | None, end_time_s: float) -> None:
     for n in nodes:
         if n.alive:
             try:
                 os.killpg(n.process.pid, signal.SIGTERM)
             except ProcessLookupError:
                 pass
-    deadline = time.monotonic() + STOP_GRACE_S
+    deadline = time.monotonic() + grace_s
     for n in nodes:
         if n.process is None:
             continue
@@ -293,6 +307,9 @@ def _stop(nodes: Sequence[NodeProcess]) -> None:
             except ProcessLookupError:
                 pass
             n.process.wait()
+            if events is not None:
+                events.append({"kind": "stop_killed", "where": n.target, "time_s": end_time_s,
+                               "detail": f"{n.name} did not exit within {grace_s:g} s of SIGTERM and was killed"})
 
 
 def load_record(path: Path) -> RunRecord:
@@ -476,7 +493,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     e["wall_monotonic_s"] for e in reversed(events) if e["kind"] == "killed" and e["where"] == "plant"))
             _let_restarted_nodes_come_up(watcher, nodes, events)
     finally:
-        _stop(nodes)
+        _stop(nodes, events, end_time_s=float(scenario.duration_s))
         # The orchestrator's own events survive a run that leaves no record (a killed plant).
         (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:
