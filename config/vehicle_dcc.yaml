@@ -86,3 +86,4 @@
       ki_pitch: 0.01
       kp_roll: 0.15
       ki_roll: 0.01
+      reference_latency_steps: 1   # cycle k's references (from cycle k's IMU) applied in cycle k+1, as over the prototype's CAN bus

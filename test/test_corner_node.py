@@ -73,23 +73,31 @@ def test_the_first_answer_waits_for_the_plant_to_match_the_valve_writer(servo_co
 
 def test_a_servo_corner_that_is_behind_accepts_the_reference_of_the_newest_sensor_step(servo_corner):
     """Real time: the sensors (and the references) run ahead of a corner that is still busy. The
-    reference for the step just sampled is fresh; judged against the last step the corner answered
-    (the defect of issue 12 item 4) it was rejected as stale."""
+    reference from the step just sampled is fresh; judged against the last step the corner answered
+    (the defect of issue 12 item 4) it was rejected as stale. With the CAN timing the reference
+    tagged k is applied at step k + 1 (mpid.reference_latency_steps = 1)."""
     node = servo_corner
+    assert node._latency == 1
     sensors(node, 0)
     reference(node, 0, freshness=1)
-    assert node._last_step == 0  # answered step 0
-    for k in (1, 2, 3):  # three samples arrive before any reference: the corner waits for reference 1
+    assert node._last_step == 0  # answered step 0 (the initial reference; reference 0 was the handshake)
+    sensors(node, 1)
+    assert node._last_step == 1  # step 1 applies reference 0, already here: no wait
+    for k in (2, 3, 4):  # three samples arrive before any reference: the corner waits for reference 1
         sensors(node, k)
-    assert node._last_step == 0
+    assert node._last_step == 1
     reference(node, 3, freshness=4)
     assert node.verifier.counts[STALE] == 0 and node.verifier.counts[ACCEPTED] == 2
-    assert node._last_step == 3  # answered the newest step with its reference
-    # a reference older than the newest sensor step by more than max_age_steps is still stale
-    sensors(node, 4)
+    assert node._last_step == 4  # answered the newest step with the reference made for it
+    # the slack is max_age_steps behind the newest sensor step, counted from the step that applies it:
     sensors(node, 5)
-    reference(node, 2, freshness=5)
+    sensors(node, 6)
+    reference(node, 3, freshness=5)  # applied at 4: two behind the newest sensor step 6
     assert node.verifier.counts[STALE] == 1
+    reference(node, 7, freshness=6)  # from an IMU sample not yet taken
+    assert node.verifier.counts[STALE] == 2
+    reference(node, 4, freshness=7)  # applied at 5: one behind, still usable
+    assert node.verifier.counts[ACCEPTED] == 3 and node._last_step == 5
 
 
 def test_in_lockstep_a_reference_before_its_sensor_sample_is_fresh(servo_corner):
@@ -101,3 +109,30 @@ def test_in_lockstep_a_reference_before_its_sensor_sample_is_fresh(servo_corner)
     sensors(node, 1)
     assert node.verifier.counts == {ACCEPTED: 2, "forged": 0, "replayed": 0, STALE: 0}
     assert node._last_step == 1
+
+
+def test_in_lockstep_step_k_applies_the_reference_of_step_k_minus_1_and_never_waits_for_its_own(servo_corner):
+    """The CAN timing, step by step: step 0 waits for reference 0 (the handshake) but applies the nominal
+    stroke at rest; step k applies reference k - 1, whether or not reference k is already there. The
+    answers are those of a fresh CornerController fed the same, bit for bit."""
+    from vehicle_dcc.control import CornerController, initial_reference
+
+    node = servo_corner
+    law = CornerController("l1", load_config(), "servo")
+    sensors(node, 0)
+    assert node._last_step == -1  # waits for the central node's first reference
+    reference(node, 0, freshness=1)
+    assert node._last_step == 0
+    m = CornerMeasurement(step=0, cap_pressure_pa=6.0e6, rod_pressure_pa=2.0e6, stroke_m=0.0, stroke_rate_m_s=0.0)
+    expected = [law.update(m, initial_reference(0)).current_a]
+    assert node._last_answer[2].current_a == expected[0]
+    for k in range(1, 6):
+        sensors(node, k)  # reference k - 1 is here: answered at once, before reference k exists
+        assert node._last_step == k
+        expected.append(law.update(CornerMeasurement(k, 6.0e6, 2.0e6, 0.0, 0.0),
+                                   StrokeReferenceSample(k - 1, 0.001 * (k - 1), 0.0, 0.0)).current_a)
+        assert node._last_answer[2].current_a == expected[k], k
+        reference(node, k, freshness=k + 1)
+    assert node.verifier.counts == {ACCEPTED: 6, "forged": 0, "replayed": 0, STALE: 0}
+    assert node._last_step == 5  # reference 5 waits for step 6
+    assert set(node._references) == {5}

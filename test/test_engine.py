@@ -14,6 +14,7 @@ from vehicle_dcc.engine import CONTROLLERS, RunRecorder, run_inproc
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.params import load_config
 from vehicle_dcc.scenarios import list_scenarios, load_scenario
+from vehicle_dcc.signals import StrokeReferenceSample
 
 CFG = load_config()
 
@@ -128,6 +129,8 @@ def object_interface_record(config, scenario, controller, spill_to=None, capacit
     central, corners = build_controllers(config, controller)
     recorder = RunRecorder(config.vehicle.geometry.ids, config.simulation.control_period_s, capacity=capacity,
                            spill_to=spill_to)
+    latency = config.mpid.reference_latency_steps
+    computed = []  # every step's references, by the step whose IMU they came from
     while not plant.finished:
         measurements = plant.corner_measurements()
         imu = plant.imu_sample()
@@ -135,7 +138,14 @@ def object_interface_record(config, scenario, controller, spill_to=None, capacit
             recorder.add(plant.log_row(), None)
             plant.advance(np.zeros(len(measurements)))
             continue
-        references = central.update(imu) if central is not None else [None] * len(corners)
+        if central is None:
+            references = [None] * len(corners)
+        else:
+            # The CAN timing: step k applies what step k - L's IMU gave; before that the nominal stroke at rest.
+            computed.append(central.update(imu))
+            k = imu.step
+            references = (computed[k - latency] if k >= latency
+                          else [StrokeReferenceSample(k, 0.0, 0.0, 0.0)] * len(corners))
         commands = [c.update(m, r) for c, m, r in zip(corners, measurements, references)]
         recorder.add(plant.log_row(), commands)
         plant.advance(np.array([c.current_a for c in commands]))
@@ -154,6 +164,21 @@ def test_fast_engine_path_records_bit_for_bit_what_the_object_interface_gives(co
         assert fast.signals[key].dtype == slow.signals[key].dtype, key
         np.testing.assert_array_equal(fast.signals[key], slow.signals[key], err_msg=key)
     assert np.any(slow.signals["current_a"] != 0.0) or controller == "hps"
+
+
+@pytest.mark.parametrize("latency", [0, 2])
+def test_the_reference_latency_is_the_same_in_both_step_loops_and_changes_the_ride(latency, default):
+    """mpid.reference_latency_steps (default 1, the prototype's CAN cycle) moves when the corners apply
+    the central references: the fast path and the brief's loop agree for any L, and L changes the run."""
+    scenario = short("convex10", 2.5)
+    config = dataclasses.replace(default, mpid=dataclasses.replace(default.mpid, reference_latency_steps=latency))
+    fast = run_inproc(config, scenario, "mpid").record
+    slow = object_interface_record(config, scenario, "mpid")
+    for key in fast.signals:
+        np.testing.assert_array_equal(fast.signals[key], slow.signals[key], err_msg=key)
+    one_cycle = run_inproc(default, scenario, "mpid").record
+    assert default.mpid.reference_latency_steps == 1
+    assert not np.array_equal(fast.signals["current_a"], one_cycle.signals["current_a"])
 
 
 def test_recorder_grows_and_rejects_a_row_with_other_keys():

@@ -12,6 +12,7 @@ import pytest
 from vehicle_dcc import topics
 from vehicle_dcc.bag import BagReader
 from vehicle_dcc.commands._runner import recording_gaps
+from vehicle_dcc.commands.replay import verify_controller
 from vehicle_dcc.engine import RunResult, run_inproc
 from vehicle_dcc.nodes.common import period_ns
 from vehicle_dcc.nodes.recording import step_topics
@@ -59,7 +60,15 @@ def per_step_topics(config, controller: str) -> list[str]:
     return chosen
 
 
-@pytest.mark.parametrize("controller", ["hps", "dcc"])
+def expected_steps(config, topic: str, steps: int) -> list[int]:
+    """Every step of the run, but a stroke reference topic ends L steps early: the references of the last
+    L steps' IMU would be applied after the run's end, so the central node sends none (control/mpid.py)."""
+    if topic.endswith("/stroke_reference"):
+        return list(range(steps - config.mpid.reference_latency_steps))
+    return list(range(steps))
+
+
+@pytest.mark.parametrize("controller", ["hps", "dcc", "mpid"])
 def test_under_load_every_per_step_topic_holds_exactly_one_message_per_step(config, controller, tmp_path,
                                                                              busy_loops):
     scenario = replace(load_scenario("convex10"), duration_s=2.0)
@@ -70,15 +79,19 @@ def test_under_load_every_per_step_topic_holds_exactly_one_message_per_step(conf
     wanted = per_step_topics(config, controller)
     steps = recorded_steps(tmp_path / "bag", config, wanted)
     for topic in wanted:
-        assert steps[topic] == list(range(500)), (topic, len(steps[topic]))
+        assert steps[topic] == expected_steps(config, topic, 500), (topic, len(steps[topic]))
     # the logger threw nothing away but lockstep re-sends, and wrote what it received
     stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
     for topic in wanted:
         s = stats[topic]
-        assert s["failed"] == 0 and s["received"] == s["written"] + s["repeats"] and s["written"] == 500, topic
+        assert s["failed"] == 0 and s["received"] == s["written"] + s["repeats"], topic
+        assert s["written"] == len(expected_steps(config, topic, 500)), topic
     # and recording never touches control: the ride is the in-process engine's
     inproc = run_inproc(config, scenario, controller)
     np.testing.assert_array_equal(result.record.signals["stroke_m"], inproc.record.signals["stroke_m"])
+    if controller != "hps":  # and a fresh controller fed the bag's inputs (with the CAN timing) answers the same
+        verified = verify_controller(tmp_path / "bag", "l1")
+        assert verified.ok and verified.compared == verified.matches == 500, verified
 
 
 def test_a_starved_logger_slows_the_run_and_loses_nothing(config, tmp_path, busy_loops):

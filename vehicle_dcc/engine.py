@@ -3,7 +3,7 @@
 The step loop is the contract the ROS graph reproduces message for message (team brief):
 
     meas = plant.corner_measurements(); imu = plant.imu_sample()
-    refs = mpid.update(imu)                       # M-PID only
+    refs = latency.push(k, mpid.update(imu))      # M-PID only: step k applies the references of step k - L
     cmds = [ctrl_i.update(meas_i, ref_i)]         # one controller per corner, own data only
     recorder.add(plant.log_row(), cmds)
     plant.advance(currents)
@@ -382,6 +382,7 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
 
     ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second.
     """
+    from .control import ReferenceLatency  # noqa: PLC0415
     from .metrics import compute_metrics  # noqa: PLC0415
     from .plant import Plant  # noqa: PLC0415
 
@@ -389,6 +390,10 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     plant = Plant(config, scenario, suspension="passive" if controller == "hps" else "active")
     central, corner_controllers = build_controllers(config, controller)
     corners = config.vehicle.geometry.ids
+    # The CAN bus between the central node and the corners (control/mpid.py "Timing"): the references
+    # from step k's IMU are applied at step k + mpid.reference_latency_steps, as the graph's servo
+    # corners apply them, so both engines stay bit-identical.
+    latency = ReferenceLatency(config.mpid.reference_latency_steps, len(corners)) if central is not None else None
     period = config.simulation.control_period_s
     recorder = RunRecorder(corners, period, capacity=plant.total_steps)
     layout = plant.row_layout
@@ -405,7 +410,7 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
             step = plant.step
             cap, rod, stroke, rate = plant.sensor_lists()
             if central is not None:
-                references = central.update(plant.imu_sample())
+                references = latency.push(step, central.update(plant.imu_sample()))
                 for i, c in enumerate(corner_controllers):
                     currents[i] = c.update_values(step, cap[i], rod[i], stroke[i], rate[i], references[i])
             else:

@@ -260,6 +260,10 @@ class MpidParams:
     ki_pitch: float = _param(0.01, "pitch integral gain KI_theta per sample [-]", low=0.0)
     kp_roll: float = _param(0.15, "roll proportional gain Kp_phi [-]", low=0.0)
     ki_roll: float = _param(0.01, "roll integral gain KI_phi per sample [-]", low=0.0)
+    reference_latency_steps: int = _param(
+        1, "control periods between the IMU sample a stroke reference is computed from and the step the "
+        "corners apply it (1 = the prototype's CAN bus: cycle k's references are applied in cycle k+1; "
+        "0 = the same step, no bus); docs/controllers.md", low=0, high=10)
 
 
 SHARED_SECTIONS: dict[str, type] = {

@@ -10,8 +10,14 @@ with the floats packed as IEEE-754 float64 (exactly what the message carries). T
 fresh for every run by the orchestrator and handed to the sender and the receivers through the
 environment (``VEHICLE_DCC_SECOC_KEY``, hex), never through ROS parameters, which any node on the
 graph can read. A receiver rejects a message whose MAC does not verify (forged), whose freshness
-is not greater than the last accepted one (replayed) or whose step lies more than
-``max_age_steps`` behind the measurement it is used with (stale). Truncation to 8 bytes follows
+is not greater than the last accepted one (replayed), or (stale) whose step is ahead of the
+newest measurement step, or whose application step lies more than ``max_age_steps`` behind it.
+The application step is the reference's own step plus ``latency_steps``: with the CAN timing of
+the centralized path (``mpid.reference_latency_steps``, docs/controllers.md) the references
+computed from step k's IMU carry step k and are applied at step k + 1, so in lockstep the
+reference tagged k arrives while the corner's newest measurement is step k or k + 1 and is
+accepted; one that comes after the corner has answered k + 1 without it, and later, is stale.
+With ``latency_steps`` 0 the rule is the same-step rule of before. Truncation to 8 bytes follows
 SecOC practice on classic CAN, where a frame holds 8 bytes in all.
 """
 from __future__ import annotations
@@ -68,6 +74,7 @@ class ReferenceVerifier:
     key: bytes
     corner: str
     max_age_steps: int = 1
+    latency_steps: int = 0  # steps between a reference's own step and the step that applies it
     last_freshness: int = -1
     counts: dict[str, int] = field(default_factory=lambda: {ACCEPTED: 0, FORGED: 0, REPLAYED: 0, STALE: 0})
 
@@ -78,7 +85,8 @@ class ReferenceVerifier:
             verdict = FORGED
         elif freshness <= self.last_freshness:
             verdict = REPLAYED
-        elif reference.step + self.max_age_steps < measurement_step or reference.step > measurement_step:
+        elif (reference.step + self.latency_steps + self.max_age_steps < measurement_step
+              or reference.step > measurement_step):
             verdict = STALE
         else:
             verdict = ACCEPTED

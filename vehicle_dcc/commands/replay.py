@@ -153,6 +153,7 @@ class VerifyResult:
     # input topic -> steps the bag lacks; the law is replayed only up to the first of them, because a
     # controller with state fed a gap would differ from there on and look non-deterministic
     missing_inputs: dict[str, list[int]] = field(default_factory=dict)
+    replayed_through: int = -1  # the last step the law was replayed on
 
     @property
     def ok(self) -> bool:
@@ -173,7 +174,7 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
     from vehicle_dcc_msgs.msg import ChamberPressures, StrokeReference, StrokeState, ValveCommand  # noqa: PLC0415
 
     from .. import topics as names  # noqa: PLC0415
-    from ..control import CornerController  # noqa: PLC0415
+    from ..control import CornerController, initial_reference  # noqa: PLC0415
     from ..nodes.common import period_ns, sample_step  # noqa: PLC0415
     from ..nodes.convert import measurement_from_messages, reference_from_message  # noqa: PLC0415
     from ..signals import FAULT_REFERENCE_LOST  # noqa: PLC0415
@@ -221,16 +222,29 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
     for topic, table in inputs.items():
         if every - set(table):
             result.missing_inputs[topic] = sorted(every - set(table))
-    if mode == "servo":  # a step answered without FAULT_REFERENCE_LOST had its reference
-        had_reference = {k for k, (_, v) in valves.items() if not int(v.faults) & FAULT_REFERENCE_LOST}
+    # The CAN timing (control/mpid.py): the answer to step k applied the reference tagged k - L, and the
+    # nominal stroke at rest before step L.
+    latency = config.mpid.reference_latency_steps
+    if mode == "servo":  # a step k >= L answered without FAULT_REFERENCE_LOST had the reference of step k - L
+        had_reference = {k - latency for k, (_, v) in valves.items()
+                         if k >= latency and not int(v.faults) & FAULT_REFERENCE_LOST}
         if had_reference - set(references):
             result.missing_inputs[names.corner_stroke_reference(corner)] = sorted(had_reference - set(references))
-    first_gap = min((steps[0] for steps in result.missing_inputs.values()), default=last + 1)
+    # the first answer step a gap reaches: a missing reference of step r is applied at step r + L
+    first_gap = min((steps[0] + (latency if topic == names.corner_stroke_reference(corner) else 0)
+                     for topic, steps in result.missing_inputs.items()), default=last + 1)
+    result.replayed_through = first_gap - 1
     for step in sorted(k for k in set(pressures) & set(strokes) if k < first_gap):
         p, s = pressures[step][1], strokes[step][1]
         sampled = min(sample_step(p.header.stamp, step_ns), sample_step(s.header.stamp, step_ns))
         measurement = replace(measurement_from_messages(p, s), step=sampled)
-        reference = reference_from_message(references[step][1]) if step in references else None
+        if mode != "servo":
+            reference = None
+        elif step < latency:
+            reference = initial_reference(step)
+        else:
+            source = step - latency
+            reference = reference_from_message(references[source][1]) if source in references else None
         command = law.update(measurement, reference)
         if step not in valves:
             result.unanswered_steps.append(step)
@@ -259,7 +273,7 @@ def run(args: argparse.Namespace) -> int:
               f"answer, {result.inconsistent_duplicates} inconsistent duplicate answers")
         for topic, steps in result.missing_inputs.items():
             print(f"  the bag lacks input {topic} at {len(steps)} step(s) {steps[:10]}: the controller was "
-                  f"replayed only up to step {min(s[0] for s in result.missing_inputs.values()) - 1}")
+                  f"replayed only up to step {result.replayed_through}")
         for m in result.mismatches[:10]:
             print(f"  mismatch at step {m['step']}: recomputed {m['recomputed_a']!r} A, recorded {m['recorded_a']!r} A,"
                   f" flags (saturated, fallback, faults) {m['recomputed_flags']} vs {m['recorded_flags']}")

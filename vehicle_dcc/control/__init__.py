@@ -5,6 +5,6 @@
 nodes are thin wrappers over exactly these classes.
 """
 from .corner import CornerController
-from .mpid import MpidController
+from .mpid import MpidController, ReferenceLatency, initial_reference
 
-__all__ = ["CornerController", "MpidController"]
+__all__ = ["CornerController", "MpidController", "ReferenceLatency", "initial_reference"]

@@ -13,10 +13,20 @@ at x_r = 0. Each corner's set-point is clamped to the stroke limits, then passed
 critically damped prefilter as the DCC's so the servo loops get its rate and acceleration.
 Anti-windup: the sums stop growing while any corner's set-point is clamped. A non-finite or
 stale IMU sample holds the sums and the last set-points (the references carry the new step).
+
+Timing (the prototype's CAN bus, docs/controllers.md "Timing of the centralized path"): the
+references computed from step k's IMU carry step k and are applied by the corners at step
+k + L, L = ``mpid.reference_latency_steps`` (1 by default: one 4 ms cycle on the bus). Before any
+reference can have arrived (steps k < L) a corner applies :func:`initial_reference`, the nominal
+stroke at rest, which is exactly the state this controller starts from (zero set-points, prefilters
+at rest). :class:`ReferenceLatency` is that delay line, used by the in-process engine; the ROS
+graph gets the same timing from the servo corners, which answer step k with the reference tagged
+k - L (nodes/corner_controller.py).
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from ..params import ProjectConfig
 from ..signals import (
@@ -28,6 +38,38 @@ from ..signals import (
 )
 from .impedance import stroke_limits_m
 from .prefilter import CriticallyDampedPrefilter
+
+
+def initial_reference(step: int) -> StrokeReferenceSample:
+    """What a servo corner applies at a step k < L, before the first reference reaches it.
+
+    The nominal stroke x_r = 0 with zero rate and acceleration: the truck starts at rest on its
+    static stroke, and it is what :class:`MpidController` itself starts from (its set-points are 0
+    and its prefilters rest at 0), so a corner that starts with it sees no step when the first real
+    reference arrives. (The prototype's corner boards likewise power up on the nominal stroke
+    before the first CAN frame.)
+    """
+    return StrokeReferenceSample(step, 0.0, 0.0, 0.0)
+
+
+class ReferenceLatency:
+    """The bus between the central node and the corners, as a delay line of ``latency_steps`` cycles.
+
+    ``push(step, references)`` takes the references computed from step ``step``'s IMU and returns the
+    ones the corners apply at that same step: those of step ``step - L``, or the initial references
+    while ``step < L``. L = 0 applies them in the step they were computed (no bus).
+    """
+
+    def __init__(self, latency_steps: int, corners: int) -> None:
+        self.latency_steps = int(latency_steps)
+        self._corners = int(corners)
+        self._queue: deque[list[StrokeReferenceSample]] = deque()
+
+    def push(self, step: int, references: list[StrokeReferenceSample]) -> list[StrokeReferenceSample]:
+        self._queue.append(references)
+        if len(self._queue) > self.latency_steps:
+            return self._queue.popleft()
+        return [initial_reference(step)] * self._corners
 
 
 class MpidController:

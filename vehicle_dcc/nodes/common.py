@@ -152,9 +152,10 @@ class BusLink:
     answers, so an impaired run stays deterministic; only what it then *uses* is delayed or lost.
     """
 
-    def __init__(self, impairment) -> None:
+    def __init__(self, impairment, held=None) -> None:
+        """``held``: what the receiver uses before the first sample crosses the bus."""
         self.impairment = impairment
-        self.held = None
+        self.held = held
 
     def use(self, step: int, sample):
         """``sample`` is what DDS delivered for ``step``; None means the sender is gone (not a bus loss)."""

@@ -2,7 +2,13 @@
 
 In ``dcc`` mode it subscribes only to its own corner's pressure and stroke topics and publishes
 its own valve current and telemetry: nothing from other corners. In ``servo`` mode (the
-centralized M-PID scheme) it also tracks the stroke reference the central node sends it.
+centralized M-PID scheme) it also tracks the stroke reference the central node sends it, with the
+prototype's CAN timing (control/mpid.py, docs/controllers.md): its answer to step k applies the
+reference tagged k - L (L = ``mpid.reference_latency_steps``, 1 by default), computed from step
+k - L's IMU, so a step never waits for the reference computed in that same step, and the central
+node works on step k while the corners answer it. Steps k < L apply the nominal stroke at rest
+(``initial_reference``); step 0 still waits for the reference tagged 0 as a handshake, so the
+plant keeps re-sending step 0 (its IMU included) until the central node is in the loop.
 
 A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
 sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null
@@ -29,7 +35,7 @@ from rclpy.node import Node
 from vehicle_dcc_msgs.msg import ChamberPressures, CornerTelemetry, StrokeReference, StrokeState, ValveCommand
 
 from .. import topics
-from ..control import CornerController
+from ..control import CornerController, initial_reference
 from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
@@ -75,6 +81,7 @@ class CornerControllerNode(Node):
         if not self.delay_s >= 0.0:
             raise ConfigError(f"delay_s = {self.delay_s!r}: must be >= 0")
         self.law = CornerController(self.corner, self.config, self.mode)
+        self._latency = self.config.mpid.reference_latency_steps
         self._pressures: dict[int, ChamberPressures] = {}
         self._strokes: dict[int, StrokeState] = {}
         self._references: dict[int, StrokeReference] = {}
@@ -112,10 +119,12 @@ class CornerControllerNode(Node):
                 StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
             self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
                                               topics.MPID_NODE))
-            self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)))
+            # Until a first reference crosses an impaired bus the corner holds the initial one (the timing model).
+            self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)),
+                                          held=initial_reference(0))
             key = key_from_environment()
             if key is not None:
-                self.verifier = ReferenceVerifier(key, self.corner)
+                self.verifier = ReferenceVerifier(key, self.corner, latency_steps=self._latency)
             # Wall clock, not /clock: simulated time stands still while the plant waits for this answer,
             # and a SIGKILLed central node stays in the graph until its DDS lease runs out.
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -199,6 +208,7 @@ class CornerControllerNode(Node):
             # sensors (and the central node's references) run ahead of a corner that is behind, and a
             # reference for the step now sampled is the freshest there is. In lockstep the two agree.
             # A reference may also come before its step's sensor sample: hence at least _last_step + 1.
+            # The verifier judges the step the reference is applied at (its own step + L), secoc.py.
             verdict = self.verifier.check(reference_from_message(msg), int(msg.freshness), bytes(msg.mac),
                                           max(self._newest_sensor_step, self._last_step + 1))
             if verdict != ACCEPTED:
@@ -209,7 +219,9 @@ class CornerControllerNode(Node):
         self._last_reference_identity = identity
         self._central_silent = False
         self._references[int(msg.step)] = msg
-        self._try_answer(int(msg.step))
+        if int(msg.step) == 0 and self._latency > 0:
+            self._try_answer(0)  # the step-0 handshake (module docstring)
+        self._try_answer(int(msg.step) + self._latency)  # the step that applies it
 
     def _check_reference_timeouts(self) -> None:
         now = time.monotonic()
@@ -235,15 +247,21 @@ class CornerControllerNode(Node):
             return
         reference = None
         if self.mode == "servo":
-            ref_msg = self._references.get(step)
-            if ref_msg is None:
+            source = step - self._latency  # the step whose IMU gave the reference this step applies
+            # At step 0 the reference tagged 0 is only the handshake; from step L on it is the one applied.
+            ref_msg = self._references.get(max(source, 0))
+            if ref_msg is None and (source >= 0 or step == 0):
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
                     self._waiting_since.setdefault(step, time.monotonic())
                     return
+            if source < 0:
+                reference = initial_reference(step)
             else:
-                reference = reference_from_message(ref_msg)
-            reference = self.reference_link.use(step, reference)
+                if ref_msg is not None:
+                    reference = reference_from_message(ref_msg)
+                # The bus impairment counts in the sender's cycles: the reference was sent in cycle `source`.
+                reference = self.reference_link.use(source, reference)
         pressures, strokes = self._pressures[step], self._strokes[step]
         # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
         # shows up as a step that stops advancing; the answer carries the lockstep step it answers.
@@ -270,9 +288,12 @@ class CornerControllerNode(Node):
         self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
         self._last_step = step
         self._last_answer = (step, answer_stamp, command, valve)
-        for buffer in (self._pressures, self._strokes, self._references, self._waiting_since):
+        for buffer in (self._pressures, self._strokes, self._waiting_since):
             for old in [k for k in buffer if k <= step]:
                 del buffer[old]
+        # A reference is done with once the step that applies it is answered (the next one may be here already).
+        for old in [k for k in self._references if k <= step - self._latency]:
+            del self._references[old]
 
     def _readers_matched(self) -> bool:
         """The writers' own view (not the graph's): the plant and the recorders on the valve topic, the

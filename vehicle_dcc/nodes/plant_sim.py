@@ -242,8 +242,11 @@ class PlantSimNode(Node):
                 corner = self.corners[index]
                 self.published[topics.corner_valve_current(corner)].add(step)
                 self.published[topics.corner_telemetry(corner)].add(step)
-                if self.controller == "mpid" and not int(msg.faults) & FAULT_REFERENCE_LOST:
-                    self.published[topics.corner_stroke_reference(corner)].add(step)
+                # The corner's answer to step k applied the reference of step k - L (the CAN timing,
+                # control/mpid.py), so it is that reference the answer proves was published.
+                source = step - self.config.mpid.reference_latency_steps
+                if self.controller == "mpid" and source >= 0 and not int(msg.faults) & FAULT_REFERENCE_LOST:
+                    self.published[topics.corner_stroke_reference(corner)].add(source)
             self._answer_wall[index] = time.monotonic()
             if self.timing == "realtime":
                 self.latencies_s.append(self._answer_wall[index] - self._published_at)
