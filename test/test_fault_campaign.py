@@ -136,9 +136,13 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
     for corner in config.vehicle.geometry.ids:
         counts = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())["references"]
         assert counts["replayed"] == 0 and counts["forged"] == 0, (corner, counts)
-        # (whether its references are then accepted or arrive too late, as "stale", depends on timing:
-        # see docs/reliability.md; what must never happen is a valid sender taken for a replayer)
+        # what must never happen is a valid sender taken for a replayer
         assert counts["accepted"] >= kill_step - 5, (corner, counts)
+        # and the restarted node gets back into control: with the corners giving up on a reference
+        # before the plant gives up on them (orchestrate: reference_timeout_s = step_timeout_s / 2), the
+        # lockstep keeps waiting for the corners and the new references arrive in time. Before that, with
+        # the plant's 1 s below the corners' 2 s, 513-628 per corner were rejected as stale (reliability.md).
+        assert counts["stale"] <= 20, (corner, counts)
     # the corners held null while the central node was gone
     assert np.any(np.all(result.record.signals["fallback"], axis=1))
 

@@ -175,6 +175,12 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=(topics.IMU,)))
     if controller != "hps":
         mode = "servo" if controller == "mpid" else "dcc"
+        # A servo corner must give up on a missing reference (answering with FAULT_REFERENCE_LOST) before
+        # the plant gives up on the corner: otherwise, with step_timeout_s below the corner's 2 s, the plant
+        # declares every corner lost while the central node is gone and then steps without waiting for any,
+        # and a restarted central node's references reach corners that are steps behind: all "stale"
+        # (the issue-8 leftover, measured in docs/reliability.md).
+        reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if mode == "servo" else []
         for corner in corners:
             name = topics.node_name_corner(corner)
             subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]
@@ -183,6 +189,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             nodes.append(NodeProcess(name, "corner", corner,
                                      _node_argv("corner_controller", name, params, f"corner:={corner}",
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
+                                                *reference_timeout,
                                                 f"recorders:={recorders}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 # time comes from the sensor stamps: no /clock reader
