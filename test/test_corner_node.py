@@ -111,6 +111,22 @@ def test_in_lockstep_a_reference_before_its_sensor_sample_is_fresh(servo_corner)
     assert node._last_step == 1
 
 
+def test_the_last_step_waits_for_its_own_reference_so_the_plant_knows_all_were_sent(servo_corner):
+    """With run_steps known, the last answer waits for the reference tagged with the last step (never
+    applied): the closing handshake that lets the plant wait for a recorder to have every reference."""
+    node = servo_corner
+    node.run_steps = 3
+    sensors(node, 0)
+    reference(node, 0, freshness=1)
+    sensors(node, 1)
+    assert node._last_step == 1
+    sensors(node, 2)
+    reference(node, 1, freshness=2)  # the one step 2 applies: not yet enough
+    assert node._last_step == 1
+    reference(node, 2, freshness=3)
+    assert node._last_step == 2
+
+
 def test_in_lockstep_step_k_applies_the_reference_of_step_k_minus_1_and_never_waits_for_its_own(servo_corner):
     """The CAN timing, step by step: step 0 waits for reference 0 (the handshake) but applies the nominal
     stroke at rest; step k applies reference k - 1, whether or not reference k is already there. The

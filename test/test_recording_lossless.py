@@ -61,10 +61,8 @@ def per_step_topics(config, controller: str) -> list[str]:
 
 
 def expected_steps(config, topic: str, steps: int) -> list[int]:
-    """Every step of the run, but a stroke reference topic ends L steps early: the references of the last
-    L steps' IMU would be applied after the run's end, so the central node sends none (control/mpid.py)."""
-    if topic.endswith("/stroke_reference"):
-        return list(range(steps - config.mpid.reference_latency_steps))
+    """Every step of the run, stroke references included: those of the last L steps are never applied
+    (the CAN timing, control/mpid.py), but the corners' closing handshake makes sure they were sent."""
     return list(range(steps))
 
 

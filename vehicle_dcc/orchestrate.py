@@ -199,7 +199,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  _node_argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
-                                            f"recorders:={recorders}", f"run_steps:={run_steps}", *bus_params,
+                                            f"recorders:={recorders}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'

@@ -8,7 +8,10 @@ reference tagged k - L (L = ``mpid.reference_latency_steps``, 1 by default), com
 k - L's IMU, so a step never waits for the reference computed in that same step, and the central
 node works on step k while the corners answer it. Steps k < L apply the nominal stroke at rest
 (``initial_reference``); step 0 still waits for the reference tagged 0 as a handshake, so the
-plant keeps re-sending step 0 (its IMU included) until the central node is in the loop.
+plant keeps re-sending step 0 (its IMU included) until the central node is in the loop. With
+``run_steps`` known, the last step likewise waits for the reference tagged with it (never applied):
+the corner's answer then tells the plant that the central node sent every reference of the run,
+so a recorder is waited for until it has them all, and a bag holds each reference step exactly once.
 
 A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
 sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null
@@ -219,8 +222,8 @@ class CornerControllerNode(Node):
         self._last_reference_identity = identity
         self._central_silent = False
         self._references[int(msg.step)] = msg
-        if int(msg.step) == 0 and self._latency > 0:
-            self._try_answer(0)  # the step-0 handshake (module docstring)
+        if self._latency > 0 and (int(msg.step) == 0 or int(msg.step) + 1 == self.run_steps):
+            self._try_answer(int(msg.step))  # the opening or the closing handshake (module docstring)
         self._try_answer(int(msg.step) + self._latency)  # the step that applies it
 
     def _check_reference_timeouts(self) -> None:
@@ -250,7 +253,9 @@ class CornerControllerNode(Node):
             source = step - self._latency  # the step whose IMU gave the reference this step applies
             # At step 0 the reference tagged 0 is only the handshake; from step L on it is the one applied.
             ref_msg = self._references.get(max(source, 0))
-            if ref_msg is None and (source >= 0 or step == 0):
+            last_step = self._latency > 0 and 0 < self.run_steps == step + 1
+            missing = ref_msg is None and (source >= 0 or step == 0)
+            if missing or (last_step and step not in self._references):  # the closing handshake (docstring)
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
                     self._waiting_since.setdefault(step, time.monotonic())

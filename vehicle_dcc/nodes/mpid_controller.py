@@ -8,9 +8,7 @@ of a step already answered gets the same references again, so the law runs once 
 Timing (the prototype's CAN bus, control/mpid.py): the references answering step k's IMU carry
 step k, and the corners apply them at step k + ``mpid.reference_latency_steps``. So the plant does
 not wait for this node within a step: it waits for the corners, which wait for the previous step's
-references, and this node computes step k while the corners answer it. With ``run_steps`` known,
-the IMU of the last L steps gets no answer: those references would be applied after the run's end,
-and no corner could confirm them to the plant, so a recorded bag would hold them or not by chance.
+references, and this node computes step k while the corners answer it.
 
 Run alone:  mpid_controller --ros-args --params-file config/vehicle_dcc.yaml
 """
@@ -62,12 +60,6 @@ class MpidControllerNode(Node):
                                   "[s] fault injection: hold back the references answering the first IMU sample "
                                   "at or after this simulated time (negative: never)")
         self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long those references are held back")
-        self.run_steps = declare(self, "run_steps", 0,
-                                 "steps of the run (0: unknown); the last mpid.reference_latency_steps IMU samples "
-                                 "then get no references (they would apply after the end)")
-        if isinstance(self.run_steps, bool) or self.run_steps < 0:
-            raise ConfigError(f"run_steps = {self.run_steps!r}: a whole number >= 0")
-        self._latency = self.config.mpid.reference_latency_steps
         self._delayed = False
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
 
@@ -76,8 +68,6 @@ class MpidControllerNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         step = sample_step(msg.header.stamp, self._period_ns)
-        if step > 0 and 0 < self.run_steps <= step + self._latency:
-            return  # applied after the run's end (module docstring); step 0's is the corners' handshake
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):

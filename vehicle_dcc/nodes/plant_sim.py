@@ -246,7 +246,13 @@ class PlantSimNode(Node):
                 # control/mpid.py), so it is that reference the answer proves was published.
                 source = step - self.config.mpid.reference_latency_steps
                 if self.controller == "mpid" and source >= 0 and not int(msg.faults) & FAULT_REFERENCE_LOST:
-                    self.published[topics.corner_stroke_reference(corner)].add(source)
+                    log = self.published[topics.corner_stroke_reference(corner)]
+                    log.add(source)
+                    if step == self.plant.total_steps - 1:
+                        # The last answer waited for the references of the last L steps too (the corner's
+                        # closing handshake), so the central node sent them all.
+                        for k in range(source + 1, step + 1):
+                            log.add(k)
             self._answer_wall[index] = time.monotonic()
             if self.timing == "realtime":
                 self.latencies_s.append(self._answer_wall[index] - self._published_at)
