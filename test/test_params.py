@@ -19,6 +19,11 @@ def test_builtin_config_is_the_papers_table_1():
     assert cfg.dcc.smc_alpha2 == pytest.approx(2.0 / 3.0)
 
 
+def test_the_centralized_references_are_one_can_cycle_late_by_default():
+    """The prototype's timing (docs/controllers.md): references from cycle k's IMU applied in cycle k+1."""
+    assert load_config().mpid.reference_latency_steps == 1
+
+
 def test_flat_round_trip_gives_the_same_config():
     cfg = load_config()
     assert config_from_flat(cfg.to_flat()) == cfg
@@ -40,6 +45,8 @@ def _write(tmp_path, body):
     ("/**:\n  ros__parameters:\n    dcc:\n      observer_gains: [1, 2]\n", "dcc.observer_gains"),
     ("/**:\n  ros__parameters:\n    vehicle:\n      axle_positions_m: [1.0, 2.0]\n", "vehicle.axle_positions_m"),
     ("/**:\n  ros__parameters:\n    vehicle:\n      tire_stiffness_n_m: 'stiff'\n", "vehicle.tire_stiffness_n_m"),
+    ("/**:\n  ros__parameters:\n    mpid:\n      reference_latency_steps: -1\n", "mpid.reference_latency_steps"),
+    ("/**:\n  ros__parameters:\n    mpid:\n      reference_latency_steps: 0.5\n", "mpid.reference_latency_steps"),
     ("plant_simm:\n  ros__parameters: {}\n", "plant_simm"),
     ("/**: [1, 2\n", "not valid YAML"),
 ])
