@@ -41,7 +41,7 @@ from .. import topics
 from ..control import CornerController, initial_reference
 from ..corners import corner_index
 from ..errors import ConfigError
-from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
+from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
 from .common import CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import measurement_from_messages, reference_from_message
@@ -214,6 +214,12 @@ class CornerControllerNode(Node):
             # The verifier judges the step the reference is applied at (its own step + L), secoc.py.
             verdict = self.verifier.check(reference_from_message(msg), int(msg.freshness), bytes(msg.mac),
                                           max(self._newest_sensor_step, self._last_step + 1))
+            if verdict == STALE and self._central_silent:
+                # Authentic and with a fresh counter, only too late: the central node is alive again (back
+                # from a restart or a stall) and working through its backlog of IMU samples. Wait for its
+                # references again, so the lockstep waits for it to catch up instead of running ahead of
+                # it for ever (every later reference would be stale too). Its content is not used.
+                self._central_silent = False
             if verdict != ACCEPTED:
                 self._rejected_this_step = True
                 self.get_logger().warning(f"rejected a {verdict} stroke reference for step {msg.step} "
