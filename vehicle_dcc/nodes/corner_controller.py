@@ -2,7 +2,16 @@
 
 In ``dcc`` mode it subscribes only to its own corner's pressure and stroke topics and publishes
 its own valve current and telemetry: nothing from other corners. In ``servo`` mode (the
-centralized M-PID scheme) it also tracks the stroke reference the central node sends it.
+centralized M-PID scheme) it also tracks the stroke reference the central node sends it, with the
+prototype's CAN timing (control/mpid.py, docs/controllers.md): its answer to step k applies the
+reference tagged k - L (L = ``mpid.reference_latency_steps``, 1 by default), computed from step
+k - L's IMU, so a step never waits for the reference computed in that same step, and the central
+node works on step k while the corners answer it. Steps k < L apply the nominal stroke at rest
+(``initial_reference``); step 0 still waits for the reference tagged 0 as a handshake, so the
+plant keeps re-sending step 0 (its IMU included) until the central node is in the loop. With
+``run_steps`` known, the last step likewise waits for the reference tagged with it (never applied):
+the corner's answer then tells the plant that the central node sent every reference of the run,
+so a recorder is waited for until it has them all, and a bag holds each reference step exactly once.
 
 A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
 sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null
@@ -29,10 +38,10 @@ from rclpy.node import Node
 from vehicle_dcc_msgs.msg import ChamberPressures, CornerTelemetry, StrokeReference, StrokeState, ValveCommand
 
 from .. import topics
-from ..control import CornerController
+from ..control import CornerController, initial_reference
 from ..corners import corner_index
 from ..errors import ConfigError
-from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
+from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
 from .common import CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import measurement_from_messages, reference_from_message
@@ -75,6 +84,7 @@ class CornerControllerNode(Node):
         if not self.delay_s >= 0.0:
             raise ConfigError(f"delay_s = {self.delay_s!r}: must be >= 0")
         self.law = CornerController(self.corner, self.config, self.mode)
+        self._latency = self.config.mpid.reference_latency_steps
         self._pressures: dict[int, ChamberPressures] = {}
         self._strokes: dict[int, StrokeState] = {}
         self._references: dict[int, StrokeReference] = {}
@@ -112,10 +122,12 @@ class CornerControllerNode(Node):
                 StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
             self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
                                               topics.MPID_NODE))
-            self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)))
+            # Until a first reference crosses an impaired bus the corner holds the initial one (the timing model).
+            self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)),
+                                          held=initial_reference(0))
             key = key_from_environment()
             if key is not None:
-                self.verifier = ReferenceVerifier(key, self.corner)
+                self.verifier = ReferenceVerifier(key, self.corner, latency_steps=self._latency)
             # Wall clock, not /clock: simulated time stands still while the plant waits for this answer,
             # and a SIGKILLed central node stays in the graph until its DDS lease runs out.
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -199,8 +211,15 @@ class CornerControllerNode(Node):
             # sensors (and the central node's references) run ahead of a corner that is behind, and a
             # reference for the step now sampled is the freshest there is. In lockstep the two agree.
             # A reference may also come before its step's sensor sample: hence at least _last_step + 1.
+            # The verifier judges the step the reference is applied at (its own step + L), secoc.py.
             verdict = self.verifier.check(reference_from_message(msg), int(msg.freshness), bytes(msg.mac),
                                           max(self._newest_sensor_step, self._last_step + 1))
+            if verdict == STALE and self._central_silent:
+                # Authentic and with a fresh counter, only too late: the central node is alive again (back
+                # from a restart or a stall) and working through its backlog of IMU samples. Wait for its
+                # references again, so the lockstep waits for it to catch up instead of running ahead of
+                # it for ever (every later reference would be stale too). Its content is not used.
+                self._central_silent = False
             if verdict != ACCEPTED:
                 self._rejected_this_step = True
                 self.get_logger().warning(f"rejected a {verdict} stroke reference for step {msg.step} "
@@ -209,7 +228,9 @@ class CornerControllerNode(Node):
         self._last_reference_identity = identity
         self._central_silent = False
         self._references[int(msg.step)] = msg
-        self._try_answer(int(msg.step))
+        if self._latency > 0 and (int(msg.step) == 0 or int(msg.step) + 1 == self.run_steps):
+            self._try_answer(int(msg.step))  # the opening or the closing handshake (module docstring)
+        self._try_answer(int(msg.step) + self._latency)  # the step that applies it
 
     def _check_reference_timeouts(self) -> None:
         now = time.monotonic()
@@ -235,15 +256,23 @@ class CornerControllerNode(Node):
             return
         reference = None
         if self.mode == "servo":
-            ref_msg = self._references.get(step)
-            if ref_msg is None:
+            source = step - self._latency  # the step whose IMU gave the reference this step applies
+            # At step 0 the reference tagged 0 is only the handshake; from step L on it is the one applied.
+            ref_msg = self._references.get(max(source, 0))
+            last_step = self._latency > 0 and 0 < self.run_steps == step + 1
+            missing = ref_msg is None and (source >= 0 or step == 0)
+            if missing or (last_step and step not in self._references):  # the closing handshake (docstring)
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
                     self._waiting_since.setdefault(step, time.monotonic())
                     return
+            if source < 0:
+                reference = initial_reference(step)
             else:
-                reference = reference_from_message(ref_msg)
-            reference = self.reference_link.use(step, reference)
+                if ref_msg is not None:
+                    reference = reference_from_message(ref_msg)
+                # The bus impairment counts in the sender's cycles: the reference was sent in cycle `source`.
+                reference = self.reference_link.use(source, reference)
         pressures, strokes = self._pressures[step], self._strokes[step]
         # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
         # shows up as a step that stops advancing; the answer carries the lockstep step it answers.
@@ -270,9 +299,12 @@ class CornerControllerNode(Node):
         self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
         self._last_step = step
         self._last_answer = (step, answer_stamp, command, valve)
-        for buffer in (self._pressures, self._strokes, self._references, self._waiting_since):
+        for buffer in (self._pressures, self._strokes, self._waiting_since):
             for old in [k for k in buffer if k <= step]:
                 del buffer[old]
+        # A reference is done with once the step that applies it is answered (the next one may be here already).
+        for old in [k for k in self._references if k <= step - self._latency]:
+            del self._references[old]
 
     def _readers_matched(self) -> bool:
         """The writers' own view (not the graph's): the plant and the recorders on the valve topic, the
