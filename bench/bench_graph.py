@@ -1,15 +1,24 @@
 """Print the ROS 2 graph's speed: lockstep real-time factor of 20 s convex10 (DCC and M-PID, every
-corner its own process) and the real-time mode's sensor-to-command latency and deadline misses.
+corner its own process), with and without recording, and the real-time mode's sensor-to-command
+latency and deadline misses.
 
-Run alone: ``.venv/bin/python bench/bench_graph.py [--duration S] [--params FILE]``. The machine's
-two cores are shared by 8 processes (plant, 6 corners, M-PID), so the figures are relative.
+For every lockstep run it prints the steady-state real-time factor (step 1 to the end, what the
+per-step path costs), the whole-run factor (the plant's run from its start, graph wait and step 0
+included) and the start-up time apart (the plant's graph wait and its step 0, which is re-sent until
+every controller answered), the CPU per simulated step of every process over the steady part, and
+the load average: the machine is shared, so every figure says how busy it was.
+
+Run alone: ``.venv/bin/python bench/bench_graph.py [--duration S] [--params FILE] [--controllers dcc,mpid]
+[--record] [--realtime-duration S] [--rt-scheduling]``. Six axles: ``--params config/vehicle_dcc_6axle.yaml``.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import tempfile
+from collections import defaultdict
 from dataclasses import replace
+from pathlib import Path
 
 from vehicle_dcc.orchestrate import run_ros
 from vehicle_dcc.params import load_config
@@ -17,33 +26,87 @@ from vehicle_dcc.scenarios import load_scenario
 
 
 def _load() -> str:
-    """The 1/5/15-minute load average: the machine is shared, so every figure says how busy it was."""
+    """The 1/5/15-minute load average."""
     return "/".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+def _kind(name: str) -> str:
+    return "corner" if name.startswith("corner_controller") else name
+
+
+def cpu_line(cpu_per_step: dict[str, float]) -> str:
+    """CPU per step by process kind [ms]: the plant, each corner (mean and max of them), the rest."""
+    kinds: dict[str, list[float]] = defaultdict(list)
+    for name, seconds in cpu_per_step.items():
+        kinds[_kind(name)].append(seconds * 1e3)
+    parts = []
+    for kind, values in sorted(kinds.items()):
+        if len(values) > 1:
+            parts.append(f"{kind} x{len(values)} mean {sum(values) / len(values):.3f} max {max(values):.3f}")
+        else:
+            parts.append(f"{kind} {values[0]:.3f}")
+    total = sum(sum(v) for v in kinds.values())
+    return f"CPU per step [ms]: {', '.join(parts)}; all {total:.2f}"
+
+
+def lockstep_line(controller: str, result, *, recorded: bool) -> str:
+    phases = result.extra.get("phases", {})
+    period = result.control_period_s
+    steady = phases.get("steady_steps", 0) * period / phases["steady_wall_s"] if phases.get("steady_wall_s") else 0.0
+    startup = phases.get("graph_wait_s", 0.0) + phases.get("first_step_s", 0.0)
+    return (f"ros lockstep {controller:4s}{' rec' if recorded else '    '} {result.axles} axles convex10 "
+            f"{result.sim_time_s:.0f} s: steady {steady:.2f}x real time "
+            f"({phases.get('steady_steps', 0) / phases['steady_wall_s'] if phases.get('steady_wall_s') else 0:.0f} "
+            f"steps/s), whole run {result.real_time_factor:.2f}x (plant wall {result.wall_time_s:.2f} s; "
+            f"start-up {startup:.2f} s = graph wait {phases.get('graph_wait_s', float('nan')):.2f} s + step 0 "
+            f"{phases.get('first_step_s', float('nan')):.2f} s; all processes from launch "
+            f"{result.extra.get('orchestrated_wall_s', float('nan')):.2f} s), faults {len(result.extra['faults'])}, "
+            f"load average {_load()}\n    {cpu_line(phases.get('cpu_per_step_s', {}))}")
+
+
+def realtime_line(controller: str, result) -> str:
+    rt = result.extra["realtime"]
+    lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
+    steps = max(result.steps - 1, 1)
+    sched = result.extra.get("scheduling")
+    return (f"ros realtime {controller:4s} {result.axles} axles convex10 {result.sim_time_s:.0f} s: {result.steps} "
+            f"steps, deadline misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / steps:.2f} %: plant "
+            f"late {rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
+            f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
+            f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}, "
+            f"load average {_load()}")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds of convex10 [s]")
     parser.add_argument("--params", action="append", default=[], help="parameter overlay files")
+    parser.add_argument("--controllers", default="dcc,mpid", help="comma-separated controllers to run")
+    parser.add_argument("--record", action="store_true", help="also run each controller with the logger recording")
+    parser.add_argument("--realtime-duration", type=float, default=None,
+                        help="simulated seconds of the real-time runs (default --duration; 0 skips them)")
+    parser.add_argument("--rt-scheduling", action="store_true",
+                        help="real-time runs with SCHED_FIFO priorities and CPU affinity (run_ros rt_scheduling)")
     args = parser.parse_args(argv)
     config = load_config(*args.params)
+    controllers = [c for c in args.controllers.split(",") if c]
     scenario = replace(load_scenario("convex10"), duration_s=args.duration)
-    for controller in ("dcc", "mpid"):
-        with tempfile.TemporaryDirectory() as run_dir:
-            result = run_ros(config, scenario, controller, run_dir=run_dir)
-        print(f"ros lockstep {controller:4s} convex10 {result.sim_time_s:.0f} s: wall {result.wall_time_s:.2f} s, "
-              f"{result.real_time_factor:.2f}x real time, {result.steps / result.wall_time_s:.0f} steps/s, "
-              f"faults {len(result.extra['faults'])}, load average {_load()}")
-    for controller in ("dcc", "mpid"):
-        with tempfile.TemporaryDirectory() as run_dir:
-            result = run_ros(config, scenario, controller, run_dir=run_dir, timing="realtime")
-        rt = result.extra["realtime"]
-        lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
-        print(f"ros realtime {controller:4s} convex10 {result.sim_time_s:.0f} s: {result.steps} steps, deadline "
-              f"misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / result.steps:.1f} %: plant late "
-              f"{rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
-              f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
-              f"p99 {lat['p99']} max {lat['p100']}, load average {_load()}")
+    for controller in controllers:
+        for recorded in (False, True) if args.record else (False,):
+            with tempfile.TemporaryDirectory() as run_dir:
+                bag = Path(run_dir) / "bag" if recorded else None
+                result = run_ros(config, scenario, controller, run_dir=run_dir, record=bag)
+                if recorded and not result.extra["recording"]["complete"]:
+                    print(f"   recording incomplete: {result.extra['recording']}")
+            print(lockstep_line(controller, result, recorded=recorded), flush=True)
+    rt_duration = args.duration if args.realtime_duration is None else args.realtime_duration
+    if rt_duration > 0.0:
+        rt_scenario = replace(scenario, duration_s=rt_duration)
+        for controller in controllers:
+            with tempfile.TemporaryDirectory() as run_dir:
+                result = run_ros(config, rt_scenario, controller, run_dir=run_dir, timing="realtime",
+                                 **({"rt_scheduling": True} if args.rt_scheduling else {}))
+            print(realtime_line(controller, result), flush=True)
     return 0
 
 

@@ -42,7 +42,7 @@ from .errors import ConfigError, GraphError
 from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
-from .ros_env import READY_LOG_MARK, DomainClaim, isolated_environment
+from .ros_env import PROFILES_ENV, READY_LOG_MARK, DomainClaim, isolated_environment
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
@@ -153,8 +153,20 @@ def write_scenario_file(scenario, path: Path) -> Path:
 def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_dir: Path, *,
                record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec],
                delay_faults: Sequence[FaultSpec] = (), run_steps: int = 0,
-               bus_params: Sequence[str] = (), observers: int = 0) -> list[NodeProcess]:
+               bus_params: Sequence[str] = (), observers: int = 0, rt_scheduling: bool = False,
+               cpu_affinity: Mapping[str, str] | None = None) -> list[NodeProcess]:
     """The processes of one run, in start order (the plant last)."""
+    from . import rt_sched  # noqa: PLC0415
+
+    def sched(kind: str, name: str) -> list[str]:
+        """The real-time scheduling parameters of one node (vehicle_dcc.rt_sched), if asked for."""
+        priority = rt_sched.PRIORITIES.get(kind, 0) if rt_scheduling else 0
+        cpus = (cpu_affinity or {}).get(kind, "")
+        if not priority and not cpus:
+            return []
+        return [f"rt_priority:={priority}", *([f"cpu_affinity:={cpus}"] if cpus else []),  # rcl refuses an empty value
+                f"rt_report_file:={(run_dir / f'sched_{name}.json').resolve()}"]
+
     delays: dict[str, list[str]] = {}
     for spec in delay_faults:  # one late answer, by default twice the plant's lockstep timeout
         late_s = spec.delay_s if spec.delay_s is not None else 2.0 * float(step_timeout_s)
@@ -185,6 +197,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
                                                 f"recorders:={recorders}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
+                                                *sched("corner", name),
                                                 # time comes from the sensor stamps: no /clock reader
                                                 *bus_params, use_sim_time=False),
                                      logs / f"{name}.log", expected_subscriptions=tuple(subs),
@@ -192,6 +205,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  _node_argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                            *sched("mpid", topics.MPID_NODE),
                                             f"recorders:={recorders}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
@@ -202,7 +216,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                    f"timing:={timing}", f"step_timeout_s:={float(step_timeout_s)}",
                    f"result_path:={(run_dir / 'result').resolve()}", f"faults:={fault_list}",
                    f"logger_attached:={'true' if record else 'false'}", f"observers:={int(observers)}",
-                   "progress_subscribers:=1", use_sim_time=False),  # the orchestrator's
+                   "progress_subscribers:=1", *sched("plant", topics.PLANT_NODE),
+                   use_sim_time=False),  # progress_subscribers: the orchestrator
         logs / f"{topics.PLANT_NODE}.log",
         expected_subscriptions=tuple(topics.corner_valve_current(c) for c in corners) if controller != "hps" else (),
         expected_publications=(topics.PLANT_PROGRESS,)))
@@ -282,6 +297,60 @@ class _Watcher:
         return graph
 
 
+_CLOCK_TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+
+
+def process_cpu_s(pid: int) -> float | None:
+    """User + system CPU time of process ``pid`` so far (every thread), from /proc; None once it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) * _CLOCK_TICK_S  # utime, stime (fields 14 and 15)
+
+
+class CpuMeter:
+    """CPU per simulated step of every process of the run over the steady part (step 1 to the last
+    progress sample): /proc of each child and os.times() of the orchestrator, read whenever the plant's
+    progress moves. A process restarted mid-run is measured from its restart on."""
+
+    def __init__(self, nodes: Sequence[NodeProcess], period_s: float) -> None:
+        self.nodes = nodes
+        self.period_s = period_s
+        self.first: dict[str, tuple[float, float]] = {}  # name -> (sim time, cpu)
+        self.last: dict[str, tuple[float, float]] = {}
+        self._pids: dict[str, int] = {}
+
+    def sample(self, sim_t: float) -> None:
+        if sim_t <= 0.0:
+            return
+        times = os.times()
+        readings = {ORCHESTRATOR_NODE: times.user + times.system}
+        for n in self.nodes:
+            if n.process is None or n.kind == "plant":
+                continue  # the plant measures itself (its result's "phases"), to its last step
+            cpu = process_cpu_s(n.process.pid)
+            if cpu is None:
+                continue
+            if self._pids.get(n.name) != n.process.pid:
+                self._pids[n.name] = n.process.pid
+                self.first.pop(n.name, None)
+            readings[n.name] = cpu
+        for name, cpu in readings.items():
+            self.first.setdefault(name, (sim_t, cpu))
+            self.last[name] = (sim_t, cpu)
+
+    def per_step_s(self) -> dict[str, float]:
+        out = {}
+        for name, (t0, c0) in self.first.items():
+            t1, c1 = self.last[name]
+            steps = round((t1 - t0) / self.period_s)
+            if steps > 0:
+                out[name] = (c1 - c0) / steps
+        return out
+
+
 def _stop(nodes: Sequence[NodeProcess]) -> None:
     """SIGTERM every live process (nodes finish recordings on it), SIGKILL what is left after the grace."""
     for n in nodes:
@@ -326,7 +395,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 5.0, run_dir: str | os.PathLike | None = None,
             domain_id: int | None = None, authenticate: bool = True, impairment=None, process_env: Mapping[str, str] | None = None,
-            process_prefix: Callable[[str, str], Sequence[str]] | None = None, observers: int = 0) -> RunResult:
+            process_prefix: Callable[[str, str], Sequence[str]] | None = None, observers: int = 0,
+            rt_scheduling: bool = False, cpu_affinity: Mapping[str, str] | None = None) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
 
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
@@ -344,7 +414,18 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     to run a corner in its own network namespace); kind and target as in :class:`NodeProcess`.
     ``observers``: processes outside the run that read every plant topic (a traffic meter): the
     plant waits until each of its publishers has matched them too before the first step.
+    ``rt_scheduling``: SCHED_FIFO priorities per node kind (vehicle_dcc.rt_sched.PRIORITIES), applied by
+    each node once its part of the graph is up; ``cpu_affinity``: CPUs per node kind (``plant``,
+    ``corner``, ``mpid``), e.g. ``{"plant": "0", "corner": "1"}``. What each node got, or why it was
+    refused, is in ``extra["scheduling"]``.
     """
+    if cpu_affinity:
+        from . import rt_sched  # noqa: PLC0415
+
+        for kind, cpus in cpu_affinity.items():
+            if kind not in rt_sched.PRIORITIES:
+                raise ConfigError(f"cpu affinity for {kind!r}: the node kinds are {', '.join(rt_sched.PRIORITIES)}")
+            rt_sched.parse_affinity(cpus)
     if isinstance(observers, bool) or not isinstance(observers, int) or observers < 0:
         raise ConfigError(f"observers = {observers!r}: a whole number >= 0")
     check_controller(controller)
@@ -365,7 +446,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
             return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
                                   progress=progress, timing=timing, step_timeout_s=step_timeout_s,
                                   authenticate=authenticate, impairment=impairment, process_env=process_env,
-                                  process_prefix=process_prefix, observers=observers)
+                                  process_prefix=process_prefix, observers=observers,
+                                  rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity)
     except _Terminated:
         raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None
     finally:
@@ -375,7 +457,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
 
 def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controller: str, specs, run_path: Path, *,
                        record, progress, timing, step_timeout_s, authenticate, impairment, process_env,
-                       process_prefix, observers) -> RunResult:
+                       process_prefix, observers, rt_scheduling=False, cpu_affinity=None) -> RunResult:
     from .metrics import compute_metrics  # noqa: PLC0415
 
     env = isolated_environment(domain_id)
@@ -383,6 +465,12 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     # The run's SecOC key reaches only the processes that sign or verify references.
     control_env = dict(env, **{KEY_ENV: new_run_key().hex()}) if authenticate else env
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # The orchestrator's own participant re-announces like the nodes' (ros_env.discovery_profile): the plant
+    # waits for it on /plant/progress. Fast DDS reads the variable when this process's first participant
+    # is made, so in a process that made one before (a test session) this comes too late, and only the
+    # nodes have the profile.
+    if PROFILES_ENV in env:
+        os.environ.setdefault(PROFILES_ENV, env[PROFILES_ENV])
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
@@ -390,7 +478,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        delay_faults=[s for s in specs if s.kind == "delay"],
                        # as Plant counts them: the corners' watchdogs stay quiet after the last step
                        run_steps=int(round(scenario.duration_s / config.simulation.control_period_s)),
-                       bus_params=_bus_params(impairment), observers=observers)
+                       bus_params=_bus_params(impairment), observers=observers, rt_scheduling=rt_scheduling,
+                       cpu_affinity=cpu_affinity)
     if process_prefix is not None:
         for n in nodes:
             n.argv = [*process_prefix(n.kind, n.target), *n.argv]
@@ -400,19 +489,26 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     events: list[dict] = []
     graph: dict = {}
     started = time.monotonic()
+    cpu = CpuMeter(nodes, config.simulation.control_period_s)
+    plant_started_at = plant_exited_at = None
     try:
         with _Watcher(domain_id) as watcher:
             for n in nodes[:-1]:
                 n.start(control_env if n.kind in ("corner", "mpid") else env)
             _wait_for_nodes(watcher, nodes[:-1])
+            plant_started_at = time.monotonic()
             plant.start(env)
             graph_due = True
             graph_read_since = 0.0
             pending_restarts: list[tuple[float, NodeProcess]] = []
             next_progress = time.monotonic() + 1.0
+            sim_t_seen = 0.0
             while plant.alive:
                 watcher.spin(0.05)
                 now = time.monotonic()
+                if watcher.sim_time_s != sim_t_seen:
+                    cpu.sample(watcher.sim_time_s)
+                    sim_t_seen = watcher.sim_time_s
                 sim_t = watcher.sim_time_s
                 # Read the graph from the plant's ready line on until it shows every node with its
                 # expected endpoints. Reads are merged: a short run can end between two reads, and a
@@ -453,6 +549,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                 if progress is not None and now >= next_progress:
                     progress(sim_t, float(scenario.duration_s), now - started)
                     next_progress = now + 1.0
+            plant_exited_at = time.monotonic()
             end_t = watcher.sim_time_s
             for spec in kill_faults:  # the plant finished before the orchestrator saw their time
                 events.append({"kind": "fault_skipped", "where": spec.target, "time_s": end_t,
@@ -480,7 +577,18 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     run_record = load_record(record_path)
     all_faults = sorted(summary["faults"] + events, key=lambda e: e["time_s"])
     extra = {"graph": graph, "faults": all_faults, "completed": bool(summary["completed"]),
-             "domain_id": domain_id, "run_dir": str(run_path), "timing": timing}
+             "domain_id": domain_id, "run_dir": str(run_path), "timing": timing,
+             # wall time from the first process started to the plant's exit, and the plant's own start
+             "orchestrated_wall_s": (plant_exited_at or time.monotonic()) - started,
+             "processes_started_s": (plant_started_at - started) if plant_started_at else None}
+    phases = dict(summary.get("phases") or {})
+    cpu_per_step = cpu.per_step_s()
+    if phases.get("steady_cpu_per_step_s") is not None:
+        cpu_per_step[topics.PLANT_NODE] = phases["steady_cpu_per_step_s"]
+    phases["cpu_per_step_s"] = cpu_per_step
+    extra["phases"] = phases
+    if rt_scheduling or cpu_affinity:
+        extra["scheduling"] = scheduling_reports(run_path)
     for timing_summary in ("lockstep", "realtime"):
         if summary.get(timing_summary):
             extra[timing_summary] = summary[timing_summary]
@@ -491,6 +599,21 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                      control_period_s=run_record.control_period_s, steps=run_record.steps,
                      wall_time_s=float(summary["wall_time_s"]), record=run_record,
                      metrics=compute_metrics(run_record), extra=extra)
+
+
+def scheduling_reports(run_path: Path) -> dict:
+    """What each node reported of its real-time scheduling (vehicle_dcc.rt_sched), with a one-line summary
+    that names every refusal."""
+    from . import rt_sched  # noqa: PLC0415
+
+    reports = {}
+    for path in sorted(run_path.glob("sched_*.json")):
+        try:
+            reports[path.stem[len("sched_"):]] = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+    return {"nodes": reports, "summary": rt_sched.summary(reports),
+            "refused": any(not r.get("applied") for r in reports.values()) or not reports}
 
 
 def recording_check(bag: Path, published: Mapping[str, Sequence[Sequence[int]]], config: ProjectConfig) -> dict:

@@ -44,7 +44,25 @@ def isolated_environment(domain_id: int, base: dict[str, str] | None = None, *,
         env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range above replaces it
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env["PYTHONUNBUFFERED"] = "1"
+    profile = discovery_profile()
+    if profile is not None:
+        env.setdefault(PROFILES_ENV, str(profile))
     return env
+
+
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.x (Jazzy) reads its XML profiles from here
+
+
+def discovery_profile():
+    """config/fastdds_discovery.xml (participants re-announce every 0.5 s, so a late plant finds the
+    graph at once; see the file), or None where the config directory has none."""
+    from .params import default_config_dir  # noqa: PLC0415
+
+    try:
+        path = default_config_dir() / "fastdds_discovery.xml"
+    except ConfigError:  # no config directory: run with Fast DDS's own defaults
+        return None
+    return path if path.is_file() else None
 
 
 CLAIMED_ENV = "VEHICLE_DCC_DOMAIN_CLAIMED"

@@ -29,15 +29,21 @@ def progress_printer(label: str):
 
 
 def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
-            faults: list[str] | None = None):
+            faults: list[str] | None = None, timing: str = "lockstep", rt_scheduling: bool = False,
+            cpu_affinity: dict[str, str] | None = None):
     """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
     progress = progress_printer(f"{engine} {controller} {scenario.name}")
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
-        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress)
+        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
+                       timing=timing, rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity or None)
     if engine != "inproc":
         raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    for flag, used in (("--timing realtime", timing != "lockstep"), ("--rt-scheduling", rt_scheduling),
+                       ("--cpu-affinity", bool(cpu_affinity))):
+        if used:
+            raise ConfigError(f"{flag}: needs --engine ros (it schedules the node processes)")
     if faults:
         raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
                           "graph)")

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from ..engine import CONTROLLERS
+from ..errors import ConfigError
 from ._runner import ENGINES, load_run_inputs, recording_gaps, run_one, write_json
 
 NAME = "simulate"
@@ -26,11 +28,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="PATH", help="record the run (in-process: .npz; ros: MCAP)")
     parser.add_argument("--inject-fault", action="append", metavar="SPEC", dest="inject_fault",
                         help="fault to inject (ros engine only), e.g. kill:l1@2.0 (repeatable)")
+    parser.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep",
+                        help="ros engine: lockstep (deterministic, default) or realtime (the plant steps every "
+                             "control period of wall time and reports deadline misses and latency)")
+    parser.add_argument("--rt-scheduling", action="store_true",
+                        help="ros engine: run the nodes under SCHED_FIFO once the graph is up (corners and the "
+                             "M-PID node at priority 60 above the plant at 50; the logger stays ordinary); a "
+                             "refusal (EPERM) is reported on stderr and in the JSON's \"scheduling\"")
+    parser.add_argument("--cpu-affinity", action="append", metavar="KIND=CPUS", default=[],
+                        help="ros engine: pin a node kind (plant, corner, mpid) to CPUs once the graph is up, "
+                             "e.g. plant=0 or corner=0-1 (repeatable)")
 
 
 def run(args: argparse.Namespace) -> int:
     config, scenario = load_run_inputs(args.params, args.scenario)
-    result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault)
+    affinity = {}
+    for item in args.cpu_affinity:
+        kind, sep, cpus = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--cpu-affinity {item!r}: KIND=CPUS, e.g. corner=1")
+        affinity[kind] = cpus
+    result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault,
+                     timing=args.timing, rt_scheduling=args.rt_scheduling, cpu_affinity=affinity)
+    scheduling = result.extra.get("scheduling")
+    if scheduling and scheduling["refused"]:
+        print(f"warning: real-time scheduling {scheduling['summary']}", file=sys.stderr)
     payload = result.to_json()
     write_json(args.json, payload)
     print(json.dumps(payload, indent=2))

@@ -26,6 +26,15 @@ from ..ros_env import READY_LOG_MARK
 # the recorder must keep up with 250 Hz bursts without the writer overwriting unacknowledged data.
 CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+# The readers inside the control loop (a corner's sensors and reference, the plant's valve answers, the
+# M-PID node's IMU) are best effort: a best-effort reader matches a reliable writer, sends no
+# acknowledgements and never holds back later samples to repair a lost one, which makes each delivery
+# cheaper. A sample lost to such a reader is covered by the lockstep itself: a waiting plant re-sends
+# the step's sensor samples (and IMU) every KEEPALIVE_S, and a repeated sample is answered from cache,
+# so the run is the same, only that step is slower. The writers stay reliable with a deep history, so
+# the recorder's reliable readers on the same topics still get every sample (docs/recording.md).
+CONTROL_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                                reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
@@ -127,6 +136,44 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+class RtScheduling:
+    """A node's real-time scheduling option (vehicle_dcc.rt_sched), applied once, when the node's part
+    of the graph is up (never at start: see rt_sched), and reported in its log and report file."""
+
+    def __init__(self, node: Node) -> None:
+        from .. import rt_sched  # noqa: PLC0415
+
+        self.node = node
+        self.priority = rt_sched.check_priority(declare(
+            node, "rt_priority", 0, "SCHED_FIFO priority applied to every thread once the graph is up "
+            "(0: ordinary scheduling)"))
+        self.cpus = rt_sched.parse_affinity(declare(
+            node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
+            "('': unchanged)"))
+        self.report_file = declare(node, "rt_report_file", "", "write the scheduling outcome as JSON here")
+        self.done = not (self.priority or self.cpus)
+
+    def apply_once(self) -> None:
+        if self.done:
+            return
+        from .. import rt_sched  # noqa: PLC0415
+        import json  # noqa: PLC0415
+        from pathlib import Path  # noqa: PLC0415
+
+        self.done = True
+        report = rt_sched.apply(self.priority, self.cpus)
+        if report["applied"]:
+            self.node.get_logger().info(f"real-time scheduling: SCHED_FIFO {self.priority}, cpus "
+                                        f"{list(self.cpus) or 'unchanged'}, {report['threads']} threads")
+        else:
+            self.node.get_logger().error(f"real-time scheduling refused: {report['error']}")
+        if self.report_file:
+            path = Path(self.report_file)
+            partial = path.with_name(path.name + ".partial")
+            partial.write_text(json.dumps(report))
+            partial.replace(path)
 
 
 def declare_bus_impairment(node: Node, stream: str):

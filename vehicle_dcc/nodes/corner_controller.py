@@ -34,7 +34,7 @@ from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
-from .common import CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
+from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import measurement_from_messages, reference_from_message
 from .wire import pack_telemetry, pack_valve, read_pressures, read_stroke
 
@@ -66,6 +66,7 @@ class CornerControllerNode(Node):
                                  "matched this node's valve and telemetry writers before its first answer")
         if isinstance(self.recorders, bool) or not isinstance(self.recorders, int) or self.recorders < 0:
             raise ConfigError(f"recorders = {self.recorders!r}: a whole number >= 0")
+        self.rt = RtScheduling(self)
         corner_index(self.corner, self.config.axles)
         if self.mode not in MODES:
             raise ConfigError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
@@ -97,10 +98,11 @@ class CornerControllerNode(Node):
                                                    CONTROL_QOS)
         # raw: the samples are read with struct (nodes.wire), not deserialized into message objects
         pressure_sub = self.create_subscription(ChamberPressures, topics.corner_pressure(self.corner),
-                                                lambda data: self._on_pressure(read_pressures(data)), CONTROL_QOS,
+                                                lambda data: self._on_pressure(read_pressures(data)), CONTROL_READER_QOS,
                                                 raw=True)
         stroke_sub = self.create_subscription(StrokeState, topics.corner_stroke(self.corner),
-                                              lambda data: self._on_stroke(read_stroke(data)), CONTROL_QOS, raw=True)
+                                              lambda data: self._on_stroke(read_stroke(data)), CONTROL_READER_QOS,
+                                              raw=True)
         self.publisher_guards = [PublisherGuard(self, pressure_sub, topics.corner_pressure(self.corner), topics.PLANT_NODE),
                        PublisherGuard(self, stroke_sub, topics.corner_stroke(self.corner), topics.PLANT_NODE)]
         self.reference_sub = None
@@ -109,7 +111,7 @@ class CornerControllerNode(Node):
         self._last_reference_identity: tuple[int, int, bytes] | None = None
         if self.mode == "servo":
             self.reference_sub = self.create_subscription(
-                StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_QOS)
+                StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_READER_QOS)
             self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
                                               topics.MPID_NODE))
             self.reference_link = BusLink(declare_bus_impairment(self, topics.corner_stroke_reference(self.corner)))
@@ -267,9 +269,11 @@ class CornerControllerNode(Node):
         valve = pack_valve(step, answer_stamp, self.corner, command.current_a, command.saturated, command.fallback,
                            command.faults)
         self.valve_pub.publish(valve)
-        self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
+        if self.telemetry_pub.get_subscription_count():  # nobody reads telemetry without a recorder
+            self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
         self._last_step = step
         self._last_answer = (step, answer_stamp, command, valve)
+        self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
         for buffer in (self._pressures, self._strokes, self._references, self._waiting_since):
             for old in [k for k in buffer if k <= step]:
                 del buffer[old]

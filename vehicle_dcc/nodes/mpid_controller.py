@@ -22,7 +22,7 @@ from ..control import MpidController
 from ..errors import ConfigError
 from ..secoc import key_from_environment, reference_mac
 from ..signals import StrokeReferenceSample
-from .common import (CONTROL_QOS, BusLink, PublisherGuard, declare, declare_bus_impairment, declare_project_parameters,
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_project_parameters,
                      period_ns, run_node, sample_step)
 from .convert import imu_from_message, reference_from_message, reference_message
 
@@ -43,7 +43,7 @@ class MpidControllerNode(Node):
         self._freshness = time.time_ns()
         self.reference_pubs = [self.create_publisher(StrokeReference, topics.corner_stroke_reference(c), CONTROL_QOS)
                                for c in self.corners]
-        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_QOS)
+        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
         self.recorders = declare(self, "recorders", 0,
@@ -56,6 +56,7 @@ class MpidControllerNode(Node):
                                   "at or after this simulated time (negative: never)")
         self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long those references are held back")
         self._delayed = False
+        self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
 
     def _readers_matched(self) -> bool:
@@ -99,6 +100,7 @@ class MpidControllerNode(Node):
             pub.publish(ref)
         self._last_step = step
         self._last_answer = answer
+        self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -51,7 +51,7 @@ from ..faults import SENSOR_KINDS, parse_faults
 from ..plant import Plant
 from ..scenarios import load_scenario
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerCommand, CornerMeasurement
-from .common import CLOCK_QOS, CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, step_stamp
+from .common import CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare, declare_project_parameters, period_ns, run_node, step_stamp
 from .convert import imu_message, stamp
 from .recording import plant_state_message, step_topics
 from .wire import pack_pressures, pack_stroke, read_valve
@@ -140,6 +140,7 @@ class PlantSimNode(Node):
                                             "the first step")
         self.observers = declare(self, "observers", 0,
                                  "readers outside the run (a traffic meter) every plant publisher waits for at start")
+        self.rt = RtScheduling(self)
         fault_specs = declare(self, "faults", [""], "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)")
         if self.timing not in TIMINGS:
             raise ConfigError(f"timing = {self.timing!r}: one of {', '.join(TIMINGS)}")
@@ -194,7 +195,7 @@ class PlantSimNode(Node):
             # raw: the answers are read with struct (nodes.wire), not deserialized into message objects
             self.valve_subs = [self.create_subscription(ValveCommand, topics.corner_valve_current(c),
                                                         lambda data, i=i: self._on_valve(i, read_valve(data)),
-                                                        CONTROL_QOS, raw=True)
+                                                        CONTROL_READER_QOS, raw=True)
                                for i, c in enumerate(self.corners)]
         self.valve_guards = [PublisherGuard(self, sub, topics.corner_valve_current(c), topics.node_name_corner(c))
                              for sub, c in zip(self.valve_subs, self.corners)]
@@ -215,6 +216,9 @@ class PlantSimNode(Node):
         # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
         self.longest_wait_s = 0.0
         self.longest_wait_step: int | None = None
+        # Where the wall time and this process's CPU went: start-up (graph wait, step 0) apart from the
+        # steady stepping after it, so a benchmark can tell a start-up stall from a slow step.
+        self._marks: dict[str, tuple[float, float, int]] = {}
 
     # -- messages ---------------------------------------------------------------------------------
     def _on_logger_written(self, msg: Int64MultiArray) -> None:
@@ -265,10 +269,22 @@ class PlantSimNode(Node):
         k = self.plant.step
         step_t = step_stamp(k, self.period_ns)
         t = stamp(step_t)
-        self.clock_pub.publish(Clock(clock=t))
-        self.imu_pub.publish(imu_message(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, t))
-        sent = [topics.CLOCK, topics.IMU]
+        sent = []
         self._last_sensor_messages = []
+        # /clock and the IMU are message objects, dear to build and send (about 70 µs a step for both
+        # with nobody listening): sent only while someone has matched them (the logger, the M-PID node,
+        # an outside tool). The matched count is a local query; nothing is read from the IMU sample.
+        if self.clock_pub.get_subscription_count():
+            self.clock_pub.publish(Clock(clock=t))
+            sent.append(topics.CLOCK)
+        if self.imu_pub.get_subscription_count():
+            imu = imu_message(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, t)
+            self.imu_pub.publish(imu)
+            sent.append(topics.IMU)
+            if self.controller == "mpid":
+                # The keep-alive re-sends the IMU too: the M-PID node reads it best effort, and a lost one
+                # is repaired only by a repeat (it answers a repeated IMU with its cached references).
+                self._last_sensor_messages.append((self.imu_pub, imu))
         for i, (corner, m) in enumerate(zip(self.corners, self.plant.corner_measurements())):
             published, sample_step_index = self.sensor_faults.apply(corner, m, self.plant.time_s)
             if published is None:
@@ -441,9 +457,37 @@ class PlantSimNode(Node):
             commands.append(command_from_valve(answer) if answer is not None else null_command(self.plant.step))
         return commands
 
+    def _mark(self, name: str) -> None:
+        """Note (wall, CPU, step) at a phase boundary of the run (see timing_summary)."""
+        self._marks[name] = (time.monotonic(), time.process_time(), self.plant.step)
+
+    def timing_summary(self) -> dict:
+        """Wall and CPU time of the run's phases: the graph wait, step 0 (re-sent until every controller
+        answered), and the steady stepping from step 1 to the end."""
+        m = self._marks
+        out: dict = {}
+        if "start" in m and "graph" in m:
+            out["graph_wait_s"] = m["graph"][0] - m["start"][0]
+        if "graph" in m and "step1" in m:
+            out["first_step_s"] = m["step1"][0] - m["graph"][0]
+        if "step1" in m and "end" in m:
+            steps = m["end"][2] - m["step1"][2]
+            out["steady_steps"] = steps
+            out["steady_wall_s"] = m["end"][0] - m["step1"][0]
+            out["steady_cpu_per_step_s"] = (m["end"][1] - m["step1"][1]) / steps if steps else None
+        if "end" in m and "logger_done" in m:
+            out["final_logger_wait_s"] = m["logger_done"][0] - m["end"][0]
+        if "logger_done" in m and "acked" in m:
+            out["final_ack_wait_s"] = m["acked"][0] - m["logger_done"][0]
+        if "start" in m and "end" in m:
+            out["cpu_s"] = m["end"][1] - m["start"][1]
+        return out
+
     def run_lockstep(self, executor) -> None:
         executor.add_node(self)
         self.wait_for_graph(executor)
+        self.rt.apply_once()  # the graph is up (rt_sched: never at start)
+        self._mark("graph")
         first = True
         while rclpy.ok() and not self.plant.finished:
             if self.expects_answers:
@@ -465,12 +509,24 @@ class PlantSimNode(Node):
                 self._record(None)
             self._answers = [None] * len(self.corners)
             self.plant.advance(currents)
+            if self.plant.step == 1:
+                self._mark("step1")
             self._report_progress()
+        self._mark("end")
         self._wait_for_logger(executor, final=True)
-        self._wait_for_acks()
+        self._mark("logger_done")
+        if self.observers:
+            self._wait_for_acks()
+        self._mark("acked")
 
     def _wait_for_acks(self) -> None:
         """Before the plant leaves: every reliable reader acknowledged every sample it was sent.
+
+        Only with observers (a traffic meter): nothing else needs it, and it is dear. A reliable reader
+        acknowledges on the writer's periodic heartbeat (Fast DDS: every 3 s), so this wait took 1.9–2.3 s
+        at the end of every run, a tenth of a 20 s run's wall time. The controllers' readers are best
+        effort (nothing to acknowledge; their answers to the last step prove they had it), and the
+        logger has reported every step written (the final flow-control wait) before this point.
 
         A reader that lost a packet (a traffic meter starved on a loaded machine) gets it again only
         on the writer's next heartbeat; a plant that exited first took the sample with it, and the
@@ -499,6 +555,8 @@ class PlantSimNode(Node):
     def run_realtime(self, executor) -> None:
         executor.add_node(self)
         self.wait_for_graph(executor)
+        self.rt.apply_once()  # the graph is up (rt_sched: never at start)
+        self._mark("graph")
         period = self.config.simulation.control_period_s
         start = time.monotonic()
         while rclpy.ok() and not self.plant.finished:
@@ -529,10 +587,14 @@ class PlantSimNode(Node):
             while time.monotonic() < step_deadline:
                 executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
             self.plant.advance(currents)
+            if self.plant.step == 1:
+                self._mark("step1")
             self._report_progress()
+        self._mark("end")
         # Real time does not wait for the logger while it runs, only for its last messages at the end.
         self._wait_for_logger(executor, final=True)
-        self._wait_for_acks()
+        if self.observers:
+            self._wait_for_acks()
 
     def _record(self, commands: list[CornerCommand] | None) -> None:
         """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
@@ -545,6 +607,7 @@ class PlantSimNode(Node):
 
     def run(self, executor) -> None:
         started = time.monotonic()
+        self._mark("start")
         try:
             if self.timing == "lockstep":
                 self.run_lockstep(executor)
@@ -567,6 +630,7 @@ class PlantSimNode(Node):
             "completed": self.plant.finished,
             "wall_time_s": self.wall_time_s,
             "timing": self.timing,
+            "phases": self.timing_summary(),
             "faults": self.faults,
             "lockstep": None if self.timing != "lockstep" else {
                 "step_timeout_s": self.step_timeout_s,
