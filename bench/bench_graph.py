@@ -74,7 +74,18 @@ def realtime_line(controller: str, result) -> str:
             f"late {rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
             f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
             f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}, "
-            f"load average {_load()}")
+            f"load average {_load()}\n    {_after_first_second(rt, result)}")
+
+
+def _after_first_second(rt: dict, result) -> str:
+    """Misses after the first simulated second (start-up: the corners' first answers wait for their readers,
+    and scheduling is applied after them), and where the misses fell, per second of the run."""
+    per_second = rt.get("misses_per_second") or []
+    steps_per_second = round(1.0 / result.control_period_s)
+    later_steps = max(result.steps - steps_per_second, 1)
+    later = sum(per_second[1:])
+    return (f"after the first second: {later} misses in {later_steps} steps ({100.0 * later / later_steps:.2f} %); "
+            f"misses per second of the run: {per_second}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,13 +96,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--record", action="store_true", help="also run each controller with the logger recording")
     parser.add_argument("--realtime-duration", type=float, default=None,
                         help="simulated seconds of the real-time runs (default --duration; 0 skips them)")
+    parser.add_argument("--no-lockstep", action="store_true", help="only the real-time runs")
     parser.add_argument("--rt-scheduling", action="store_true",
                         help="real-time runs with SCHED_FIFO priorities and CPU affinity (run_ros rt_scheduling)")
     args = parser.parse_args(argv)
     config = load_config(*args.params)
     controllers = [c for c in args.controllers.split(",") if c]
     scenario = replace(load_scenario("convex10"), duration_s=args.duration)
-    for controller in controllers:
+    for controller in controllers if not args.no_lockstep else ():
         for recorded in (False, True) if args.record else (False,):
             with tempfile.TemporaryDirectory() as run_dir:
                 bag = Path(run_dir) / "bag" if recorded else None

@@ -11,21 +11,27 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ["bench_plant.py", "bench_engine.py", "bench_dds.py", "bench_graph.py", "bench_bag.py"]
+# (script, arguments): the graph twice, 3 axles with and without recording plus the real-time mode, and
+# 6 axles (12 corner processes) in lockstep.
+BENCHMARKS = [("bench_plant.py", []), ("bench_engine.py", []), ("bench_dds.py", []),
+              ("bench_graph.py", ["--record"]),
+              ("bench_graph.py", ["--params", str(HERE.parent / "config" / "vehicle_dcc_6axle.yaml"),
+                                  "--realtime-duration", "0"]),
+              ("bench_bag.py", [])]
 
 
 def main() -> int:
     failures = 0
-    for name in BENCHMARKS:
+    for name, args in BENCHMARKS:
         path = HERE / name
         if not path.exists():
             print(f"== {name}: missing", flush=True)
             failures += 1
             continue
-        print(f"== {name}", flush=True)
+        print(f"== {name} {' '.join(args)}".rstrip(), flush=True)
         started = time.perf_counter()
         saved_argv = sys.argv
-        sys.argv = [str(path)]
+        sys.argv = [str(path), *args]
         try:
             runpy.run_path(str(path), run_name="__main__")
         except SystemExit as stop:

@@ -68,3 +68,37 @@ def test_a_big_endian_message_is_refused():
     data[1] = 0
     with pytest.raises(ValueError, match="not little-endian CDR"):
         wire.read_valve(bytes(data))
+
+
+def test_clock_imu_and_plant_state_bytes_are_what_rclpy_would_send():
+    """The plant's pre-serialized /clock, IMU and /plant/state against the message objects they replace."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import Float64MultiArray
+
+    from vehicle_dcc.nodes.convert import imu_bytes, imu_message, stamp
+    from vehicle_dcc.nodes.plant_sim import null_command
+    from vehicle_dcc.nodes.recording import plant_state_bytes, plant_state_message
+    from vehicle_dcc.params import load_config
+    from vehicle_dcc.plant import Plant
+    from vehicle_dcc.scenarios import load_scenario
+
+    for sec_nsec in ((0, 0), (7, 999_999_999), (2**31 - 1, 4_000_000)):
+        clock = Clock(clock=stamp(sec_nsec))
+        assert wire.pack_clock(sec_nsec) == serialize_message(clock)
+    config = load_config()
+    plant = Plant(config, load_scenario("convex10"), suspension="active")
+    for _ in range(3):
+        plant.advance([0.5 * (i + 1) for i in range(len(config.vehicle.geometry.ids))])
+    sample = plant.imu_sample()
+    stamp_ = (1, 12_000_000)
+    packed = imu_bytes(sample, config.vehicle.gravity_m_s2, stamp_)
+    built = imu_message(sample, config.vehicle.gravity_m_s2, stamp(stamp_))
+    assert same_message(deserialize_message(packed, Imu), built)
+    assert len(packed) == len(serialize_message(built))
+    commands = [null_command(plant.step) for _ in config.vehicle.geometry.ids]
+    for cmds in (None, commands):
+        packed = plant_state_bytes(plant.step, plant.log_row(), cmds)
+        built = plant_state_message(plant.step, plant.log_row(), cmds)
+        assert same_message(deserialize_message(packed, Float64MultiArray), built)
+        assert len(packed) == len(serialize_message(built))

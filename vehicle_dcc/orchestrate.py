@@ -42,7 +42,7 @@ from .errors import ConfigError, GraphError
 from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
-from .ros_env import PROFILES_ENV, READY_LOG_MARK, DomainClaim, isolated_environment
+from .ros_env import PROFILES_ENV, READY_LOG_MARK, DomainClaim, discovery_profile, isolated_environment
 
 STOP_GRACE_S = 10.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
@@ -469,8 +469,9 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     # waits for it on /plant/progress. Fast DDS reads the variable when this process's first participant
     # is made, so in a process that made one before (a test session) this comes too late, and only the
     # nodes have the profile.
-    if PROFILES_ENV in env:
-        os.environ.setdefault(PROFILES_ENV, env[PROFILES_ENV])
+    # Only our own profile: a process_env profile (a wire measurement's) is for that run's nodes alone.
+    if PROFILES_ENV not in os.environ and discovery_profile() is not None:
+        os.environ[PROFILES_ENV] = str(discovery_profile())
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,

@@ -139,8 +139,9 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
 
 
 class RtScheduling:
-    """A node's real-time scheduling option (vehicle_dcc.rt_sched), applied once, when the node's part
-    of the graph is up (never at start: see rt_sched), and reported in its log and report file."""
+    """What a node does once its part of the graph is up: freeze the garbage collector's long-lived
+    objects (always) and apply its real-time scheduling option (vehicle_dcc.rt_sched; never at start),
+    reported in its log and report file."""
 
     def __init__(self, node: Node) -> None:
         from .. import rt_sched  # noqa: PLC0415
@@ -153,16 +154,26 @@ class RtScheduling:
             node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
             "('': unchanged)"))
         self.report_file = declare(node, "rt_report_file", "", "write the scheduling outcome as JSON here")
-        self.done = not (self.priority or self.cpus)
+        self.requested = bool(self.priority or self.cpus)
+        self.done = False
 
     def apply_once(self) -> None:
         if self.done:
             return
-        from .. import rt_sched  # noqa: PLC0415
+        import gc  # noqa: PLC0415
         import json  # noqa: PLC0415
         from pathlib import Path  # noqa: PLC0415
 
+        from .. import rt_sched  # noqa: PLC0415
+
         self.done = True
+        # Everything built so far (rclpy, numpy, the config) is long-lived: moved out of the collector's
+        # reach, a full collection no longer walks it. In a corner process that walk took 5.4 ms here, more
+        # than a 4 ms cycle; after gc.freeze() 0.002 ms. Objects made from here on are collected as before.
+        gc.collect()
+        gc.freeze()
+        if not self.requested:
+            return
         report = rt_sched.apply(self.priority, self.cpus)
         if report["applied"]:
             self.node.get_logger().info(f"real-time scheduling: SCHED_FIFO {self.priority}, cpus "

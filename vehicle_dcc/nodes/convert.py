@@ -55,6 +55,15 @@ def imu_message(sample: ImuSample, gravity_m_s2: float, t: Time) -> Imu:
     return msg
 
 
+def imu_bytes(sample: ImuSample, gravity_m_s2: float, stamp_: tuple[int, int]) -> bytes:
+    """What :func:`imu_message` builds, pre-serialized (nodes.wire): the same CDR, without the message object."""
+    from .wire import pack_imu  # noqa: PLC0415
+
+    ax, ay, az = sample.linear_acceleration_m_s2
+    return pack_imu(stamp_, IMU_FRAME, sample.orientation_xyzw, sample.angular_velocity_rad_s,
+                    (ax, ay, az + gravity_m_s2))
+
+
 def imu_from_message(msg: Imu, step: int, gravity_m_s2: float) -> ImuSample:
     o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
     return ImuSample(step=step, orientation_xyzw=(o.x, o.y, o.z, o.w), angular_velocity_rad_s=(w.x, w.y, w.z),

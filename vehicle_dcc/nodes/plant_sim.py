@@ -52,9 +52,9 @@ from ..plant import Plant
 from ..scenarios import load_scenario
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerCommand, CornerMeasurement
 from .common import CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare, declare_project_parameters, period_ns, run_node, step_stamp
-from .convert import imu_message, stamp
-from .recording import plant_state_message, step_topics
-from .wire import pack_pressures, pack_stroke, read_valve
+from .convert import imu_bytes, stamp
+from .recording import plant_state_bytes, step_topics
+from .wire import pack_clock, pack_pressures, pack_stroke, read_valve
 
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
@@ -212,6 +212,7 @@ class PlantSimNode(Node):
         self.late_steps = 0           # steps the plant itself began after their deadline
         self.missed_answer_steps = 0  # steps without every corner's answer by the deadline
         self.late_answers = 0
+        self.missed_steps: list[int] = []  # which steps missed: a burst at start or spread over the run
         # Lockstep: the longest wall time one step waited for its answers, so a run shows how close it
         # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
         self.longest_wait_s = 0.0
@@ -268,17 +269,16 @@ class PlantSimNode(Node):
     def _publish_step(self) -> None:
         k = self.plant.step
         step_t = step_stamp(k, self.period_ns)
-        t = stamp(step_t)
         sent = []
         self._last_sensor_messages = []
-        # /clock and the IMU are message objects, dear to build and send (about 70 µs a step for both
-        # with nobody listening): sent only while someone has matched them (the logger, the M-PID node,
-        # an outside tool). The matched count is a local query; nothing is read from the IMU sample.
+        # /clock and the IMU go pre-serialized (nodes.wire; as message objects they cost about 70 µs a step
+        # for both, even with nobody listening), and only while someone has matched them (the logger, the
+        # M-PID node, an outside tool). The matched count is a local query; the IMU sample is a pure read.
         if self.clock_pub.get_subscription_count():
-            self.clock_pub.publish(Clock(clock=t))
+            self.clock_pub.publish(pack_clock(step_t))
             sent.append(topics.CLOCK)
         if self.imu_pub.get_subscription_count():
-            imu = imu_message(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, t)
+            imu = imu_bytes(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, step_t)
             self.imu_pub.publish(imu)
             sent.append(topics.IMU)
             if self.controller == "mpid":
@@ -583,6 +583,8 @@ class PlantSimNode(Node):
                 self._record(None)
                 currents = np.zeros(len(self.corners))
             self.deadline_misses += started_late
+            if started_late:
+                self.missed_steps.append(self.plant.step)
             self._answers = [None] * len(self.corners)
             while time.monotonic() < step_deadline:
                 executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
@@ -602,7 +604,7 @@ class PlantSimNode(Node):
         if self.recorder is not None:
             self.recorder.add(row, commands)
         if self.state_pub is not None:
-            self.state_pub.publish(plant_state_message(self.plant.step, row, commands))
+            self.state_pub.publish(plant_state_bytes(self.plant.step, row, commands))
             self.published[topics.PLANT_STATE].add(self.plant.step)
 
     def run(self, executor) -> None:
@@ -646,6 +648,10 @@ class PlantSimNode(Node):
                 "late_steps": self.late_steps,
                 "missed_answer_steps": self.missed_answer_steps,
                 "late_answers": self.late_answers,
+                # misses per second of simulated time (250 steps): where in the run they fell
+                "misses_per_second": np.bincount(
+                    np.array(self.missed_steps, dtype=np.int64) // max(1, round(1e9 / self.period_ns)),
+                    minlength=math.ceil(len(self.recorder) * self.period_ns / 1e9)).tolist(),
                 "latency_s": {f"p{q}": float(np.nanpercentile(lat, q)) for q in (50, 90, 99, 100)},
             },
         }

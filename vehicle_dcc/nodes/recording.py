@@ -86,6 +86,14 @@ def plant_state_message(step: int, row, commands):
     return msg
 
 
+def plant_state_bytes(step: int, row, commands) -> bytes:
+    """What :func:`plant_state_message` builds, pre-serialized (nodes.wire.pack_float64_multiarray)."""
+    from .wire import pack_float64_multiarray  # noqa: PLC0415
+
+    labels, data = pack_record_row(step, row, commands)
+    return pack_float64_multiarray([(label, size, size if is_array else 0) for label, size, is_array in labels], data)
+
+
 def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
     """rclpy's QoSProfile (as the graph reports a publisher's offer) in rosbag2's vocabulary."""
     def duration(d) -> tuple[int, int]:

@@ -8,6 +8,11 @@ serializes for ``vehicle_dcc_msgs`` (little-endian CDR, header first), except th
 are zero here where rclpy leaves whatever was in its buffer; ``test_wire.py`` checks both ways.
 Every number crosses as float64 or an integer, so the values are the in-process engine's bit for bit.
 
+The plant also publishes ``/clock``, the IMU and ``/plant/state`` as bytes packed here
+(:func:`pack_clock`, :func:`pack_imu`, :func:`pack_float64_multiarray`): built as message objects
+they cost about 30-70 µs each per step. Their readers (the logger, the M-PID node, outside tools)
+take them as usual; only the sending side changes.
+
 What a raw callback gets back is a :class:`Sample`: the fields the nodes read (``step``, the stamp as
 ``header.stamp.sec`` / ``.nanosec``, the payload fields by their message names).
 """
@@ -87,3 +92,44 @@ def read_valve(data: bytes) -> SimpleNamespace:
     step, current, saturated, fallback, faults = _VALVE.unpack_from(data, at)
     return SimpleNamespace(header=header, step=step, current=current, saturated=saturated, fallback=fallback,
                            faults=faults)
+
+
+_CLOCK = struct.Struct("<iI")
+_IMU_BODY = struct.Struct("<4d9d3d9d3d9d")  # orientation, its covariance, angular velocity, cov., accel., cov.
+_ZERO9 = (0.0,) * 9
+
+
+def pack_clock(stamp: tuple[int, int]) -> bytes:
+    """rosgraph_msgs/Clock."""
+    return _ENCAPSULATION + _CLOCK.pack(*stamp)
+
+
+def pack_imu(stamp: tuple[int, int], frame_id: str, orientation_xyzw, angular_velocity, linear_acceleration) -> bytes:
+    """sensor_msgs/Imu with zero covariances (what nodes.convert.imu_message builds)."""
+    return _header(*stamp, frame_id) + _IMU_BODY.pack(*orientation_xyzw, *_ZERO9, *angular_velocity, *_ZERO9,
+                                                      *linear_acceleration, *_ZERO9)
+
+
+def _cdr_string(text: str, at: int) -> tuple[bytes, int]:
+    """A CDR string (4-aligned length, then the characters and a NUL) at payload offset ``at``."""
+    pad = b"\x00" * (-at % 4)
+    name = text.encode() + b"\x00"
+    out = pad + _U32.pack(len(name)) + name
+    return out, at + len(out)
+
+
+def pack_float64_multiarray(dims, data) -> bytes:
+    """std_msgs/Float64MultiArray: ``dims`` as (label, size, stride) of its layout, data_offset 0, ``data``."""
+    parts = [_U32.pack(len(dims))]
+    at = 4  # offsets are counted from the payload start, after the encapsulation
+    for label, size, stride in dims:
+        text, at = _cdr_string(label, at)
+        pad = b"\x00" * (-at % 4)
+        parts += [text, pad, struct.pack("<II", size, stride)]
+        at += len(pad) + 8
+    pad = b"\x00" * (-at % 4)
+    parts += [pad, struct.pack("<II", 0, len(data))]  # data_offset, then the data's length
+    at += len(pad) + 8
+    parts.append(b"\x00" * (-at % 8))
+    parts.append(struct.pack(f"<{len(data)}d", *data))
+    return _ENCAPSULATION + b"".join(parts)
