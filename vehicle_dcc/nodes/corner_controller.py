@@ -172,7 +172,10 @@ class CornerControllerNode(Node):
     def _write_stats(self) -> None:
         path = Path(self.stats_path)
         partial = path.with_name(path.name + ".partial")
-        partial.write_text(json.dumps(self.totals(), indent=1))
+        # Compact on purpose: with indent, json falls back to its Python encoder, whose nested closures form
+        # reference cycles; written every second, that garbage waited for a full collection and showed as
+        # the corner's only growing allocation site (tracemalloc, +242 blocks a minute). The C encoder makes none.
+        partial.write_text(json.dumps(self.totals()))
         partial.replace(path)  # atomic: a reader never sees half a file
 
     def close(self) -> None:
