@@ -20,9 +20,9 @@ No physics runs here: the plant node writes the core RunRecord, from which the s
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -43,8 +43,14 @@ from .faults import FaultSpec, parse_faults
 from .params import ProjectConfig
 from .secoc import KEY_ENV, new_run_key
 from .ros_env import PROFILES_ENV, READY_LOG_MARK, DomainClaim, discovery_profile, isolated_environment
+from .scenarios import scenario_to_mapping  # moved to scenarios.py (the logger needs it too); still importable here
 
 STOP_GRACE_S = 10.0
+# A logger given SIGTERM finishes its bag (last chunk, summary, metadata.yaml). On a loaded machine
+# (load 18 on two cores) that took longer than STOP_GRACE_S beside eight other nodes tearing down DDS,
+# and the SIGKILL lost the bag's last chunk: the M-PID bag of one demo test lacked steps 122-149 on
+# every topic. So the logger stops first, alone, and gets this long.
+LOGGER_STOP_GRACE_S = 60.0
 # After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
 # its sensor watchdog fired (written after its null command went out), so their safe output is observable.
 PLANT_LOSS_WATCH_S = 2.0
@@ -127,17 +133,6 @@ def write_params_file(config: ProjectConfig, path: Path) -> Path:
     """The one resolved parameter file every node of the run reads (all sections under ``/**``)."""
     path.write_text(yaml.safe_dump({"/**": {"ros__parameters": config.to_nested()}}, sort_keys=False))
     return path
-
-
-def scenario_to_mapping(scenario) -> dict:
-    """A scenario as the YAML document ``load_scenario`` reads back into an equal Scenario."""
-    from .road import COMPONENT_TYPES  # noqa: PLC0415
-
-    kinds = {cls: kind for kind, cls in COMPONENT_TYPES.items()}
-    components = [{"type": kinds[type(c)], **dataclasses.asdict(c)} for c in scenario.road.components]
-    return {"name": scenario.name, "description": scenario.description, "speed_m_s": scenario.speed_m_s,
-            "duration_s": scenario.duration_s,
-            "road": {"resolution_m": scenario.road.resolution_m, "components": components}}
 
 
 def write_scenario_file(scenario, path: Path) -> Path:
@@ -351,15 +346,25 @@ class CpuMeter:
         return out
 
 
-def _stop(nodes: Sequence[NodeProcess]) -> None:
-    """SIGTERM every live process (nodes finish recordings on it), SIGKILL what is left after the grace."""
+def _stop(nodes: Sequence[NodeProcess], events: list[dict] | None = None, end_time_s: float = 0.0) -> None:
+    """Stop every live process with SIGTERM (nodes finish their recordings on it), the loggers first and
+    alone (LOGGER_STOP_GRACE_S), then the rest (STOP_GRACE_S); SIGKILL what outlives its grace. A killed
+    logger is appended to ``events`` (kind ``stop_killed``, at ``end_time_s``), so a run that lost a
+    bag's tail says why; a controller killed after the run has nothing left to lose."""
+    loggers = [n for n in nodes if n.kind == "logger"]
+    others = [n for n in nodes if n.kind != "logger"]
+    _terminate(loggers, LOGGER_STOP_GRACE_S, events, end_time_s)
+    _terminate(others, STOP_GRACE_S, None, end_time_s)
+
+
+def _terminate(nodes: Sequence[NodeProcess], grace_s: float, events: list[dict] | None, end_time_s: float) -> None:
     for n in nodes:
         if n.alive:
             try:
                 os.killpg(n.process.pid, signal.SIGTERM)
             except ProcessLookupError:
                 pass
-    deadline = time.monotonic() + STOP_GRACE_S
+    deadline = time.monotonic() + grace_s
     for n in nodes:
         if n.process is None:
             continue
@@ -371,6 +376,9 @@ def _stop(nodes: Sequence[NodeProcess]) -> None:
             except ProcessLookupError:
                 pass
             n.process.wait()
+            if events is not None:
+                events.append({"kind": "stop_killed", "where": n.target, "time_s": end_time_s,
+                               "detail": f"{n.name} did not exit within {grace_s:g} s of SIGTERM and was killed"})
 
 
 def load_record(path: Path) -> RunRecord:
@@ -401,7 +409,11 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
 
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
     specs (vehicle_dcc.faults). ``timing``: "lockstep" or "realtime". ``run_dir``: where the
-    parameter file, the logs and the plant's record go (default: a new temporary folder).
+    parameter file, the logs and the plant's record go, kept after the run (default: a new temporary
+    folder, removed when the run succeeds; ``extra["run_dir"]`` is then None). ``progress(sim_s,
+    total_s, wall_s)``: called about once a second; ``sim_s / wall_s`` is the rate the plant steps at
+    (measured from its first progress report, so node start-up does not count), the figure the
+    result's ``real_time_factor`` gives for the whole run.
     ``domain_id``: the DDS domain (default: ``ROS_DOMAIN_ID`` if set, else a free one); either way the
     run claims it (vehicle_dcc.ros_env.DomainClaim) and fails clearly if another run holds it.
     ``authenticate``: sign and verify the centralized stroke references (vehicle_dcc.secoc).
@@ -443,11 +455,20 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
         restore = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         with DomainClaim(domain_id) as claim:
-            return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
-                                  progress=progress, timing=timing, step_timeout_s=step_timeout_s,
-                                  authenticate=authenticate, impairment=impairment, process_env=process_env,
-                                  process_prefix=process_prefix, observers=observers,
-                                  rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity)
+            result = _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
+                                        progress=progress, timing=timing, step_timeout_s=step_timeout_s,
+                                        authenticate=authenticate, impairment=impairment, process_env=process_env,
+                                        process_prefix=process_prefix, observers=observers,
+                                        rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity)
+        if run_dir is None:
+            # The temporary run folder (parameter and scenario files, logs, the plant's record: ~3.7 MB
+            # per 20 s run) has served its purpose once the result is in memory. A run that fails keeps
+            # it (the error names the logs in it), and so does a run whose recording has gaps: the
+            # logger's log and stats are what tells why (the incomplete-recording line names the folder).
+            if result.extra.get("recording", {}).get("complete", True):
+                shutil.rmtree(run_path, ignore_errors=True)
+                result.extra["run_dir"] = None
+        return result
     except _Terminated:
         raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None
     finally:
@@ -504,6 +525,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
             pending_restarts: list[tuple[float, NodeProcess]] = []
             next_progress = time.monotonic() + 1.0
             sim_t_seen = 0.0
+            first_progress: tuple[float, float] | None = None  # (wall, sim) of the plant's first progress report
             while plant.alive:
                 watcher.spin(0.05)
                 now = time.monotonic()
@@ -547,8 +569,15 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                             not any(e.get("where") == n.target and e["kind"] == "exited" for e in events):
                         events.append({"kind": "exited", "where": n.target, "time_s": sim_t,
                                        "detail": f"{n.name} exited with code {n.process.returncode}"})
-                if progress is not None and now >= next_progress:
-                    progress(sim_t, float(scenario.duration_s), now - started)
+                if watcher.progress_messages and first_progress is None:
+                    first_progress = (now, sim_t)
+                if progress is not None and now >= next_progress and first_progress is not None \
+                        and sim_t > first_progress[1]:
+                    # The plant's stepping rate since its first report, extrapolated to the whole run so far:
+                    # node start-up (seconds of imports and discovery) is not simulation time's wall time, and
+                    # the result's real_time_factor (the plant's own stepping wall time) leaves it out too.
+                    t0, s0 = first_progress
+                    progress(sim_t, float(scenario.duration_s), (now - t0) * sim_t / (sim_t - s0))
                     next_progress = now + 1.0
             plant_exited_at = time.monotonic()
             end_t = watcher.sim_time_s
@@ -563,7 +592,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     e["wall_monotonic_s"] for e in reversed(events) if e["kind"] == "killed" and e["where"] == "plant"))
             _let_restarted_nodes_come_up(watcher, nodes, events)
     finally:
-        _stop(nodes)
+        _stop(nodes, events, end_time_s=float(scenario.duration_s))
         # The orchestrator's own events survive a run that leaves no record (a killed plant).
         (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:

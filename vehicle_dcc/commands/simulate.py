@@ -2,7 +2,9 @@
 
 The in-process engine steps plant and controllers in one loop; the ROS engine runs the same core
 classes as a node graph in lockstep and gives bit-identical metrics. --json writes the run's
-metrics JSON; --record writes the run's signals (in-process: a .npz archive; ROS: MCAP).
+metrics JSON; --record writes the run's signals (in-process: a .npz archive; ROS: a rosbag2
+directory). --duration runs the scenario for that many simulated seconds instead of its own;
+--run-dir keeps the ROS run's folder (node logs, parameter and scenario files), else removed.
 """
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import sys
 
 from ..engine import CONTROLLERS
 from ..errors import ConfigError
-from ._runner import ENGINES, load_run_inputs, recording_gaps, run_one, write_json
+from ._runner import ENGINES, add_run_options, apply_duration, load_run_inputs, recording_gaps, run_one, write_json
 
 NAME = "simulate"
 HELP = "run one scenario with one controller and print its metrics"
@@ -25,9 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", action="append", metavar="FILE",
                         help="parameter file layered over the built-in one (repeatable, later wins)")
     parser.add_argument("--json", metavar="FILE", help="write the run's metrics JSON here")
-    parser.add_argument("--record", metavar="PATH", help="record the run (in-process: .npz; ros: MCAP)")
+    parser.add_argument("--record", metavar="PATH",
+                        help="record the run (in-process: a .npz file; ros: a rosbag2 directory, or one .mcap file)")
     parser.add_argument("--inject-fault", action="append", metavar="SPEC", dest="inject_fault",
                         help="fault to inject (ros engine only), e.g. kill:l1@2.0 (repeatable)")
+    add_run_options(parser)
     parser.add_argument("--timing", choices=("lockstep", "realtime"), default="lockstep",
                         help="ros engine: lockstep (deterministic, default) or realtime (the plant steps every "
                              "control period of wall time and reports deadline misses and latency)")
@@ -42,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     config, scenario = load_run_inputs(args.params, args.scenario)
+    scenario = apply_duration(scenario, args.duration, config)
     affinity = {}
     for item in args.cpu_affinity:
         kind, sep, cpus = item.partition("=")
@@ -49,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--cpu-affinity {item!r}: KIND=CPUS, e.g. corner=1")
         affinity[kind] = cpus
     result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault,
-                     timing=args.timing, rt_scheduling=args.rt_scheduling, cpu_affinity=affinity)
+                     run_dir=args.run_dir, timing=args.timing, rt_scheduling=args.rt_scheduling,
+                     cpu_affinity=affinity)
     scheduling = result.extra.get("scheduling")
     if scheduling and scheduling["refused"]:
         print(f"warning: real-time scheduling {scheduling['summary']}", file=sys.stderr)
