@@ -94,17 +94,19 @@ class Progress:
 
 
 def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
-            faults: list[str] | None = None, progress: Progress | None = None, run_dir: str | None = None):
+            faults: list[str] | None = None, progress: Progress | None = None, run_dir: str | None = None,
+            timing: str = "lockstep", rt_scheduling: bool = False, cpu_affinity: dict[str, str] | None = None):
     """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
     progress = progress or Progress(1)
     callback = progress.start(f"{engine} {controller} {scenario.name}")
     result = _run_one(engine, config, scenario, controller, record=record, faults=faults, progress=callback,
-                      run_dir=run_dir)
+                      run_dir=run_dir, timing=timing, rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity)
     progress.finish(result)
     return result
 
 
-def _run_one(engine: str, config, scenario, controller: str, *, record, faults, progress, run_dir):
+def _run_one(engine: str, config, scenario, controller: str, *, record, faults, progress, run_dir, timing,
+             rt_scheduling, cpu_affinity):
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
@@ -114,9 +116,14 @@ def _run_one(engine: str, config, scenario, controller: str, *, record, faults, 
             raise ConfigError(f"--record {record!r} already exists; record into a new path")
 
         return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
-                       run_dir=run_dir)
+                       run_dir=run_dir, timing=timing, rt_scheduling=rt_scheduling,
+                       cpu_affinity=cpu_affinity or None)
     if engine != "inproc":
         raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    for flag, used in (("--timing realtime", timing != "lockstep"), ("--rt-scheduling", rt_scheduling),
+                       ("--cpu-affinity", bool(cpu_affinity))):
+        if used:
+            raise ConfigError(f"{flag}: needs --engine ros (it schedules the node processes)")
     if faults:
         raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
                           "graph)")

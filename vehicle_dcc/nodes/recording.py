@@ -86,6 +86,14 @@ def plant_state_message(step: int, row, commands):
     return msg
 
 
+def plant_state_bytes(step: int, row, commands) -> bytes:
+    """What :func:`plant_state_message` builds, pre-serialized (nodes.wire.pack_float64_multiarray)."""
+    from .wire import pack_float64_multiarray  # noqa: PLC0415
+
+    labels, data = pack_record_row(step, row, commands)
+    return pack_float64_multiarray([(label, size, size if is_array else 0) for label, size, is_array in labels], data)
+
+
 def project_writer_qos(topic: str) -> QoSProfile | None:
     """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic."""
     from .common import BUS_STATISTICS_QOS, CLOCK_QOS, CONTROL_QOS  # noqa: PLC0415
