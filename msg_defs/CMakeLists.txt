@@ -17,6 +17,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StrokeReference.msg"
   "msg/BusStatistics.msg"
   "msg/TopicTraffic.msg"
+  "msg/BodyState.msg"
+  "msg/CornerState.msg"
+  "msg/PlantState.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

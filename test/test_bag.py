@@ -23,7 +23,7 @@ from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 
-from vehicle_dcc import topics
+from vehicle_dcc import plant_state, topics
 from vehicle_dcc.bag import (PLANT_STATE_TOPIC, BagReader, BagWriter, TopicSelection, message_definition_text,
                              read_bag, record_from_bag, recover, run_metadata)
 from vehicle_dcc.commands.replay import verify_controller
@@ -33,7 +33,6 @@ from vehicle_dcc.errors import BagError
 from vehicle_dcc.metrics import compute_metrics
 from vehicle_dcc.nodes.common import period_ns, step_stamp
 from vehicle_dcc.nodes.convert import imu_message, measurement_messages, stamp, telemetry_message, valve_message
-from vehicle_dcc.nodes.recording import plant_state_message
 from vehicle_dcc.params import load_config
 from vehicle_dcc.plant import Plant
 from vehicle_dcc.scenarios import load_scenario
@@ -62,12 +61,12 @@ def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: in
                 writer.add_topic(topics.corner_topics(c)[role], type_name)
         writer.add_topic(topics.IMU, "sensor_msgs/msg/Imu")
         writer.add_topic(topics.CLOCK, "rosgraph_msgs/msg/Clock")
-        writer.add_topic(PLANT_STATE_TOPIC, "std_msgs/msg/Float64MultiArray")
+        writer.add_topic(PLANT_STATE_TOPIC, plant_state.TYPE)
 
         def put(topic, msg, t_ns):
             published.setdefault(topic, []).append(msg)
-            if (topic, plant.step) not in drop:
-                writer.write(topic, serialize_message(msg), t_ns)
+            if (topic, plant.step) not in drop:  # bytes: already serialized, as plant_sim sends /plant/state
+                writer.write(topic, msg if isinstance(msg, bytes) else serialize_message(msg), t_ns)
 
         while not plant.finished:
             k = plant.step
@@ -89,7 +88,8 @@ def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: in
                 telemetry = telemetry_message(cmd, c, t)
                 telemetry.step = k
                 put(topics.corner_telemetry(c), telemetry, t_ns + 20 + i)
-            put(PLANT_STATE_TOPIC, plant_state_message(k, plant.log_row(), commands), t_ns + 40)
+            put(PLANT_STATE_TOPIC, plant_state.pack(k, step_stamp(k, step_ns), plant.log_row(), commands, corners),
+                t_ns + 40)
             plant.advance(np.array([cmd.current_a for cmd in commands]))
     return config, scenario, published
 
@@ -206,10 +206,8 @@ def test_step_of_each_recorded_message_read_from_its_bytes_matches_the_decoded_m
     step_ns = period_ns(config)
     seen = 0
     for msg, decoded in reader.decoded():
-        if hasattr(decoded, "step"):
+        if hasattr(decoded, "step"):  # our messages, /plant/state (PlantState) among them
             truth = int(decoded.step)
-        elif msg.topic == PLANT_STATE_TOPIC:
-            truth = int(decoded.data[0])
         else:
             stamp_of = decoded.clock if msg.topic == topics.CLOCK else decoded.header.stamp
             truth = (stamp_of.sec * 10**9 + stamp_of.nanosec) // step_ns

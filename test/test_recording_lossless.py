@@ -41,10 +41,8 @@ def recorded_steps(bag, config, wanted) -> dict[str, list[int]]:
     step_ns = period_ns(config)
     steps: dict[str, list[int]] = {t: [] for t in wanted}
     for msg, decoded in BagReader(bag, topics=[t for t in wanted if t in BagReader(bag).topics]).decoded():
-        if hasattr(decoded, "step"):
+        if hasattr(decoded, "step"):  # our messages, /plant/state (PlantState) among them
             k = int(decoded.step)
-        elif msg.topic == topics.PLANT_STATE:
-            k = int(decoded.data[0])
         else:
             t = decoded.clock if msg.topic == topics.CLOCK else decoded.header.stamp
             k = (t.sec * 10**9 + t.nanosec) // step_ns

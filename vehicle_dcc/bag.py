@@ -41,6 +41,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from . import __version__
+from . import plant_state
 from . import topics as topic_names
 from .errors import BagError
 
@@ -769,68 +770,15 @@ def read_bag(path: Path | str, topics: Iterable[str] | None = None) -> Iterator[
 # --------------------------------------------------------------------------- the run record in a bag
 
 PLANT_STATE_TOPIC = topic_names.PLANT_STATE
-PLANT_STATE_TYPE = "std_msgs/msg/Float64MultiArray"
-_COMMAND_PREFIX = "command."
-
-
-def pack_record_row(step: int, row: Mapping[str, Any], commands: Sequence[Any] | None
-                    ) -> tuple[list[tuple[str, int, bool]], list[float]]:
-    """One step of the run record (``plant.log_row()`` plus the commands the plant applied) as labelled
-    float64 blocks: ``[(label, size, is_array), ...]`` and the concatenated values.
-
-    This is the payload of ``/plant/state`` (std_msgs/Float64MultiArray: one layout dim per label,
-    ``stride`` = size for an array, 0 for a scalar), so a report rebuilds the record bit for bit from
-    the bag alone: float64 carries every value exactly, and the labels make the message
-    self-describing for other tools.
-    """
-    from .engine import COMMAND_FIELDS  # noqa: PLC0415
-
-    labels: list[tuple[str, int, bool]] = [("step", 1, False)]
-    data: list[float] = [float(step)]
-    for key, value in row.items():
-        shape = getattr(value, "shape", None)
-        is_array = isinstance(value, (list, tuple)) or (shape is not None and len(shape) > 0)
-        flat = [float(v) for v in (list(getattr(value, "ravel", lambda: value)()) if is_array else [value])]
-        labels.append((key, len(flat), is_array))
-        data.extend(flat)
-    if commands is not None:
-        for key, attr, _ in COMMAND_FIELDS:
-            labels.append((_COMMAND_PREFIX + key, len(commands), True))
-            data.extend(float(getattr(c, attr)) for c in commands)
-    return labels, data
-
-
-def unpack_record_row(labels: Sequence[tuple[str, int, bool]], data: Sequence[float]
-                      ) -> tuple[int, dict[str, Any], dict[str, list[float]] | None]:
-    """Inverse of :func:`pack_record_row`: (step, log row, command values by record key or None)."""
-    import numpy as np  # noqa: PLC0415
-
-    if sum(size for _, size, _ in labels) != len(data):
-        raise BagError(f"{PLANT_STATE_TOPIC}: layout sizes add up to {sum(size for _, size, _ in labels)}, "
-                       f"the message holds {len(data)} values")
-    out: dict[str, Any] = {}
-    commands: dict[str, list[float]] = {}
-    offset = 0
-    step = None
-    for label, size, is_array in labels:
-        block = [float(v) for v in data[offset:offset + size]]
-        offset += size
-        if label == "step":
-            step = int(block[0])
-        elif label.startswith(_COMMAND_PREFIX):
-            commands[label[len(_COMMAND_PREFIX):]] = block
-        else:
-            out[label] = np.array(block, dtype=np.float64) if is_array else block[0]
-    if step is None:
-        raise BagError(f"{PLANT_STATE_TOPIC}: message has no 'step' block")
-    return step, out, commands or None
+PLANT_STATE_TYPE = plant_state.TYPE  # vehicle_dcc_msgs/msg/PlantState; the field names: vehicle_dcc.plant_state
 
 
 def record_from_bag(path: Path | str):
     """Rebuild the run's :class:`~vehicle_dcc.engine.RunRecord` and its config from a bag alone.
 
-    Needs the bag's ``vehicle_dcc`` metadata (parameters) and the ``/plant/state`` topic. Steps are
-    taken in step order, each once (the first message of a step; a duplicate must be identical).
+    Needs the bag's ``vehicle_dcc`` metadata (parameters) and the ``/plant/state`` topic
+    (``vehicle_dcc_msgs/PlantState``, or the previous versions' ``std_msgs/Float64MultiArray``). Steps
+    are taken in step order, each once (the first message of a step; a duplicate must be identical).
     """
     import numpy as np  # noqa: PLC0415
     from mcap_ros2.decoder import DecoderFactory  # noqa: PLC0415
@@ -844,12 +792,14 @@ def record_from_bag(path: Path | str):
                        "this version to report from the bag")
     config = load_run_config(reader.run_metadata)
     corners = config.vehicle.geometry.ids
+    # This version's PlantState, or a previous version's Float64MultiArray (still read: old bags load).
+    read_row = plant_state.reader_for(reader.topics[PLANT_STATE_TOPIC].type_name,
+                                      (reader.run_metadata or {}).get("project_version"))
     rows: dict[int, tuple[dict[str, Any], dict[str, list[float]] | None]] = {}
     first_raw: dict[int, bytes] = {}
     bag = BagReader(path, topics=[PLANT_STATE_TOPIC])
     for msg, decoded in bag.decoded():
-        labels = [(d.label, int(d.size), int(d.stride) != 0) for d in decoded.layout.dim]
-        step, row, commands = unpack_record_row(labels, decoded.data)
+        step, row, commands = read_row(decoded)
         if step in first_raw:
             if first_raw[step] != msg.data:
                 raise BagError(f"{PLANT_STATE_TOPIC}: step {step} recorded twice with different values")
@@ -949,7 +899,7 @@ def recover(path: Path | str, *, output: Path | str | None = None) -> list[Recov
 
 
 __all__ = [
-    "PLANT_STATE_TOPIC", "PLANT_STATE_TYPE", "pack_record_row", "record_from_bag", "unpack_record_row",
+    "PLANT_STATE_TOPIC", "PLANT_STATE_TYPE", "record_from_bag",
     "BagMessage", "BagReader", "BagWriter", "QosProfile", "RecoveryReport", "TopicSelection", "bag_files",
     "load_run_config", "message_definition_text", "qos_profiles_yaml", "read_bag", "recover", "run_metadata",
     "type_description_hash", "write_metadata_yaml",

@@ -7,10 +7,11 @@ compares, per topic, the steps the plant knows were published with the steps the
 
 The step of a message:
 
-- our corner messages (``vehicle_dcc_msgs``: pressures, stroke, valve command, telemetry, stroke
-  reference): the ``step`` field after the header;
+- our per-step messages (``vehicle_dcc_msgs``: pressures, stroke, valve command, telemetry, stroke
+  reference, and the plant's ``PlantState`` on ``/plant/state``): the ``step`` field after the header;
 - ``sensor_msgs/Imu`` and ``rosgraph_msgs/Clock``: their stamp divided by the control period;
-- ``/plant/state`` (``std_msgs/Float64MultiArray``): its first value, labelled ``step``.
+- ``/plant/state`` of a previous version's bag (``std_msgs/Float64MultiArray``): its first value,
+  labelled ``step``.
 
 No rclpy here: CDR is read with :mod:`struct` (about 1 µs a message).
 """
@@ -24,9 +25,9 @@ from .errors import BagError
 # Per-step topics carry a std_msgs/Header first, then (our own types) `uint64 step`.
 STEP_FIELD_TYPES = frozenset({
     "vehicle_dcc_msgs/msg/ChamberPressures", "vehicle_dcc_msgs/msg/StrokeState", "vehicle_dcc_msgs/msg/ValveCommand",
-    "vehicle_dcc_msgs/msg/CornerTelemetry", "vehicle_dcc_msgs/msg/StrokeReference"})
+    "vehicle_dcc_msgs/msg/CornerTelemetry", "vehicle_dcc_msgs/msg/StrokeReference", "vehicle_dcc_msgs/msg/PlantState"})
 STAMP_TYPES = frozenset({"sensor_msgs/msg/Imu", "rosgraph_msgs/msg/Clock"})
-ARRAY_TYPES = frozenset({"std_msgs/msg/Float64MultiArray"})
+ARRAY_TYPES = frozenset({"std_msgs/msg/Float64MultiArray"})  # /plant/state of bags before PlantState
 STEP_TYPES = STEP_FIELD_TYPES | STAMP_TYPES | ARRAY_TYPES
 
 _U32 = struct.Struct("<I")

@@ -121,7 +121,8 @@ def bag_survival(bag: Path, steps_run: int | None) -> dict[str, Any]:
         if wanted:
             for msg, decoded in BagReader(path, topics=wanted).decoded():
                 if msg.topic == topics.PLANT_STATE:
-                    file_steps.append(int(decoded.data[0]))
+                    # PlantState; a previous version's Float64MultiArray holds the step first
+                    file_steps.append(int(decoded.step) if hasattr(decoded, "step") else int(decoded.data[0]))
                 else:
                     last_valves[msg.topic.split("/")[2]] = {
                         "step": int(decoded.step), "current_a": float(decoded.current),

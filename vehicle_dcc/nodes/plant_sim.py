@@ -40,10 +40,10 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64MultiArray, Int64MultiArray
-from vehicle_dcc_msgs.msg import ChamberPressures, StrokeState, ValveCommand
+from std_msgs.msg import Int64MultiArray
+from vehicle_dcc_msgs.msg import ChamberPressures, PlantState, StrokeState, ValveCommand
 
-from .. import topics
+from .. import plant_state, topics
 from ..completeness import StepLog
 from ..engine import RunRecorder, check_controller
 from ..errors import ConfigError
@@ -53,7 +53,7 @@ from ..scenarios import load_scenario
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerCommand, CornerMeasurement
 from .common import CLOCK_QOS, CONTROL_QOS, PublisherGuard, declare, declare_project_parameters, period_ns, run_node, step_stamp
 from .convert import imu_message, stamp
-from .recording import plant_state_message, step_topics
+from .recording import step_topics
 from .wire import pack_pressures, pack_stroke, read_valve
 
 TIMINGS = ("lockstep", "realtime")
@@ -169,7 +169,7 @@ class PlantSimNode(Node):
         # What the orchestrator follows, a few times per wall second instead of every step like /clock.
         self.progress_pub = self.create_publisher(Clock, topics.PLANT_PROGRESS, CLOCK_QOS)
         self._next_progress_wall = 0.0
-        self.state_pub = self.create_publisher(Float64MultiArray, topics.PLANT_STATE, CONTROL_QOS) \
+        self.state_pub = self.create_publisher(PlantState, topics.PLANT_STATE, CONTROL_QOS) \
             if self.logger_attached else None
         # With a logger: what was published per step topic (for the orchestrator's comparison with the bag),
         # and the logger's report of what it wrote (the lockstep's flow control).
@@ -540,7 +540,9 @@ class PlantSimNode(Node):
         if self.recorder is not None:
             self.recorder.add(row, commands)
         if self.state_pub is not None:
-            self.state_pub.publish(plant_state_message(self.plant.step, row, commands))
+            # packed bytes (vehicle_dcc.plant_state): about 14 us a step against about 80 us for the object
+            k = self.plant.step
+            self.state_pub.publish(plant_state.pack(k, step_stamp(k, self.period_ns), row, commands, self.corners))
             self.published[topics.PLANT_STATE].add(self.plant.step)
 
     def run(self, executor) -> None:

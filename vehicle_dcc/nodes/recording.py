@@ -26,8 +26,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .. import topics as topic_names
+from .. import plant_state
 from ..bag import (PLANT_STATE_TOPIC, PLANT_STATE_TYPE, BagWriter, QosProfile, TopicSelection, canonical_type_name,
-                   pack_record_row, split_type_name)
+                   split_type_name)
 from ..corners import corner_ids
 from ..errors import BagError
 
@@ -73,16 +74,29 @@ def step_topics(axles: int = 3) -> list[str]:
     return sorted(t for t, ty in default_record_topics(axles).items() if ty in STEP_TYPES)
 
 
-def plant_state_message(step: int, row, commands):
-    """The ``/plant/state`` message of one step: the plant's log row and applied commands, packed by
-    :func:`vehicle_dcc.bag.pack_record_row` into a std_msgs/Float64MultiArray (see docs/recording.md)."""
-    from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: PLC0415
+def plant_state_message(step: int, row, commands, corner_ids, stamp=(0, 0)):
+    """The ``/plant/state`` message of one step as a vehicle_dcc_msgs/PlantState object, field by field
+    (the field names: :mod:`vehicle_dcc.plant_state`). ``plant_sim`` publishes the same message as
+    bytes packed by :func:`vehicle_dcc.plant_state.pack` (faster); tests check one against the other."""
+    from vehicle_dcc_msgs.msg import CornerState, PlantState  # noqa: PLC0415
 
-    labels, data = pack_record_row(step, row, commands)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size if is_array else 0)
-                      for label, size, is_array in labels]
-    msg.data = data
+    msg = PlantState(step=int(step), time=float(row[plant_state.TIME_FIELD[0]]), commanded=commands is not None)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp[0]), int(stamp[1])
+    msg.header.frame_id = plant_state.FRAME_ID
+    for key, name in plant_state.BODY_FIELDS:
+        setattr(msg.body, name, float(row[key]))
+    corners = []
+    for i, corner in enumerate(corner_ids):
+        c = CornerState(id=corner)
+        for key, name in plant_state.CORNER_FIELDS:
+            setattr(c, name, float(row[key][i]))
+        if commands is not None:
+            for _, attr, name in plant_state.COMMAND_FIELDS:
+                value = getattr(commands[i], attr)
+                setattr(c, name, bool(value) if name in ("saturated", "fallback") else
+                        int(value) if name == "faults" else float(value))
+        corners.append(c)
+    msg.corners = corners
     return msg
 
 
