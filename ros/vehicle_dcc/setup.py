@@ -1,4 +1,4 @@
-"""ament_python build of vehicle_dcc: the package, its ament index marker, package.xml and config.
+"""ament_python build of vehicle_dcc: the package, its ament index marker, package.xml and config (with the Foxglove layout).
 
 The code and config/ are the repository root's, reached through the symlinks here (README, "Use it in
 a ROS 2 workspace"). colcon runs `setup.py install`/`develop`, which honour setup.cfg's install_scripts
@@ -23,6 +23,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/can", glob("config/can/*.dbc")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
         *WRAPPERS,
     ],
     package_data={PACKAGE: ["py.typed"]},
