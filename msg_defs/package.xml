@@ -3,7 +3,7 @@
 <package format="3">
   <name>vehicle_dcc_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the vehicle_dcc suspension control graph: per-corner chamber pressures, stroke, valve current, controller telemetry, centralized stroke references and bus statistics.</description>
+  <description>Messages of the vehicle_dcc suspension control graph: per-corner chamber pressures, stroke, valve current, controller telemetry, centralized stroke references, bus statistics and the simulated plant's per-step state.</description>
   <maintainer email="maintainers@vehicle-dcc.org">vehicle_dcc maintainers</maintainer>
   <license>Apache-2.0</license>
 

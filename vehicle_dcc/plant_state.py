@@ -8,10 +8,10 @@ rebuilds the record bit for bit), under names a Foxglove or PlotJuggler user can
 (``/plant/state.body.heave_acceleration``, ``/plant/state.corners[0].stroke``).
 
 Why packed bytes: the plant publishes this message every step when recording. Filling a PlantState
-object with its six CornerState children and letting rclpy serialize it cost about 130 µs a step
-here (bench/bench_plant_state.py; docs/recording.md), packing the same layout with :mod:`struct`
-about 15 µs, the old Float64MultiArray about 60 µs. The layout is exactly rclpy's (little-endian
-CDR, padding bytes zero); ``test_plant_state.py`` checks it against rclpy both ways.
+object with its six CornerState children and letting rclpy serialize it cost 73-94 µs a step here,
+packing the same layout with :mod:`struct` about 14 µs, the old Float64MultiArray 75-79 µs
+(bench/bench_plant_state.py; docs/recording.md). The layout is exactly rclpy's (little-endian
+CDR, padding bytes zero); ``test_plant_state.py`` checks it against rclpy's own serialization.
 
 Bags of the previous version carry ``/plant/state`` as ``std_msgs/Float64MultiArray`` (one layout
 dimension per record key); :func:`legacy_row` reads those, so old bags still load.
