@@ -781,7 +781,6 @@ def record_from_bag(path: Path | str):
     are taken in step order, each once (the first message of a step; a duplicate must be identical).
     """
     import numpy as np  # noqa: PLC0415
-    from mcap_ros2.decoder import DecoderFactory  # noqa: PLC0415
 
     from .engine import COMMAND_FIELDS, RunRecord  # noqa: PLC0415
 
