@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-BENCHMARKS = ["bench_plant.py", "bench_engine.py", "bench_dds.py", "bench_graph.py", "bench_bag.py"]
+BENCHMARKS = ["bench_plant.py", "bench_engine.py", "bench_dds.py", "bench_graph.py", "bench_bag.py", "bench_plant_state.py"]
 
 
 def main() -> int:

@@ -1,5 +1,5 @@
 """/plant/state as vehicle_dcc_msgs/PlantState: every record signal named, the packed bytes against rclpy's
-serialization both ways, and bags of the previous version (std_msgs/Float64MultiArray) still loading."""
+serialization, and bags of the previous version (std_msgs/Float64MultiArray) still loading."""
 from __future__ import annotations
 
 import json
