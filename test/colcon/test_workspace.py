@@ -115,6 +115,7 @@ source install/setup.bash
 command -v vehicle-dcc
 vehicle-dcc --version
 python -c "import vehicle_dcc, vehicle_dcc_msgs; print(vehicle_dcc.__file__); print(vehicle_dcc_msgs.__file__)"
+python -c "from vehicle_dcc_msgs.msg import BodyState, CornerState, PlantState" || exit 3
 python -c "from vehicle_dcc.params import default_config_dir; print(default_config_dir())"
 """, ws, timeout=120)
     assert probe.returncode == 0, probe.stderr
@@ -122,6 +123,8 @@ python -c "from vehicle_dcc.params import default_config_dir; print(default_conf
     assert where == str(ws / "install/vehicle_dcc/bin/vehicle-dcc")
     assert Path(config_dir) == ws / "install/vehicle_dcc/share/vehicle_dcc/config"
     assert Path(msgs).is_relative_to(ws / "install/vehicle_dcc_msgs")
+    # the Foxglove layout for the bags is installed beside the parameter files (docs/recording.md)
+    assert (Path(config_dir) / "foxglove" / "vehicle_dcc.json").is_file()
     if "--symlink-install" in build:
         # the code runs from the workspace's source tree and the share directory links into it
         assert Path(module).resolve().is_relative_to(ws / "src/vehicle_dcc")
