@@ -70,15 +70,13 @@ def test_a_big_endian_message_is_refused():
         wire.read_valve(bytes(data))
 
 
-def test_clock_imu_and_plant_state_bytes_are_what_rclpy_would_send():
-    """The plant's pre-serialized /clock, IMU and /plant/state against the message objects they replace."""
+def test_clock_and_imu_bytes_are_what_rclpy_would_send():
+    """The plant's pre-serialized /clock and IMU against the message objects they replace (/plant/state:
+    test_plant_state)."""
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
-    from std_msgs.msg import Float64MultiArray
 
     from vehicle_dcc.nodes.convert import imu_bytes, imu_message, stamp
-    from vehicle_dcc.nodes.plant_sim import null_command
-    from vehicle_dcc.nodes.recording import plant_state_bytes, plant_state_message
     from vehicle_dcc.params import load_config
     from vehicle_dcc.plant import Plant
     from vehicle_dcc.scenarios import load_scenario
@@ -96,9 +94,3 @@ def test_clock_imu_and_plant_state_bytes_are_what_rclpy_would_send():
     built = imu_message(sample, config.vehicle.gravity_m_s2, stamp(stamp_))
     assert same_message(deserialize_message(packed, Imu), built)
     assert len(packed) == len(serialize_message(built))
-    commands = [null_command(plant.step) for _ in config.vehicle.geometry.ids]
-    for cmds in (None, commands):
-        packed = plant_state_bytes(plant.step, plant.log_row(), cmds)
-        built = plant_state_message(plant.step, plant.log_row(), cmds)
-        assert same_message(deserialize_message(packed, Float64MultiArray), built)
-        assert len(packed) == len(serialize_message(built))
