@@ -177,12 +177,12 @@ def test_node_parameters_take_an_integer_for_a_double_and_name_a_wrong_type():
         assert value == 5.0 and isinstance(value, float)
         with pytest.raises(ConfigError, match=r"label = 3: expected a string \(parameter of node parameter_types\)"):
             declare(node, "label", "x", "")
-        assert declare_project_parameters(node).vehicle.body_mass_kg == 33000.0
+        assert declare_project_parameters(node, "plant_sim").vehicle.body_mass_kg == 33000.0
         node.destroy_node()
         bad = rclpy.create_node("bad_types", context=context,
                                 parameter_overrides=[Parameter("vehicle.body_mass_kg", value="heavy")])
         with pytest.raises(ConfigError, match="vehicle.body_mass_kg = 'heavy'"):
-            declare_project_parameters(bad)
+            declare_project_parameters(bad, "plant_sim")
         bad.destroy_node()
     finally:
         rclpy.shutdown(context=context)

@@ -9,7 +9,7 @@ Parameter file layout (as ``--params-file`` expects)::
 
     /**:
       ros__parameters:
-        vehicle: {...}       # every node declares the whole schema
+        vehicle: {...}       # each node declares the part it reads (NODE_PARAMETERS)
         actuator: {...}
         passive: {...}
         simulation: {...}
@@ -317,6 +317,95 @@ class ProjectConfig:
         return config_from_nested(nested, source="overrides")
 
 
+# What each node reads of the schema: the names it declares as ROS parameters, so `ros2 param list`
+# on a corner shows the corner's parameters and not the M-PID gains. Whole sections or single
+# ``section.field`` names. The lists are what the core objects each node builds actually read (in
+# every mode and inner loop); test/test_node_parameters.py traces those reads and checks the lists
+# against them in both directions. The logger declares everything: it writes the run's whole
+# parameter set into the bag's metadata, from which `report` and `replay` rebuild the configuration.
+NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "plant_sim": ("vehicle", "actuator", "passive", "simulation"),
+    "corner_controller": (
+        "vehicle.axle_positions_m", "actuator.cap_area_m2", "actuator.rod_area_m2", "actuator.supply_pressure_pa",
+        "actuator.flow_gain_m3_s_a_sqrt_pa", "actuator.rated_current_a", "actuator.stroke_min_m",
+        "actuator.stroke_max_m", "simulation.control_period_s", "dcc", "servo"),
+    "mpid_controller": (
+        "vehicle.axle_positions_m", "vehicle.track_width_m", "vehicle.gravity_m_s2", "actuator.stroke_min_m",
+        "actuator.stroke_max_m", "simulation.control_period_s", "dcc.reference_filter_rad_s", "dcc.stroke_margin_m",
+        "mpid"),
+    "imu_logger": tuple(ALL_SECTIONS),
+}
+
+# What a node may change while it runs (set_parameters), each applied between two control steps; every
+# other project parameter is read-only. A DCC corner's impedance gains only scale terms of a first-order
+# law whose state (x_d, the force integral) stays meaningful across the change. What is not here sizes a
+# model, a filter or a period (changing it would need a restart of the law), or belongs to the plant,
+# whose physics does not change while the truck drives.
+RUNTIME_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "corner_controller": ("dcc.stiffness", "dcc.damping", "dcc.force_gain", "dcc.force_integral_gain"),
+}
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One schema parameter as a ROS node declares it: default, description and the loader's bounds."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None
+    high: float | None
+    low_open: bool
+    choices: tuple[str, ...] | None
+
+    @property
+    def kind(self) -> type:
+        """bool, int, float, str or tuple (a list of numbers)."""
+        return tuple if isinstance(self.default, list) else type(self.default)
+
+    def range_text(self) -> str:
+        """The bounds as the description states them ('' when there are none)."""
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        return ", ".join(parts)
+
+
+def parameter_specs() -> dict[str, ParameterSpec]:
+    """Every dotted parameter name with its default, description and bounds, in schema order."""
+    specs = {}
+    for section, cls in ALL_SECTIONS.items():
+        for f in fields(cls):
+            default = list(f.default) if isinstance(f.default, tuple) else f.default
+            name = f"{section}.{f.name}"
+            specs[name] = ParameterSpec(name, default, f.metadata.get("description", ""), f.metadata.get("low"),
+                                        f.metadata.get("high"), bool(f.metadata.get("low_open")),
+                                        f.metadata.get("choices"))
+    return specs
+
+
+def node_parameter_names(node: str) -> tuple[str, ...]:
+    """The dotted schema names node ``node`` (a key of NODE_PARAMETERS) declares, in schema order."""
+    if node not in NODE_PARAMETERS:
+        raise ConfigError(f"node {node!r}: no parameter set (known: {', '.join(NODE_PARAMETERS)})")
+    wanted = NODE_PARAMETERS[node]
+    return tuple(name for name in parameter_specs()
+                 if name in wanted or name.split(".", 1)[0] in wanted)
+
+
+def config_for_node(values: Mapping[str, Any], *, source: str) -> ProjectConfig:
+    """The configuration of a node that declares only some parameters: its ``values`` (dotted names)
+    over the built-in file. What the node does not declare it does not read (NODE_PARAMETERS), so those
+    built-in values only complete the dataclasses and their checks."""
+    flat = load_config().to_flat()
+    flat.update(values)
+    return config_from_flat(flat, source=source)
+
+
 def parameter_schema() -> dict[str, tuple[Any, str]]:
     """Every dotted parameter name with its default and description, for ROS parameter declaration."""
     schema = {}
@@ -534,5 +623,6 @@ def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
 __all__ = [
     "ActuatorParams", "ConfigError", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
     "ServoParams", "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
-    "default_params_file", "load_config", "parameter_schema",
+    "NODE_PARAMETERS", "ParameterSpec", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
+    "node_parameter_names", "parameter_schema", "parameter_specs",
 ]

@@ -128,6 +128,13 @@ class CornerController:
         self.sliding_variable = 0.0
         self.disturbance_estimate = 0.0
 
+    def set_impedance_gains(self, dcc) -> None:
+        """A DCC corner takes ``dcc``'s (DccParams) impedance gains from its next step on (a run-time
+        parameter change); the rule's state carries over. Only the DCC runs the ``dcc`` impedance."""
+        if not self._dcc:
+            raise ConfigError(f"corner {self.corner} runs in {self.mode} mode: the dcc impedance gains are not its own")
+        self.impedance.set_gains(dcc.stiffness, dcc.damping, dcc.force_gain, dcc.force_integral_gain)
+
     def update(self, m: CornerMeasurement, reference: StrokeReferenceSample | None = None) -> CornerCommand:
         """One control step: this corner's measurement (and servo reference) -> its valve command."""
         self.update_values(m.step, m.cap_pressure_pa, m.rod_pressure_pa, m.stroke_m, m.stroke_rate_m_s, reference)

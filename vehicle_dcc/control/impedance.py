@@ -64,6 +64,14 @@ class GeneralizedImpedanceRule:
         self.rate = 0.0       # x_d' [m/s] from the rule's own ODE at the new state
         self.integral = 0.0   # integral of e_f [N s]
 
+    def set_gains(self, stiffness: float, damping: float, force_gain: float, integral_gain: float) -> None:
+        """New K_d, B_d, K_f, K_I from the next update on, keeping the state (x_d, the force integral):
+        a gain change at run time moves the set-point on from where it is instead of restarting it."""
+        state, rate, integral = self.state, self.rate, self.integral
+        self._setup(stiffness, damping, force_gain, integral_gain, self._unit_m, self._period,
+                    self._low * self._unit_m, self._high * self._unit_m)
+        self.state, self.rate, self.integral = state, rate, integral
+
     def update(self, force_error_n: float) -> float:
         """Advance by one control period with this step's force error; return x_d [m].
 

@@ -1,25 +1,31 @@
 """What every node of the graph shares: parameter declaration from the one schema, QoS, the
 executor loop, time stamps of control steps, and the start-up/shut-down frame of ``main()``.
 
-Nodes declare every parameter of :func:`vehicle_dcc.params.parameter_schema` (the built-in
-values as defaults, with their descriptions), let rclpy apply ``--params-file``/``-p``
-overrides, and hand the values to :func:`vehicle_dcc.params.config_from_flat`: the same loader
-the in-process engine uses.
+Each node declares the schema parameters it reads (:data:`vehicle_dcc.params.NODE_PARAMETERS`;
+the built-in values as defaults, with descriptions and the loader's bounds as ranges), lets rclpy
+apply ``--params-file``/``-p`` overrides (overrides of names a node does not declare are ignored,
+as rclpy does for any node without ``allow_undeclared_parameters``), and hands the values to
+:func:`vehicle_dcc.params.config_for_node`: the same loader the in-process engine uses. A change
+at run time (``set_parameters``) goes through that loader too (:func:`declare_project_parameters`).
 """
 from __future__ import annotations
 
+import array
+import math
 import signal
 import sys
 from typing import Callable
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..errors import ConfigError, VehicleDccError
-from ..params import ProjectConfig, config_from_flat, load_config, parameter_schema
+from ..params import (RUNTIME_PARAMETERS, ParameterSpec, ProjectConfig, config_for_node, load_config,
+                      node_parameter_names, parameter_specs)
 from ..ros_env import READY_LOG_MARK
 
 # Control traffic is reliable with a deep history: a lockstep step must never lose a sample, and
@@ -33,20 +39,112 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=R
 # Parameters are declared with dynamic typing and checked by our own validation instead of rclpy's
 # static types: `-p vehicle.body_mass_kg:=33000` (an integer for a double) is then taken as 33000.0,
 # as the YAML loader takes it, and a string where a number belongs is a one-line error naming the
-# parameter, not an InvalidParameterTypeException traceback.
-def declare_project_parameters(node: Node) -> ProjectConfig:
-    """Declare the whole schema on ``node`` and return the validated configuration it resolves to."""
+# parameter, not an InvalidParameterTypeException traceback. The same holds at run time:
+# `ros2 param set ... dcc.stiffness 3500` sends an integer, which is stored as 3500.0.
+def _descriptor(spec: ParameterSpec, *, read_only: bool) -> ParameterDescriptor:
+    """The ROS descriptor of one schema parameter: description, the loader's bounds as a range.
+
+    An open lower bound (``> 0``) has no ROS form: the range starts at the bound, rclpy's check lets
+    the bound itself through, and the loader (the on-set callback) refuses it with its own reason.
+    """
+    bounds = spec.range_text()
+    descriptor = ParameterDescriptor(description=spec.description + (f" ({bounds})" if bounds else ""),
+                                     dynamic_typing=True, read_only=read_only)
+    if spec.choices:
+        descriptor.additional_constraints = bounds
+    if spec.low is None and spec.high is None:
+        return descriptor
+    if spec.kind is float:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if spec.low is None else float(spec.low),
+            to_value=math.inf if spec.high is None else float(spec.high), step=0.0)]
+    elif spec.kind is int:
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.low if spec.low is not None else -2**62),
+                                                 to_value=int(spec.high if spec.high is not None else 2**62), step=1)]
+    return descriptor
+
+
+def declare_project_parameters(node: Node, role: str,
+                               on_change: Callable[[ProjectConfig, list[str]], None] | None = None) -> ProjectConfig:
+    """Declare on ``node`` the schema parameters node ``role`` reads and return the validated
+    configuration they resolve to.
+
+    With ``on_change``, the names of ``RUNTIME_PARAMETERS[role]`` may be set while the node runs:
+    every change (of any project parameter) is validated by the one loader before rclpy takes it and
+    refused with the loader's reason otherwise; after a change was taken, ``on_change(config, names)``
+    gets the new configuration. The callbacks run in the node's executor, so between two messages,
+    never inside a control step. Every other project parameter is read-only.
+    """
     builtin = load_config().to_flat()
-    schema = parameter_schema()
-    for name, (_, description) in schema.items():
-        node.declare_parameter(name, builtin[name], ParameterDescriptor(description=description, dynamic_typing=True))
-    flat = {name: node.get_parameter(name).value for name in schema}
-    return config_from_flat(flat, source=f"parameters of node {node.get_name()}")
+    specs = parameter_specs()
+    names = node_parameter_names(role)
+    writable = set(RUNTIME_PARAMETERS.get(role, ())) if on_change is not None else set()
+    where = f"parameters of node {node.get_name()}"
+    for name in names:
+        try:
+            node.declare_parameter(name, builtin[name], _descriptor(specs[name], read_only=name not in writable))
+        except InvalidParameterValueException as err:
+            # An override outside the declared range: name it with the loader's words where it has them.
+            given = node._parameter_overrides.get(name)  # noqa: SLF001 - the value rclpy just refused
+            if given is not None:
+                config_for_node({name: given.value}, source=where)
+            raise ConfigError(f"{name}: {err}") from None
+    values = {name: _plain(node.get_parameter(name).value) for name in names}
+    config = config_for_node(values, source=where)
+    if on_change is None:
+        node.add_on_set_parameters_callback(lambda params: _refuse_if_invalid(node, names, params, where))
+        return config
+
+    def applied(params) -> None:
+        changed = [p.name for p in params if p.name in names]
+        if changed:
+            on_change(config_for_node({n: _plain(node.get_parameter(n).value) for n in names}, source=where), changed)
+
+    node.add_pre_set_parameters_callback(lambda params: [_as_float(specs, p) for p in params])
+    node.add_on_set_parameters_callback(lambda params: _refuse_if_invalid(node, names, params, where))
+    node.add_post_set_parameters_callback(applied)
+    return config
 
 
-def declare(node: Node, name: str, default, description: str):
-    """Declare one node-specific parameter and return its value, of the default's type."""
-    node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True))
+def _plain(value):
+    """A parameter value as the loader takes it: an array from the service (array('d', ...)) is a list."""
+    return value.tolist() if isinstance(value, array.array) else value
+
+
+def _as_float(specs: dict[str, ParameterSpec], param):
+    """An integer given for a number becomes that number, as the loader reads it (pre-set callback)."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+
+    spec = specs.get(param.name)
+    if spec is not None and spec.kind is float and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    return param
+
+
+def _refuse_if_invalid(node: Node, names: tuple[str, ...], params, where: str) -> SetParametersResult:
+    """On-set callback: the candidate values (the node's, with ``params`` over them) through the loader."""
+    mine = [p for p in params if p.name in names]
+    if not mine:
+        return SetParametersResult(successful=True)
+    values = {n: _plain(node.get_parameter(n).value) for n in names}
+    values.update({p.name: _plain(p.value) for p in mine})
+    try:
+        config_for_node(values, source=where)
+    except ConfigError as err:
+        # rclpy's dynamic typing has already set the stored descriptor's type to the refused value's:
+        # put back the type of the value the parameter keeps.
+        for p in mine:
+            node.describe_parameter(p.name).type = node.get_parameter(p.name).type_.value
+        return SetParametersResult(successful=False, reason=str(err))
+    return SetParametersResult(successful=True)
+
+
+def declare(node: Node, name: str, default, description: str, *, read_only: bool = True):
+    """Declare one node-specific parameter and return its value, of the default's type.
+
+    Read-only unless asked otherwise: the node reads it once, at start."""
+    node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True,
+                                                              read_only=read_only))
     value = node.get_parameter(name).value
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)

@@ -45,9 +45,12 @@ class CornerControllerNode(Node):
     def __init__(self, corner_hint: str | None = None, **node_options) -> None:
         """``node_options``: passed to rclpy's Node (``context``, ``parameter_overrides`` for tests)."""
         super().__init__(topics.node_name_corner(corner_hint) if corner_hint else "corner_controller", **node_options)
-        self.config = declare_project_parameters(self)
         self.corner = declare(self, "corner", corner_hint or "l1", "corner id this module controls (l1, r1, l2 ...)")
         self.mode = declare(self, "mode", "dcc", "dcc: compliance control; servo: track central stroke references")
+        # A DCC corner takes new impedance gains while it runs (params.RUNTIME_PARAMETERS); in servo mode
+        # the dcc impedance is not its law, so every project parameter is read-only there.
+        self.config = declare_project_parameters(self, "corner_controller",
+                                                 self._on_parameters if self.mode == "dcc" else None)
         self.reference_timeout_s = declare(
             self, "reference_timeout_s", 2.0,
             "[s] wall time a servo-mode step waits for its stroke reference before holding the valve at null")
@@ -124,6 +127,13 @@ class CornerControllerNode(Node):
         if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
             self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
+
+    def _on_parameters(self, config, changed: list[str]) -> None:
+        """A validated run-time change (common.declare_project_parameters): applied from the next step on."""
+        self.config = config
+        self.law.set_impedance_gains(config.dcc)
+        self.get_logger().info("from the next step on: " + ", ".join(
+            f"{name} = {getattr(config.dcc, name.split('.', 1)[1])}" for name in changed))
 
     def _sensor_arrived(self) -> None:
         self._last_sensor_wall = time.monotonic()

@@ -48,7 +48,7 @@ WRITTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
 class ImuLoggerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.LOGGER_NODE)
-        self.config = declare_project_parameters(self)
+        self.config = declare_project_parameters(self, "imu_logger")
         output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
         scenario = declare(self, "scenario", "", "scenario of the run, stored in the bag's metadata")
         controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")

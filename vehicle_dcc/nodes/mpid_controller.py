@@ -30,7 +30,7 @@ from .convert import imu_from_message, reference_from_message, reference_message
 class MpidControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.MPID_NODE)
-        self.config = declare_project_parameters(self)
+        self.config = declare_project_parameters(self, "mpid_controller")
         self.law = MpidController(self.config)
         self.corners = self.config.vehicle.geometry.ids
         self._period_ns = period_ns(self.config)

@@ -116,7 +116,7 @@ class SensorFaults:
 class PlantSimNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.PLANT_NODE)
-        self.config = declare_project_parameters(self)
+        self.config = declare_project_parameters(self, "plant_sim")
         scenario_name = declare(self, "scenario", "convex10", "built-in scenario name or path of a scenario YAML")
         self.controller = check_controller(declare(self, "controller", "hps",
                                                    "hps (passive, no controllers), dcc or mpid"))
