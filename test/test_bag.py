@@ -59,10 +59,10 @@ def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: in
     with BagWriter(path, run_metadata=meta) as writer:
         for c in corners:
             for role, type_name in TYPES.items():
-                writer.add_topic(topics.corner_topics(c)[role], type_name)
-        writer.add_topic(topics.IMU, "sensor_msgs/msg/Imu")
-        writer.add_topic(topics.CLOCK, "rosgraph_msgs/msg/Clock")
-        writer.add_topic(PLANT_STATE_TOPIC, "std_msgs/msg/Float64MultiArray")
+                writer.add_topic(topics.resolve(topics.corner_topics(c)[role]), type_name)
+        writer.add_topic(topics.resolve(topics.IMU), "sensor_msgs/msg/Imu")
+        writer.add_topic(topics.resolve(topics.CLOCK), "rosgraph_msgs/msg/Clock")
+        writer.add_topic(topics.resolve(PLANT_STATE_TOPIC), "std_msgs/msg/Float64MultiArray")
 
         def put(topic, msg, t_ns):
             published.setdefault(topic, []).append(msg)
@@ -73,23 +73,23 @@ def record_synthetic_run(path: Path, *, duration_s: float = 1.0, tamper_step: in
             k = plant.step
             t = stamp(step_stamp(k, step_ns))
             t_ns = 1_700_000_000_000_000_000 + k * step_ns
-            put(topics.CLOCK, Clock(clock=t), t_ns)
-            put(topics.IMU, imu_message(plant.imu_sample(), config.vehicle.gravity_m_s2, t), t_ns + 1)
+            put(topics.resolve(topics.CLOCK), Clock(clock=t), t_ns)
+            put(topics.resolve(topics.IMU), imu_message(plant.imu_sample(), config.vehicle.gravity_m_s2, t), t_ns + 1)
             measurements = plant.corner_measurements()
             commands = [law.update(m) for law, m in zip(laws, measurements)]
             for i, (c, m, cmd) in enumerate(zip(corners, measurements, commands)):
                 p_msg, s_msg = measurement_messages(m, c, t)
-                put(topics.corner_pressure(c), p_msg, t_ns + 2 + i)
-                put(topics.corner_stroke(c), s_msg, t_ns + 2 + i)
+                put(topics.resolve(topics.corner_pressure(c)), p_msg, t_ns + 2 + i)
+                put(topics.resolve(topics.corner_stroke(c)), s_msg, t_ns + 2 + i)
                 valve = valve_message(cmd, c, t)
                 valve.step = k
                 if tamper_step == k and c == "l1":
                     valve.current = float(np.nextafter(valve.current, np.inf))  # one ulp off
-                put(topics.corner_valve_current(c), valve, t_ns + 20 + i)
+                put(topics.resolve(topics.corner_valve_current(c)), valve, t_ns + 20 + i)
                 telemetry = telemetry_message(cmd, c, t)
                 telemetry.step = k
-                put(topics.corner_telemetry(c), telemetry, t_ns + 20 + i)
-            put(PLANT_STATE_TOPIC, plant_state_message(k, plant.log_row(), commands), t_ns + 40)
+                put(topics.resolve(topics.corner_telemetry(c)), telemetry, t_ns + 20 + i)
+            put(topics.resolve(PLANT_STATE_TOPIC), plant_state_message(k, plant.log_row(), commands), t_ns + 40)
             plant.advance(np.array([cmd.current_a for cmd in commands]))
     return config, scenario, published
 
@@ -112,18 +112,18 @@ def test_rosbags_reads_types_counts_and_values(run_bag):
         counts = {c.topic: c.msgcount for c in reader.connections}
         types = {c.topic: c.msgtype for c in reader.connections}
         assert counts == {t: len(v) for t, v in published.items()}
-        assert types[topics.IMU] == "sensor_msgs/msg/Imu"
-        assert types[topics.corner_pressure("l1")] == TYPES["pressure"]
+        assert types[topics.resolve(topics.IMU)] == "sensor_msgs/msg/Imu"
+        assert types[topics.resolve(topics.corner_pressure("l1"))] == TYPES["pressure"]
         pressures = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
-                     if c.topic == topics.corner_pressure("r2")]
-        imu = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == topics.IMU]
-    sent = published[topics.corner_pressure("r2")]
+                     if c.topic == topics.resolve(topics.corner_pressure("r2"))]
+        imu = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == topics.resolve(topics.IMU)]
+    sent = published[topics.resolve(topics.corner_pressure("r2"))]
     assert [m.step for m in pressures] == [m.step for m in sent]
     assert [m.cap_pressure for m in pressures] == [m.cap_pressure for m in sent]
     assert [m.rod_pressure for m in pressures] == [m.rod_pressure for m in sent]
     assert [m.header.frame_id for m in pressures] == ["r2"] * len(sent)
-    assert [m.linear_acceleration.z for m in imu] == [m.linear_acceleration.z for m in published[topics.IMU]]
-    assert [m.orientation.y for m in imu] == [m.orientation.y for m in published[topics.IMU]]
+    assert [m.linear_acceleration.z for m in imu] == [m.linear_acceleration.z for m in published[topics.resolve(topics.IMU)]]
+    assert [m.orientation.y for m in imu] == [m.orientation.y for m in published[topics.resolve(topics.IMU)]]
     # The rosbag2 metadata.yaml path of rosbags (not the MCAP summary) agrees on the total.
     with Rosbag2Reader(path) as plain:
         assert plain.message_count == sum(len(v) for v in published.values())
@@ -143,11 +143,11 @@ def test_mcap_ros2_decodes_from_the_stored_schemas(run_bag):
             assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
             assert "offered_qos_profiles" in channel.metadata
     assert {t: len(v) for t, v in decoded.items()} == {t: len(v) for t, v in published.items()}
-    valves = decoded[topics.corner_valve_current("l2")]
-    assert [v.current for v in valves] == [v.current for v in published[topics.corner_valve_current("l2")]]
-    clocks = decoded[topics.CLOCK]
+    valves = decoded[topics.resolve(topics.corner_valve_current("l2"))]
+    assert [v.current for v in valves] == [v.current for v in published[topics.resolve(topics.corner_valve_current("l2"))]]
+    clocks = decoded[topics.resolve(topics.CLOCK)]
     assert [(c.clock.sec, c.clock.nanosec) for c in clocks] == [
-        (c.clock.sec, c.clock.nanosec) for c in published[topics.CLOCK]]
+        (c.clock.sec, c.clock.nanosec) for c in published[topics.resolve(topics.CLOCK)]]
 
 
 def test_schema_text_carries_every_dependency_once_and_parses_like_jazzy():
@@ -189,11 +189,11 @@ def test_verify_controller_catches_one_ulp(tmp_path):
 
 
 def test_verify_controller_names_missing_input_steps_instead_of_mismatches(tmp_path):
-    record_synthetic_run(tmp_path / "run", duration_s=0.4, drop=frozenset({(topics.corner_pressure("l1"), 30),
-                                                                           (topics.corner_pressure("l1"), 61)}))
+    record_synthetic_run(tmp_path / "run", duration_s=0.4, drop=frozenset({(topics.resolve(topics.corner_pressure("l1")), 30),
+                                                                           (topics.resolve(topics.corner_pressure("l1")), 61)}))
     result = verify_controller(tmp_path / "run", "l1")
     assert not result.ok
-    assert result.missing_inputs == {topics.corner_pressure("l1"): [30, 61]}
+    assert result.missing_inputs == {topics.resolve(topics.corner_pressure("l1")): [30, 61]}
     # compared up to the gap, where the law's state is still the recorded one; nothing after it
     assert result.mismatches == [] and result.compared == result.matches == 30
 
@@ -208,10 +208,10 @@ def test_step_of_each_recorded_message_read_from_its_bytes_matches_the_decoded_m
     for msg, decoded in reader.decoded():
         if hasattr(decoded, "step"):
             truth = int(decoded.step)
-        elif msg.topic == PLANT_STATE_TOPIC:
+        elif msg.topic == topics.resolve(PLANT_STATE_TOPIC):
             truth = int(decoded.data[0])
         else:
-            stamp_of = decoded.clock if msg.topic == topics.CLOCK else decoded.header.stamp
+            stamp_of = decoded.clock if msg.topic == topics.resolve(topics.CLOCK) else decoded.header.stamp
             truth = (stamp_of.sec * 10**9 + stamp_of.nanosec) // step_ns
         assert message_step(msg.type_name, msg.data, step_ns) == truth, msg.topic
         seen += 1
@@ -245,14 +245,14 @@ def test_a_resent_message_with_other_padding_bytes_is_the_same_message():
 def test_completeness_check_names_the_topics_and_steps_a_bag_lacks(tmp_path):
     from vehicle_dcc.completeness import bag_steps, compare, ranges
 
-    lost = {(topics.corner_stroke("r2"), 7), (topics.corner_stroke("r2"), 8), (PLANT_STATE_TOPIC, 40)}
+    lost = {(topics.resolve(topics.corner_stroke("r2")), 7), (topics.resolve(topics.corner_stroke("r2")), 8), (topics.resolve(PLANT_STATE_TOPIC), 40)}
     config, _, published = record_synthetic_run(tmp_path / "run", duration_s=0.2, drop=frozenset(lost))
     step_ns = period_ns(config)
     sent = {t: ranges(range(len(msgs))) for t, msgs in published.items()}  # one message per step, 0..49
     check = compare(sent, bag_steps(tmp_path / "run", step_ns, sent))
     assert check["complete"] is False
-    assert check["missing"] == {PLANT_STATE_TOPIC: {"count": 1, "steps": [40]},
-                                topics.corner_stroke("r2"): {"count": 2, "steps": [7, 8]}}
+    assert check["missing"] == {topics.resolve(PLANT_STATE_TOPIC): {"count": 1, "steps": [40]},
+                                topics.resolve(topics.corner_stroke("r2")): {"count": 2, "steps": [7, 8]}}
     assert "/corner/r2/stroke lacks 2 step(s) [7, 8]" in check["summary"]
     with pytest.raises(BagError, match=r"/plant/state lacks steps \[40\]"):
         record_from_bag(tmp_path / "run")  # `report` names the missing step too
@@ -387,12 +387,12 @@ def test_cli_report_and_bag_info(run_bag, tmp_path):
 
 
 def _write_clock_messages(writer: BagWriter, count: int, spacing_ns: int) -> list[int]:
-    writer.add_topic(topics.CLOCK, "rosgraph_msgs/msg/Clock")
-    writer.add_topic(topics.IMU, "sensor_msgs/msg/Imu")
+    writer.add_topic(topics.resolve(topics.CLOCK), "rosgraph_msgs/msg/Clock")
+    writer.add_topic(topics.resolve(topics.IMU), "sensor_msgs/msg/Imu")
     stamps = []
     for k in range(count):
         t_ns = 1_700_000_000_000_000_000 + k * spacing_ns
-        writer.write(topics.CLOCK, serialize_message(Clock(clock=stamp(divmod(k * spacing_ns, 10**9)))), t_ns)
+        writer.write(topics.resolve(topics.CLOCK), serialize_message(Clock(clock=stamp(divmod(k * spacing_ns, 10**9)))), t_ns)
         stamps.append(t_ns)
     return stamps
 
@@ -408,7 +408,7 @@ def test_a_bag_split_by_duration_reads_back_whole_and_every_file_stands_alone(tm
     assert [m.log_time_ns for m in reader.messages()] == stamps  # nothing lost or doubled at a split
     for path in writer.files:  # each file is a finished bag of its own, with every declared topic
         alone = BagReader(path)
-        assert set(alone.topics) == {topics.CLOCK, topics.IMU}
+        assert set(alone.topics) == {topics.resolve(topics.CLOCK), topics.resolve(topics.IMU)}
         assert 0 < alone.message_count <= 251
     import yaml  # noqa: PLC0415
 

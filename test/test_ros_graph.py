@@ -42,18 +42,22 @@ def test_lockstep_graph_gives_bit_identical_metrics_to_inproc(config, controller
     assert ros.extra["completed"] is True
 
 
-def _assert_own_topics_only(graph: dict, corners, mode: str) -> None:
+def _assert_own_topics_only(graph: dict, corners, mode: str, namespace: str = topics.ROOT_NAMESPACE) -> None:
     """Every corner subscribes to its own sensors (and in servo mode its own reference) and nothing else,
-    /clock included; the orchestrator follows the plant's low-rate progress, no per-step topic."""
+    /clock included; the orchestrator follows the plant's low-rate progress, no per-step topic. The graph
+    holds fully qualified names: the topics of topics.py resolved in the run's namespace."""
+    def full(*names):
+        return {topics.resolve(n, namespace) for n in names}
+
     for corner in corners:
         node = graph[topics.node_name_corner(corner)]
-        own = {topics.corner_pressure(corner), topics.corner_stroke(corner)}
+        own = full(topics.corner_pressure(corner), topics.corner_stroke(corner))
         if mode == "servo":
-            own.add(topics.corner_stroke_reference(corner))
+            own |= full(topics.corner_stroke_reference(corner))
         assert set(node["subscriptions"]) == own, corner
-        assert set(node["publications"]) == {topics.corner_valve_current(corner), topics.corner_telemetry(corner)}
-    assert graph[ORCHESTRATOR_NODE]["subscriptions"] == [topics.PLANT_PROGRESS]
-    assert topics.PLANT_PROGRESS in graph[topics.PLANT_NODE]["publications"]
+        assert set(node["publications"]) == full(topics.corner_valve_current(corner), topics.corner_telemetry(corner))
+    assert graph[ORCHESTRATOR_NODE]["subscriptions"] == sorted(full(topics.PLANT_PROGRESS))
+    assert full(topics.PLANT_PROGRESS) <= set(graph[topics.PLANT_NODE]["publications"])
 
 
 def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_path):
@@ -62,15 +66,17 @@ def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_
     corners = config.vehicle.geometry.ids
     assert set(graph) == {topics.PLANT_NODE, ORCHESTRATOR_NODE} | {topics.node_name_corner(c) for c in corners}
     _assert_own_topics_only(graph, corners, "dcc")
-    assert set(graph[topics.PLANT_NODE]["subscriptions"]) == {topics.corner_valve_current(c) for c in corners}
+    assert set(graph[topics.PLANT_NODE]["subscriptions"]) == {topics.resolve(topics.corner_valve_current(c))
+                                                              for c in corners}
 
 
 def test_mpid_graph_has_the_central_node_and_servo_corners_on_their_own_topics(config, tmp_path):
     result = run_ros(config, short("convex10", 0.5), "mpid", run_dir=tmp_path)
     graph = result.extra["graph"]
     corners = config.vehicle.geometry.ids
-    assert graph[topics.MPID_NODE]["subscriptions"] == [topics.IMU]  # time from the IMU stamps, not /clock
-    assert set(graph[topics.MPID_NODE]["publications"]) == {topics.corner_stroke_reference(c) for c in corners}
+    assert graph[topics.MPID_NODE]["subscriptions"] == [topics.resolve(topics.IMU)]  # time from the IMU stamps
+    assert set(graph[topics.MPID_NODE]["publications"]) == {topics.resolve(topics.corner_stroke_reference(c))
+                                                            for c in corners}
     _assert_own_topics_only(graph, corners, "servo")
 
 
@@ -169,7 +175,7 @@ def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(
     stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
     assert all(s["received"] == s["written"] + s["repeats"] and s["failed"] == 0 for s in stats.values())
     assert live.extra["recording"]["complete"] is True, live.extra["recording"]["summary"]
-    assert stats[topics.PLANT_STATE]["written"] == live.steps
+    assert stats[topics.resolve(topics.PLANT_STATE)]["written"] == live.steps
     report_json = tmp_path / "report.json"
     cli = [sys.executable, "-m", "vehicle_dcc.cli"]
     subprocess.run([*cli, "report", str(bag), "--json", str(report_json)], check=True, capture_output=True,

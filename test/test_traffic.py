@@ -19,6 +19,10 @@ def test_classification_follows_the_prototype_wiring():
     assert classify("/corner/l1/telemetry", "dcc") == "bus_monitoring"
     assert classify(topics.IMU, "centralized") == "bus_control"
     assert classify(topics.IMU, "dcc") == "bus_monitoring"
+    # a namespaced truck's graph names, classified in its namespace; another truck's are none of its control
+    assert classify("/truck2/corner/l1/stroke_reference", "centralized", "/truck2") == "bus_control"
+    assert classify("/truck2/clock", "dcc", "/truck2") == "infrastructure"
+    assert classify("/truck1/corner/l1/pressure", "dcc", "/truck2") == "bus_monitoring"
     for t in ("/clock", "/rosout", "/parameter_events"):
         assert classify(t, "dcc") == "infrastructure"
     with pytest.raises(ConfigError, match="architecture"):
@@ -83,15 +87,15 @@ def test_bus_traffic_on_the_graph_with_one_namespace_per_ecu(tmp_path):
     per_topic = entry["per_topic"]
     # the window [0.4, 0.8) s holds exactly 100 control steps of every per-step topic
     for corner in ("l1", "r1", "l2", "r2"):
-        assert per_topic[topics.corner_stroke_reference(corner)]["messages"] == 100
-        assert per_topic[topics.corner_telemetry(corner)]["messages"] == 100
-    assert per_topic[topics.IMU]["messages"] == 100
+        assert per_topic[topics.resolve(topics.corner_stroke_reference(corner))]["messages"] == 100
+        assert per_topic[topics.resolve(topics.corner_telemetry(corner))]["messages"] == 100
+    assert per_topic[topics.resolve(topics.IMU)]["messages"] == 100
     assert entry["control_bus_bytes_per_s"] == pytest.approx(
         sum(per_topic[t]["payload_bytes"] for t in per_topic if per_topic[t]["link"] == "bus_control") / 0.4)
     hosts = measured["wire"]["per_host"]
     assert set(hosts) == {"plant", "central", "monitor", "l1", "r1", "l2", "r2"}
     # the central node sent 4 references per step over its eth0 for 200 steps: at least their payload
-    assert hosts["central"]["tx_bytes"] > 4 * 200 * per_topic[topics.corner_stroke_reference("l1")]["payload_bytes"] / 100
+    assert hosts["central"]["tx_bytes"] > 4 * 200 * per_topic[topics.resolve(topics.corner_stroke_reference("l1"))]["payload_bytes"] / 100
     assert entry["wire_bytes_per_s"] > entry["bus_bytes_per_s"]
     assert entry["can_frames_per_cycle"] == can_bus.bus_load("centralized", 2).control_frames == 9
     mine = f"{netns.NAME_PREFIX}-{os.getpid()}-"

@@ -243,6 +243,30 @@ def load_run_config(metadata: Mapping[str, str]):
     return config_from_nested(nested, source="bag metadata")
 
 
+def bag_namespace(reader: "BagReader") -> str:
+    """The ROS namespace the run of a bag ran in: its ``vehicle_dcc`` metadata says (``namespace``);
+    a bag without it (recorded before namespaces, or by another recorder) is read from where the
+    plant's or a corner's topics are, else the root namespace."""
+    stored = reader.run_metadata.get("namespace")
+    if stored:
+        return stored
+    for name in (topic_names.PLANT_STATE, topic_names.IMU, topic_names.corner_pressure("l1")):
+        for topic in sorted(reader.topics):
+            if topic.endswith("/" + name):
+                return topic[:-len(name) - 1] or topic_names.ROOT_NAMESPACE
+    return topic_names.ROOT_NAMESPACE
+
+
+def bag_topic(reader: "BagReader", name: str) -> str:
+    """The name topic ``name`` (as vehicle_dcc.topics spells it) has in this bag: resolved in the run's
+    namespace, or its name before the names became relative (the IMU's ``/imu``) if only that is there."""
+    full = topic_names.resolve(name, bag_namespace(reader))
+    legacy = topic_names.LEGACY_NAMES.get(name)
+    if full not in reader.topics and legacy is not None and legacy in reader.topics:
+        return legacy
+    return full
+
+
 # --------------------------------------------------------------------------- writing
 
 class _WriteThrough:
@@ -838,30 +862,31 @@ def record_from_bag(path: Path | str):
     from .engine import COMMAND_FIELDS, RunRecord  # noqa: PLC0415
 
     reader = BagReader(path)
-    if PLANT_STATE_TOPIC not in reader.topics:
-        raise BagError(f"bag {reader.path} has no {PLANT_STATE_TOPIC} topic (the plant's per-step record); "
+    state_topic = bag_topic(reader, PLANT_STATE_TOPIC)
+    if state_topic not in reader.topics:
+        raise BagError(f"bag {reader.path} has no {state_topic} topic (the plant's per-step record); "
                        f"it holds {', '.join(sorted(reader.topics))}. Record the run with the imu_logger of "
                        "this version to report from the bag")
     config = load_run_config(reader.run_metadata)
     corners = config.vehicle.geometry.ids
     rows: dict[int, tuple[dict[str, Any], dict[str, list[float]] | None]] = {}
     first_raw: dict[int, bytes] = {}
-    bag = BagReader(path, topics=[PLANT_STATE_TOPIC])
+    bag = BagReader(path, topics=[state_topic])
     for msg, decoded in bag.decoded():
         labels = [(d.label, int(d.size), int(d.stride) != 0) for d in decoded.layout.dim]
         step, row, commands = unpack_record_row(labels, decoded.data)
         if step in first_raw:
             if first_raw[step] != msg.data:
-                raise BagError(f"{PLANT_STATE_TOPIC}: step {step} recorded twice with different values")
+                raise BagError(f"{state_topic}: step {step} recorded twice with different values")
             continue
         first_raw[step] = msg.data
         rows[step] = (row, commands)
     if not rows:
-        raise BagError(f"bag {reader.path}: {PLANT_STATE_TOPIC} holds no messages")
+        raise BagError(f"bag {reader.path}: {state_topic} holds no messages")
     steps = sorted(rows)
     missing = sorted(set(range(steps[0], steps[-1] + 1)) - set(steps))
     if steps[0] != 0 or missing:
-        raise BagError(f"bag {reader.path}: {PLANT_STATE_TOPIC} lacks steps "
+        raise BagError(f"bag {reader.path}: {state_topic} lacks steps "
                        f"{([*range(0, steps[0])] + missing)[:10]} (of {steps[-1] + 1}); the record cannot be rebuilt")
     signals: dict[str, np.ndarray] = {}
     for key in rows[steps[0]][0]:
@@ -951,6 +976,6 @@ def recover(path: Path | str, *, output: Path | str | None = None) -> list[Recov
 __all__ = [
     "PLANT_STATE_TOPIC", "PLANT_STATE_TYPE", "pack_record_row", "record_from_bag", "unpack_record_row",
     "BagMessage", "BagReader", "BagWriter", "QosProfile", "RecoveryReport", "TopicSelection", "bag_files",
-    "load_run_config", "message_definition_text", "qos_profiles_yaml", "read_bag", "recover", "run_metadata",
+    "bag_namespace", "bag_topic", "load_run_config", "message_definition_text", "qos_profiles_yaml", "read_bag", "recover", "run_metadata",
     "type_description_hash", "write_metadata_yaml",
 ]

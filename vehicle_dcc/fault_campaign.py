@@ -32,7 +32,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import topics
-from .bag import BagReader, bag_files, recover
+from .bag import BagReader, bag_files, bag_topic, recover
 from .engine import recover_record
 from .errors import BagError, ConfigError, GraphError
 from .signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST,
@@ -116,14 +116,15 @@ def bag_survival(bag: Path, steps_run: int | None) -> dict[str, Any]:
     for path in bag_files(bag):
         file_reader = BagReader(path)
         valve_topics = {t for t in file_reader.topics if t.endswith("/valve_current")}
-        wanted = [t for t in (topics.PLANT_STATE, *sorted(valve_topics)) if t in file_reader.topics]
+        state_topic = bag_topic(file_reader, topics.PLANT_STATE)
+        wanted = [t for t in (state_topic, *sorted(valve_topics)) if t in file_reader.topics]
         file_steps: list[int] = []
         if wanted:
             for msg, decoded in BagReader(path, topics=wanted).decoded():
-                if msg.topic == topics.PLANT_STATE:
+                if msg.topic == state_topic:
                     file_steps.append(int(decoded.data[0]))
                 else:
-                    last_valves[msg.topic.split("/")[2]] = {
+                    last_valves[msg.topic.split("/")[-2]] = {  # .../corner/<id>/valve_current
                         "step": int(decoded.step), "current_a": float(decoded.current),
                         "fallback": bool(decoded.fallback), "faults": int(decoded.faults)}
         steps.update(file_steps)

@@ -21,6 +21,7 @@ No physics runs here: the plant node writes the core RunRecord, from which the s
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import signal
@@ -115,9 +116,15 @@ class _Terminated(Exception):
     """SIGTERM reached the orchestrator: stop the run like Ctrl-C does."""
 
 
-def _node_argv(module: str, node_name: str, params_file: Path, *extra_params: str, use_sim_time: bool) -> list[str]:
+def _node_argv(module: str, node_name: str, params_file: Path, *extra_params: str, use_sim_time: bool,
+               namespace: str = topics.ROOT_NAMESPACE) -> list[str]:
     argv = [sys.executable, "-m", f"vehicle_dcc.nodes.{module}", "--ros-args", "-r", f"__node:={node_name}",
             "--params-file", str(params_file), "-p", f"use_sim_time:={'true' if use_sim_time else 'false'}"]
+    if namespace != topics.ROOT_NAMESPACE:
+        # the whole truck moves: every relative topic name resolves under it (vehicle_dcc.topics)
+        argv += ["-r", f"__ns:={namespace}"]
+        if use_sim_time:
+            argv += topics.clock_remap(namespace)  # this truck's simulated time, not another's
     for p in extra_params:
         argv += ["-p", p]
     return argv
@@ -153,8 +160,17 @@ def write_scenario_file(scenario, path: Path) -> Path:
 def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_dir: Path, *,
                record: str | None, timing: str, step_timeout_s: float, sensor_faults: Sequence[FaultSpec],
                delay_faults: Sequence[FaultSpec] = (), run_steps: int = 0,
-               bus_params: Sequence[str] = (), observers: int = 0) -> list[NodeProcess]:
-    """The processes of one run, in start order (the plant last)."""
+               bus_params: Sequence[str] = (), observers: int = 0,
+               namespace: str = topics.ROOT_NAMESPACE) -> list[NodeProcess]:
+    """The processes of one run, in start order (the plant last), every one in ``namespace``.
+
+    The expected endpoints are fully qualified, as the graph shows them."""
+    ns = topics.validate_namespace(namespace)
+
+    def full(*names: str) -> tuple[str, ...]:
+        return tuple(topics.resolve(n, ns) for n in names)
+
+    argv = functools.partial(_node_argv, namespace=ns)
     delays: dict[str, list[str]] = {}
     for spec in delay_faults:  # one late answer, by default twice the plant's lockstep timeout
         late_s = spec.delay_s if spec.delay_s is not None else 2.0 * float(step_timeout_s)
@@ -168,11 +184,11 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
     if record:
         nodes.append(NodeProcess(
             topics.LOGGER_NODE, "logger", "logger",
-            _node_argv("imu_logger", topics.LOGGER_NODE, params, f"output:={Path(record).resolve()}",
+            argv("imu_logger", topics.LOGGER_NODE, params, f"output:={Path(record).resolve()}",
                        f"scenario:={scenario_arg}", f"controller:={controller}",
                        # the logger stamps receive times in simulated time, as rosbag2 does under use_sim_time
                        f"stats_file:={(run_dir / 'logger_stats.json').resolve()}", use_sim_time=True),
-            logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=(topics.IMU,)))
+            logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=full(topics.IMU)))
     if controller != "hps":
         mode = "servo" if controller == "mpid" else "dcc"
         for corner in corners:
@@ -181,31 +197,31 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             if mode == "servo":
                 subs.append(topics.corner_stroke_reference(corner))
             nodes.append(NodeProcess(name, "corner", corner,
-                                     _node_argv("corner_controller", name, params, f"corner:={corner}",
+                                     argv("corner_controller", name, params, f"corner:={corner}",
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
                                                 f"recorders:={recorders}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 # time comes from the sensor stamps: no /clock reader
                                                 *bus_params, use_sim_time=False),
-                                     logs / f"{name}.log", expected_subscriptions=tuple(subs),
-                                     expected_publications=(topics.corner_valve_current(corner),)))
+                                     logs / f"{name}.log", expected_subscriptions=full(*subs),
+                                     expected_publications=full(topics.corner_valve_current(corner))))
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
-                                 _node_argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                 argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
                                             f"recorders:={recorders}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps
-                                 logs / f"{topics.MPID_NODE}.log", expected_subscriptions=(topics.IMU,)))
+                                 logs / f"{topics.MPID_NODE}.log", expected_subscriptions=full(topics.IMU)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
     nodes.append(NodeProcess(
         topics.PLANT_NODE, "plant", "plant",
-        _node_argv("plant_sim", topics.PLANT_NODE, params, f"scenario:={scenario_arg}", f"controller:={controller}",
+        argv("plant_sim", topics.PLANT_NODE, params, f"scenario:={scenario_arg}", f"controller:={controller}",
                    f"timing:={timing}", f"step_timeout_s:={float(step_timeout_s)}",
                    f"result_path:={(run_dir / 'result').resolve()}", f"faults:={fault_list}",
                    f"logger_attached:={'true' if record else 'false'}", f"observers:={int(observers)}",
                    "progress_subscribers:=1", use_sim_time=False),  # the orchestrator's
         logs / f"{topics.PLANT_NODE}.log",
-        expected_subscriptions=tuple(topics.corner_valve_current(c) for c in corners) if controller != "hps" else (),
-        expected_publications=(topics.PLANT_PROGRESS,)))
+        expected_subscriptions=full(*(topics.corner_valve_current(c) for c in corners)) if controller != "hps" else (),
+        expected_publications=full(topics.PLANT_PROGRESS)))
     return nodes
 
 
@@ -214,6 +230,7 @@ class _Watcher:
     """The orchestrator's own ROS node: follows the plant's low-rate progress and reads the graph."""
 
     domain_id: int
+    namespace: str = topics.ROOT_NAMESPACE  # the run's: the watcher lives there too and reads only its nodes
     sim_time_s: float = 0.0
     progress_messages: int = 0
     context: object = None
@@ -231,7 +248,7 @@ class _Watcher:
 
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.node = rclpy.create_node(ORCHESTRATOR_NODE, context=self.context,
+        self.node = rclpy.create_node(ORCHESTRATOR_NODE, context=self.context, namespace=self.namespace,
                                       enable_rosout=False, start_parameter_services=False)
         self.node.create_subscription(Clock, topics.PLANT_PROGRESS, self._on_progress, CLOCK_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -259,17 +276,17 @@ class _Watcher:
                 break
 
     def node_names(self) -> set[str]:
-        return {name for name, ns in self.node.get_node_names_and_namespaces()}
+        return {name for name, ns in self.node.get_node_names_and_namespaces() if ns == self.namespace}
 
     def subscriptions_of(self, name: str) -> list[str]:
         try:
-            return sorted(t for t, _ in self.node.get_subscriber_names_and_types_by_node(name, "/"))
+            return sorted(t for t, _ in self.node.get_subscriber_names_and_types_by_node(name, self.namespace))
         except Exception:  # noqa: BLE001 - the node left the graph between the two calls
             return []
 
     def publications_of(self, name: str) -> list[str]:
         try:
-            return sorted(t for t, _ in self.node.get_publisher_names_and_types_by_node(name, "/"))
+            return sorted(t for t, _ in self.node.get_publisher_names_and_types_by_node(name, self.namespace))
         except Exception:  # noqa: BLE001
             return []
 
@@ -326,7 +343,8 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = 5.0, run_dir: str | os.PathLike | None = None,
             domain_id: int | None = None, authenticate: bool = True, impairment=None, process_env: Mapping[str, str] | None = None,
-            process_prefix: Callable[[str, str], Sequence[str]] | None = None, observers: int = 0) -> RunResult:
+            process_prefix: Callable[[str, str], Sequence[str]] | None = None, observers: int = 0,
+            namespace: str = topics.ROOT_NAMESPACE) -> RunResult:
     """Run ``scenario`` with ``controller`` on the ROS 2 graph; the result matches ``run_inproc``'s.
 
     ``record``: bag directory for imu_logger (None: no logger). ``faults``: ``--inject-fault``
@@ -344,7 +362,11 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
     to run a corner in its own network namespace); kind and target as in :class:`NodeProcess`.
     ``observers``: processes outside the run that read every plant topic (a traffic meter): the
     plant waits until each of its publishers has matched them too before the first step.
+    ``namespace``: the ROS namespace of every node of the run (``/truck2``; default the root), so
+    two trucks run on one domain without meeting (vehicle_dcc.topics). The graph in ``extra`` and
+    the bag then hold the fully qualified names (``/truck2/corner/l1/pressure``).
     """
+    namespace = topics.validate_namespace(namespace)
     if isinstance(observers, bool) or not isinstance(observers, int) or observers < 0:
         raise ConfigError(f"observers = {observers!r}: a whole number >= 0")
     check_controller(controller)
@@ -361,11 +383,11 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
             raise _Terminated()
         restore = signal.signal(signal.SIGTERM, on_sigterm)
     try:
-        with DomainClaim(domain_id) as claim:
+        with DomainClaim(domain_id, namespace=namespace) as claim:
             return _run_ros_on_domain(claim.domain_id, config, scenario, controller, specs, run_path, record=record,
                                   progress=progress, timing=timing, step_timeout_s=step_timeout_s,
                                   authenticate=authenticate, impairment=impairment, process_env=process_env,
-                                  process_prefix=process_prefix, observers=observers)
+                                  process_prefix=process_prefix, observers=observers, namespace=namespace)
     except _Terminated:
         raise GraphError("the run was terminated (SIGTERM); every node was stopped") from None
     finally:
@@ -375,7 +397,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
 
 def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controller: str, specs, run_path: Path, *,
                        record, progress, timing, step_timeout_s, authenticate, impairment, process_env,
-                       process_prefix, observers) -> RunResult:
+                       process_prefix, observers, namespace) -> RunResult:
     from .metrics import compute_metrics  # noqa: PLC0415
 
     env = isolated_environment(domain_id)
@@ -390,7 +412,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        delay_faults=[s for s in specs if s.kind == "delay"],
                        # as Plant counts them: the corners' watchdogs stay quiet after the last step
                        run_steps=int(round(scenario.duration_s / config.simulation.control_period_s)),
-                       bus_params=_bus_params(impairment), observers=observers)
+                       bus_params=_bus_params(impairment), observers=observers, namespace=namespace)
     if process_prefix is not None:
         for n in nodes:
             n.argv = [*process_prefix(n.kind, n.target), *n.argv]
@@ -401,7 +423,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     graph: dict = {}
     started = time.monotonic()
     try:
-        with _Watcher(domain_id) as watcher:
+        with _Watcher(domain_id, namespace) as watcher:
             for n in nodes[:-1]:
                 n.start(control_env if n.kind in ("corner", "mpid") else env)
             _wait_for_nodes(watcher, nodes[:-1])
@@ -480,7 +502,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     run_record = load_record(record_path)
     all_faults = sorted(summary["faults"] + events, key=lambda e: e["time_s"])
     extra = {"graph": graph, "faults": all_faults, "completed": bool(summary["completed"]),
-             "domain_id": domain_id, "run_dir": str(run_path), "timing": timing}
+             "domain_id": domain_id, "namespace": namespace, "run_dir": str(run_path), "timing": timing}
     for timing_summary in ("lockstep", "realtime"):
         if summary.get(timing_summary):
             extra[timing_summary] = summary[timing_summary]

@@ -55,13 +55,19 @@ class DomainClaim:
 
     The claim is an exclusive ``flock`` on ``<tmp>/vehicle_dcc_domain_<id>.lock``; the kernel
     releases it when the process ends, however it ends, so a crashed run leaves no stale claim.
-    Two runs with identical node names on one domain would drive each other's plants.
+    Two runs with identical node names on one domain would drive each other's plants; in different
+    ROS namespaces (``namespace``, each node and topic of a run under it) they never meet, so the claim
+    is of a (domain, namespace) pair: two trucks, /truck1 and /truck2, may share a domain.
     A process that holds a claim for runs it starts itself (a test session) sets
     ``VEHICLE_DCC_DOMAIN_CLAIMED`` to the id; runs in it and its children then use that domain.
     """
 
-    def __init__(self, preferred: int | None = None, *, lock_dir: str | None = None) -> None:
+    def __init__(self, preferred: int | None = None, *, lock_dir: str | None = None, namespace: str = "/") -> None:
         import tempfile  # noqa: PLC0415
+
+        # the root namespace keeps the lock name of the runs before namespaces; tokens hold no '.'
+        self.lock_suffix = "" if namespace == "/" else "_ns_" + namespace.strip("/").replace("/", ".")
+        self.namespace = namespace
 
         self.lock_dir = lock_dir or tempfile.gettempdir()
         self.preferred = None if preferred is None else validate_domain_id(preferred)
@@ -71,7 +77,8 @@ class DomainClaim:
     def _try(self, domain: int) -> bool:
         import fcntl  # noqa: PLC0415
 
-        handle = open(os.path.join(self.lock_dir, f"vehicle_dcc_domain_{domain}.lock"), "a+")  # noqa: SIM115
+        handle = open(os.path.join(self.lock_dir, f"vehicle_dcc_domain_{domain}{self.lock_suffix}.lock"),  # noqa: SIM115
+                      "a+")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -93,8 +100,9 @@ class DomainClaim:
             return self
         if self.preferred is not None:
             if not self._try(self.preferred):
+                where = "" if self.namespace == "/" else f" in namespace {self.namespace}"
                 raise ConfigError(f"ROS_DOMAIN_ID = {self.preferred}: another vehicle_dcc run on this machine is using "
-                                  "it; give another id or unset ROS_DOMAIN_ID to pick a free one")
+                                  f"it{where}; give another id (or --namespace), or unset ROS_DOMAIN_ID to pick a free one")
             return self
         candidates = list(range(1, MAX_DOMAIN_ID + 1))
         random.Random(pick_domain_id()).shuffle(candidates)

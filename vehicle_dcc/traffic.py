@@ -20,17 +20,18 @@ from typing import Mapping
 from . import topics
 from .errors import ConfigError
 
-INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events", topics.CLOCK})
+INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})  # and the truck's clock: topics.link_class
 LINKS = ("corner_local", "bus_control", "bus_monitoring", "infrastructure")
 
 
-def classify(topic: str, architecture: str) -> str:
-    """``corner_local``, ``bus_control``, ``bus_monitoring`` or ``infrastructure``."""
+def classify(topic: str, architecture: str, namespace: str = topics.ROOT_NAMESPACE) -> str:
+    """``corner_local``, ``bus_control``, ``bus_monitoring`` or ``infrastructure`` of a topic of the truck
+    in ``namespace``."""
     if architecture not in ("dcc", "centralized"):
         raise ConfigError(f"architecture = {architecture!r}: one of dcc, centralized")
     if topic in INFRASTRUCTURE_TOPICS:
         return "infrastructure"
-    return topics.link_class(topic, architecture)
+    return topics.link_class(topic, architecture, namespace)
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,8 @@ class TopicCount:
 
 
 def topic_traffic(counts: Mapping[str, TopicCount], architecture: str, duration_s: float,
-                  topic_windows_s: Mapping[str, float] | None = None) -> dict[str, dict]:
+                  topic_windows_s: Mapping[str, float] | None = None, *,
+                  namespace: str = topics.ROOT_NAMESPACE) -> dict[str, dict]:
     """Per topic: link class, counts and rates over ``duration_s`` (simulated seconds).
 
     ``topic_windows_s`` gives a shorter window for a topic the meter joined late: its rate is its
@@ -58,7 +60,7 @@ def topic_traffic(counts: Mapping[str, TopicCount], architecture: str, duration_
             raise ConfigError(f"{name} = {window!r} s: must be positive and finite")
     return {
         topic: {
-            "link": classify(topic, architecture),
+            "link": classify(topic, architecture, namespace),
             "messages": c.messages,
             "payload_bytes": c.payload_bytes,
             "window_s": windows.get(topic, duration_s),
@@ -70,13 +72,13 @@ def topic_traffic(counts: Mapping[str, TopicCount], architecture: str, duration_
 
 
 def summarize(counts: Mapping[str, TopicCount], architecture: str, duration_s: float,
-              topic_windows_s: Mapping[str, float] | None = None) -> dict:
+              topic_windows_s: Mapping[str, float] | None = None, *, namespace: str = topics.ROOT_NAMESPACE) -> dict:
     """The traffic part of one run entry: bus sums (control and monitoring) plus ``per_topic``.
 
     ``bus_*`` is everything on the shared vehicle bus (control + monitoring);
     ``control_bus_bytes_per_s`` is the part a control loop depends on.
     """
-    per_topic = topic_traffic(counts, architecture, duration_s, topic_windows_s)
+    per_topic = topic_traffic(counts, architecture, duration_s, topic_windows_s, namespace=namespace)
 
     def total(key: str, links: tuple[str, ...]) -> float:
         return sum(t[key] for t in per_topic.values() if t["link"] in links)

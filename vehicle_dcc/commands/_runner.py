@@ -28,16 +28,28 @@ def progress_printer(label: str):
     return report
 
 
+def add_namespace_argument(parser) -> None:
+    parser.add_argument("--namespace", default="/", metavar="NS",
+                        help="ROS namespace of every node of the run, e.g. /truck2 (ros engine; default /): two "
+                             "trucks in two namespaces share a ROS domain without meeting")
+
+
 def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
-            faults: list[str] | None = None):
+            faults: list[str] | None = None, namespace: str = "/"):
     """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
+    from ..topics import ROOT_NAMESPACE, validate_namespace  # noqa: PLC0415
+
+    namespace = validate_namespace(namespace)
     progress = progress_printer(f"{engine} {controller} {scenario.name}")
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
-        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress)
+        return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
+                       namespace=namespace)
     if engine != "inproc":
         raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
+    if namespace != ROOT_NAMESPACE:
+        raise ConfigError(f"--namespace {namespace!r}: a namespace places ROS nodes; it needs --engine ros")
     if faults:
         raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
                           "graph)")

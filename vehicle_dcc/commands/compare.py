@@ -14,8 +14,8 @@ import argparse
 
 from ..engine import CONTROLLERS, run_ideal
 from ..errors import ConfigError
-from ._runner import (ENGINES, load_run_inputs, output_directory, progress_printer, recording_gaps, run_one,
-                      text_table, write_json)
+from ._runner import (ENGINES, add_namespace_argument, load_run_inputs, output_directory, progress_printer,
+                      recording_gaps, run_one, text_table, write_json)
 
 NAME = "compare"
 HELP = "run hps, mpid, dcc and the ideal impedance on one scenario and print the paper-style comparison table"
@@ -29,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="write the comparison JSON here")
     parser.add_argument("--plots", metavar="DIR", help="write comparison PNG figures into this directory")
     parser.add_argument("--record", metavar="DIR", help="record every run into this directory")
+    add_namespace_argument(parser)
 
 
 COLUMN_TITLES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC", "ideal": "ideal (DCC target)"}
@@ -83,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     results = {}
     for controller in CONTROLLERS:
         record = str(record_dir / f"{scenario.name}_{controller}{suffix}") if record_dir else None
-        results[controller] = run_one(args.engine, config, scenario, controller, record=record)
+        results[controller] = run_one(args.engine, config, scenario, controller, record=record,
+                                      namespace=args.namespace)
     results["ideal"] = run_ideal(config, scenario, progress=progress_printer(f"inproc ideal {scenario.name}"))
     if record_dir is not None:
         path = record_dir / f"{scenario.name}_ideal.npz"

@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..bag import BagReader, load_run_config
+from ..bag import BagReader, bag_topic, load_run_config
 from ..errors import BagError
 
 NAME = "replay"
@@ -80,8 +80,11 @@ def replay(args: argparse.Namespace) -> int:
     _check_args(args)
     reader = BagReader(args.path, topics=args.topics)
     topics = sorted(reader.selected if reader.selected is not None else reader.topics)
-    if args.clock and "/clock" in topics:
-        topics.remove("/clock")  # our /clock replaces the recorded one; two clock sources would fight
+    from .. import topics as names  # noqa: PLC0415
+
+    clock_topic = bag_topic(reader, names.CLOCK)  # /clock, or the truck's (/truck2/clock) in a namespaced bag
+    if args.clock and clock_topic in topics:
+        topics.remove(clock_topic)  # our clock replaces the recorded one; two clock sources would fight
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rosgraph_msgs.msg import Clock  # noqa: PLC0415
@@ -96,7 +99,7 @@ def replay(args: argparse.Namespace) -> int:
         publishers = {t: node.create_publisher(message_class(reader.topics[t].type_name), t,
                                                _publisher_qos(reader.topics[t].offered_qos_yaml))
                       for t in topics}
-        clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS) if args.clock else None
+        clock_pub = node.create_publisher(Clock, clock_topic, CLOCK_QOS) if args.clock else None
         if args.wait_for_subscribers > 0:
             deadline = time.monotonic() + 30.0
             while any(p.get_subscription_count() < args.wait_for_subscribers for p in publishers.values()):
@@ -179,6 +182,10 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
     from ..signals import FAULT_REFERENCE_LOST  # noqa: PLC0415
 
     reader = BagReader(path)
+
+    def here(name: str) -> str:  # the topic's name in this bag (the run's namespace)
+        return bag_topic(reader, name)
+
     metadata = reader.run_metadata
     if not metadata:
         raise BagError(f"bag {path} has no vehicle_dcc run metadata: the controller's parameters are unknown")
@@ -190,10 +197,10 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
     mode = metadata.get("corner_mode") or {"dcc": "dcc", "mpid": "servo"}.get(controller)
     if mode is None:
         raise BagError(f"the bag's run used controller {controller!r}: it has no corner controller to verify")
-    wanted = {names.corner_pressure(corner): ChamberPressures, names.corner_stroke(corner): StrokeState,
-              names.corner_valve_current(corner): ValveCommand}
+    wanted = {here(names.corner_pressure(corner)): ChamberPressures, here(names.corner_stroke(corner)): StrokeState,
+              here(names.corner_valve_current(corner)): ValveCommand}
     if mode == "servo":
-        wanted[names.corner_stroke_reference(corner)] = StrokeReference
+        wanted[here(names.corner_stroke_reference(corner))] = StrokeReference
     missing = [t for t in wanted if t not in reader.topics]
     if missing:
         raise BagError(f"bag {path} lacks {', '.join(missing)}: cannot verify corner {corner}")
@@ -205,26 +212,26 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
         step = int(decoded.step)
         if step in table:
             # The plant re-sends step 0 at start-up, a controller re-sends an answer: copies must agree.
-            if table[step][0] != msg.data and msg.topic == names.corner_valve_current(corner):
+            if table[step][0] != msg.data and msg.topic == here(names.corner_valve_current(corner)):
                 result.inconsistent_duplicates += 1
             continue
         table[step] = (msg.data, decoded)
-    pressures = by_topic[names.corner_pressure(corner)]
-    strokes = by_topic[names.corner_stroke(corner)]
-    valves = by_topic[names.corner_valve_current(corner)]
-    references = by_topic.get(names.corner_stroke_reference(corner), {})
+    pressures = by_topic[here(names.corner_pressure(corner))]
+    strokes = by_topic[here(names.corner_stroke(corner))]
+    valves = by_topic[here(names.corner_valve_current(corner))]
+    references = by_topic.get(here(names.corner_stroke_reference(corner)), {})
     law = CornerController(corner, config, mode)
     step_ns = period_ns(config)
     last = max(max(t, default=-1) for t in by_topic.values())
     every = set(range(last + 1))
-    inputs = {names.corner_pressure(corner): pressures, names.corner_stroke(corner): strokes}
+    inputs = {here(names.corner_pressure(corner)): pressures, here(names.corner_stroke(corner)): strokes}
     for topic, table in inputs.items():
         if every - set(table):
             result.missing_inputs[topic] = sorted(every - set(table))
     if mode == "servo":  # a step answered without FAULT_REFERENCE_LOST had its reference
         had_reference = {k for k, (_, v) in valves.items() if not int(v.faults) & FAULT_REFERENCE_LOST}
         if had_reference - set(references):
-            result.missing_inputs[names.corner_stroke_reference(corner)] = sorted(had_reference - set(references))
+            result.missing_inputs[here(names.corner_stroke_reference(corner))] = sorted(had_reference - set(references))
     first_gap = min((steps[0] for steps in result.missing_inputs.values()), default=last + 1)
     for step in sorted(k for k in set(pressures) & set(strokes) if k < first_gap):
         p, s = pressures[step][1], strokes[step][1]

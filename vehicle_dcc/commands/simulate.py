@@ -10,7 +10,7 @@ import argparse
 import json
 
 from ..engine import CONTROLLERS
-from ._runner import ENGINES, load_run_inputs, recording_gaps, run_one, write_json
+from ._runner import ENGINES, add_namespace_argument, load_run_inputs, recording_gaps, run_one, write_json
 
 NAME = "simulate"
 HELP = "run one scenario with one controller and print its metrics"
@@ -26,11 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="PATH", help="record the run (in-process: .npz; ros: MCAP)")
     parser.add_argument("--inject-fault", action="append", metavar="SPEC", dest="inject_fault",
                         help="fault to inject (ros engine only), e.g. kill:l1@2.0 (repeatable)")
+    add_namespace_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     config, scenario = load_run_inputs(args.params, args.scenario)
-    result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault)
+    result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault,
+                     namespace=args.namespace)
     payload = result.to_json()
     write_json(args.json, payload)
     print(json.dumps(payload, indent=2))

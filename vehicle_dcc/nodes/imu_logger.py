@@ -67,13 +67,15 @@ class ImuLoggerNode(Node):
         if not output:
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
-        metadata = run_metadata(scenario=scenario, controller=controller, parameters=self.config.to_nested())
+        metadata = run_metadata(scenario=scenario, controller=controller, parameters=self.config.to_nested(),
+                                extra={"namespace": self.get_namespace()})  # where its topics are: bag.bag_topic
         self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection,
                                 max_file_duration_s=max_duration_s, max_file_bytes=max_size)
         record_types = default_record_topics(self.config.axles)
         self._period_ns = period_ns(self.config)
-        self._step_index = {t: i for i, t in enumerate(step_topics(self.config.axles))}
-        self._step_types = {t: record_types[t] for t in self._step_index}
+        # keyed by the fully qualified names the recorder writes (the node's namespace resolved)
+        self._step_index = {self.resolve_topic_name(t): i for i, t in enumerate(step_topics(self.config.axles))}
+        self._step_types = {self.resolve_topic_name(t): record_types[t] for t in step_topics(self.config.axles)}
         self._newest = [-1] * len(self._step_index)
         self._report_due = False
         self._last_report = 0.0

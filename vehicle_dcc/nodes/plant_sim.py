@@ -575,7 +575,9 @@ class PlantSimNode(Node):
                 "longest_logger_wait_s": self.longest_logger_wait_s,
             },
             # per step topic, the steps the plant knows were published (its own, and each corner's answers)
-            "published": {t: log.runs for t, log in self.published.items() if log.runs} if self.logger_attached
+            # under the fully qualified names, as the bag holds them (the node's namespace resolved)
+            "published": {self.resolve_topic_name(t): log.runs for t, log in self.published.items() if log.runs}
+            if self.logger_attached
             else None,
             "realtime": None if self.timing != "realtime" else {
                 "deadline_misses": self.deadline_misses,

@@ -157,8 +157,10 @@ class RawTopicRecorder:
         self.writer = writer
         self.depth = depth
         self.message_info = message_info
-        self.type_names = {t: canonical_type_name(ty) for t, ty in (type_names or {}).items()}
-        self.wanted = [t for t in topics]
+        # Fully qualified names (the node's namespace and remappings applied), as the graph shows them and
+        # as rosbag2 writes them: a namespaced truck's bag holds /truck2/corner/l1/pressure.
+        self.type_names = {node.resolve_topic_name(t): canonical_type_name(ty) for t, ty in (type_names or {}).items()}
+        self.wanted = [node.resolve_topic_name(t) for t in topics]
         for topic in self.type_names:
             if topic not in self.wanted:
                 self.wanted.append(topic)
@@ -287,15 +289,16 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=["recording", *ros_args])
     # SIGTERM ends the spin like Ctrl-C does, so the finally-block below finishes the bag.
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = rclpy.create_node("recorder")
+    # the default topics in this node's namespace (``-r __ns:=/truck2``), fully qualified
+    known = {node.resolve_topic_name(t): ty for t, ty in default_record_topics(args.axles).items()}
     if args.topics is None:
-        type_names = default_record_topics(args.axles)
+        type_names = known
         wanted = list(type_names)
     else:
-        known = default_record_topics(args.axles)
-        wanted = list(args.topics)
+        wanted = [node.resolve_topic_name(t) for t in args.topics]
         type_names = {t: known[t] for t in wanted if t in known}
     metadata = json.loads(args.metadata_json) if args.metadata_json else None
-    node = rclpy.create_node("recorder")
     recorder = None
     code = 0
     try:

@@ -28,7 +28,7 @@ from rclpy.node import Node
 
 from .. import topics as topic_names
 from ..bag import canonical_type_name
-from ..traffic import TopicCount, classify, summarize
+from ..traffic import TopicCount, summarize
 from .common import make_executor
 from .recording import default_record_topics, new_graph_topics, subscribe_raw
 
@@ -73,8 +73,11 @@ class TrafficMeter:
         self._subscriptions: dict[str, object] = {}
         self.first_receive_s: float | None = None
         self.last_receive_s: float | None = None
+        # This truck's topics only: under a namespace, another truck on the domain is not this bus's traffic.
+        self.namespace = node.get_namespace()
+        self.exclude = frozenset(node.resolve_topic_name(t) for t in self.exclude)
         for topic, type_name in (type_names or {}).items():
-            self._subscribe(topic, canonical_type_name(type_name))
+            self._subscribe(node.resolve_topic_name(topic), canonical_type_name(type_name))
         if discover:
             self._timer = node.create_timer(discovery_period_s, self.discover_topics)
             self.discover_topics()
@@ -85,7 +88,8 @@ class TrafficMeter:
 
     def discover_topics(self) -> None:
         for topic, type_name in new_graph_topics(self.node, self._subscriptions):
-            if topic not in self.exclude:
+            ours = self.namespace == topic_names.ROOT_NAMESPACE or topic_names.relative(topic, self.namespace) is not None
+            if topic not in self.exclude and ours:
                 self._subscribe(topic, type_name)
 
     def _subscribe(self, topic: str, type_name: str) -> None:
@@ -131,13 +135,13 @@ def bus_statistics_message(meter: TrafficMeter, architecture: str, window_s: flo
     """A ``vehicle_dcc_msgs/BusStatistics`` of the counts so far over ``window_s``."""
     from vehicle_dcc_msgs.msg import BusStatistics, TopicTraffic  # noqa: PLC0415
 
-    summary = summarize(meter.counts(), architecture, window_s)
+    summary = summarize(meter.counts(), architecture, window_s, namespace=meter.namespace)
     msg = BusStatistics(window=float(window_s), bus_messages_per_second=summary["bus_msgs_per_s"],
                         bus_bytes_per_second=summary["bus_bytes_per_s"],
                         control_bus_bytes_per_second=summary["control_bus_bytes_per_s"])
     msg.header.stamp = stamp
     for topic, t in summary["per_topic"].items():
-        msg.topics.append(TopicTraffic(topic=topic, link=classify(topic, architecture), messages=t["messages"],
+        msg.topics.append(TopicTraffic(topic=topic, link=t["link"], messages=t["messages"],
                                        payload_bytes=t["payload_bytes"], messages_per_second=t["messages_per_s"],
                                        bytes_per_second=t["bytes_per_s"]))
     return msg
