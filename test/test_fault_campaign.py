@@ -76,7 +76,7 @@ def test_killed_logger_leaves_its_finished_chunks_readable_and_the_restart_appen
     assert second["plant_steps"] is None or second["plant_steps"][0] > hi
     # the orchestrator's check names what the bag lacks (the unfinished chunk of the killed logger)
     check = recording["check"]
-    assert check["complete"] is False and check["missing"][topics.PLANT_STATE]["steps"][0] > hi
+    assert check["complete"] is False and check["missing"][topics.resolve(topics.PLANT_STATE)]["steps"][0] > hi
     # a dying recorder never touches control: the plant stops waiting for it (it is part of the lockstep's
     # flow control) and says so, no corner timed out or fell back, and the ride is the fault-free ride
     waited = entry["longest_answer_wait_s"]

@@ -43,17 +43,19 @@ def recorded_steps(bag, config, wanted) -> dict[str, list[int]]:
     for msg, decoded in BagReader(bag, topics=[t for t in wanted if t in BagReader(bag).topics]).decoded():
         if hasattr(decoded, "step"):
             k = int(decoded.step)
-        elif msg.topic == topics.PLANT_STATE:
+        elif msg.topic == topics.resolve(topics.PLANT_STATE):
             k = int(decoded.data[0])
         else:
-            t = decoded.clock if msg.topic == topics.CLOCK else decoded.header.stamp
+            t = decoded.clock if msg.topic == topics.resolve(topics.CLOCK) else decoded.header.stamp
             k = (t.sec * 10**9 + t.nanosec) // step_ns
         steps[msg.topic].append(k)
     return steps
 
 
 def per_step_topics(config, controller: str) -> list[str]:
-    chosen = [t for t in step_topics(config.axles) if not t.endswith("/stroke_reference") or controller == "mpid"]
+    """The run's per-step topics under their fully qualified names (root namespace), as the bag holds them."""
+    chosen = [topics.resolve(t) for t in step_topics(config.axles)
+              if not t.endswith("/stroke_reference") or controller == "mpid"]
     if controller == "hps":  # nothing answers: no valve, telemetry or reference traffic
         chosen = [t for t in chosen if not t.endswith(("/valve_current", "/telemetry"))]
     return chosen
