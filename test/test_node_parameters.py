@@ -256,3 +256,23 @@ def test_every_node_starts_with_the_whole_parameter_file_and_declares_its_own_pa
         client.close()
         out = _stop(proc)
     assert "Traceback" not in out, out
+
+
+def test_a_node_stopped_while_it_is_being_built_exits_cleanly():
+    """The parameter services answer from the first line of a node's constructor, so a SIGTERM (a
+    client that saw them and stops the node, an orchestrator) can land before the node is built: the
+    next create_* call then fails on the shut-down context. That is a clean stop, not a traceback."""
+    script = (
+        "import os, signal, sys\n"
+        "from std_msgs.msg import Int64MultiArray\n"
+        "from rclpy.node import Node\n"
+        "from vehicle_dcc.nodes.common import run_node\n"
+        "class Slow(Node):\n"
+        "    def __init__(self):\n"
+        "        super().__init__('slow_to_build')\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "        self.create_publisher(Int64MultiArray, 'after_the_signal', 1)\n"
+        "sys.exit(run_node(Slow, args=['slow']))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "Traceback" not in out.stderr and "stopped while starting" in out.stderr

@@ -217,6 +217,13 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
     except VehicleDccError as err:
         print(f"error: {err}", file=sys.stderr)
         code = 2
+    except Exception:
+        # SIGTERM while the node is still being built (its parameter services are up from the first line
+        # of the constructor, so a client may already have seen it): the handler above shut the context
+        # down and the next create_* call fails with an RCLError. That is the stop asked for, not a fault.
+        if rclpy.ok():
+            raise
+        print("stopped while starting (SIGTERM)", file=sys.stderr)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
