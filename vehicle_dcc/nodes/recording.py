@@ -86,19 +86,24 @@ def plant_state_message(step: int, row, commands):
     return msg
 
 
-def project_writer_qos(topic: str) -> QoSProfile | None:
-    """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic."""
+def project_writer_qos(topic: str, namespace: str = topic_names.ROOT_NAMESPACE) -> QoSProfile | None:
+    """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic.
+
+    ``topic`` is a fully qualified name of a run in ``namespace`` (as the graph and the bag show it), or
+    a name as vehicle_dcc.topics spells it."""
     from .common import BUS_STATISTICS_QOS, CLOCK_QOS, CONTROL_QOS  # noqa: PLC0415
 
-    if topic in (topic_names.CLOCK, topic_names.PLANT_PROGRESS):
+    name = topic_names.relative(topic, namespace) if topic.startswith("/") else topic
+    if name is None:
+        return None
+    if name in (topic_names.CLOCK, topic_names.PLANT_PROGRESS):
         return CLOCK_QOS
-    if topic == topic_names.BUS_STATISTICS:
+    if name == topic_names.BUS_STATISTICS:
         return BUS_STATISTICS_QOS
-    if topic in (topic_names.IMU, PLANT_STATE_TOPIC):
+    if name in (topic_names.IMU, PLANT_STATE_TOPIC):
         return CONTROL_QOS
-    corner_roles = set(CORNER_ROLE_TYPES)
-    parts = topic.split("/")
-    if len(parts) == 4 and parts[1] == "corner" and parts[3] in corner_roles:
+    parts = name.split("/")
+    if len(parts) == 3 and parts[0] == "corner" and parts[2] in CORNER_ROLE_TYPES:
         return CONTROL_QOS
     return None
 
@@ -229,7 +234,7 @@ class RawTopicRecorder:
 
         def declare_once() -> None:
             if topic not in self._declared:
-                ours = project_writer_qos(topic)
+                ours = project_writer_qos(topic, self.node.get_namespace())
                 offered = [qos_from_rclpy(info.qos_profile, ours)
                            for info in self.node.get_publishers_info_by_topic(topic)] or [
                     qos_from_rclpy(o, ours) for o in offers]
