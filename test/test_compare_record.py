@@ -116,7 +116,7 @@ def test_report_and_bag_info_take_the_directory_and_report_each_run(compared):
         assert "Start:             0.000 s (simulated time)" in block
         duration = float(block.split("Duration:")[1].split()[0])
         assert duration == pytest.approx(DURATION_S - 0.004, abs=0.0021)
-        imu = next(line for line in block.splitlines() if " /imu " in line).split()
+        imu = next(line for line in block.splitlines() if " /imu/data " in line).split()
         assert imu[-2] == str(result["results"][controller]["steps"]) and float(imu[-1]) == pytest.approx(250.0, rel=0.02)
 
 
