@@ -100,7 +100,9 @@ def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_d
         bag = tmp_path / ns.strip("/") / "bag"
         info = subprocess.run([*CLI, "bag", "info", str(bag)], capture_output=True, text=True, timeout=120)
         assert info.returncode == 0, info.stderr
-        listed = [line.split()[0] for line in info.stdout.splitlines() if line.startswith("  /")]
+        # per topic: name, type (pkg/msg/Type), count, rate; the name is the token before the type
+        listed = [tokens[tokens.index(ty) - 1] for tokens in (line.split() for line in info.stdout.splitlines())
+                  for ty in tokens if "/msg/" in ty]
         assert listed and all(t.startswith(ns + "/") for t in listed), listed
         assert f'"namespace": "{ns}"' in info.stdout
         report = subprocess.run([*CLI, "report", str(bag)], capture_output=True, text=True, timeout=120)
