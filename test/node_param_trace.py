@@ -88,4 +88,7 @@ def traced_reads() -> dict[str, set[str]]:
         law.update(p.imu_sample())
         p.advance(np.zeros(len(base.vehicle.geometry.ids)))
     mpid.add("vehicle.gravity_m_s2")  # the node itself: the IMU's specific force back to acceleration
+    # the plant and corner nodes themselves: which step's reference a servo answer applied (the CAN timing)
+    plant.add("mpid.reference_latency_steps")
+    corner.add("mpid.reference_latency_steps")
     return {"plant_sim": plant, "corner_controller": corner, "mpid_controller": mpid}

@@ -260,6 +260,10 @@ class MpidParams:
     ki_pitch: float = _param(0.01, "pitch integral gain KI_theta per sample [-]", low=0.0)
     kp_roll: float = _param(0.15, "roll proportional gain Kp_phi [-]", low=0.0)
     ki_roll: float = _param(0.01, "roll integral gain KI_phi per sample [-]", low=0.0)
+    reference_latency_steps: int = _param(
+        1, "control periods between the IMU sample a stroke reference is computed from and the step the "
+        "corners apply it (1 = the prototype's CAN bus: cycle k's references are applied in cycle k+1; "
+        "0 = the same step, no bus); docs/controllers.md", low=0, high=10)
 
 
 SHARED_SECTIONS: dict[str, type] = {
@@ -324,15 +328,16 @@ class ProjectConfig:
 # against them in both directions. The logger declares everything: it writes the run's whole
 # parameter set into the bag's metadata, from which `report` and `replay` rebuild the configuration.
 NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
-    "plant_sim": ("vehicle", "actuator", "passive", "simulation"),
+    # the plant and a corner also read mpid.reference_latency_steps: the CAN timing of the references
+    "plant_sim": ("vehicle", "actuator", "passive", "simulation", "mpid.reference_latency_steps"),
     "corner_controller": (
         "vehicle.axle_positions_m", "actuator.cap_area_m2", "actuator.rod_area_m2", "actuator.supply_pressure_pa",
         "actuator.flow_gain_m3_s_a_sqrt_pa", "actuator.rated_current_a", "actuator.stroke_min_m",
-        "actuator.stroke_max_m", "simulation.control_period_s", "dcc", "servo"),
+        "actuator.stroke_max_m", "simulation.control_period_s", "dcc", "servo", "mpid.reference_latency_steps"),
     "mpid_controller": (
         "vehicle.axle_positions_m", "vehicle.track_width_m", "vehicle.gravity_m_s2", "actuator.stroke_min_m",
         "actuator.stroke_max_m", "simulation.control_period_s", "dcc.reference_filter_rad_s", "dcc.stroke_margin_m",
-        "mpid"),
+        "mpid.kp_pitch", "mpid.ki_pitch", "mpid.kp_roll", "mpid.ki_roll"),
     "imu_logger": tuple(ALL_SECTIONS),
 }
 

@@ -5,6 +5,11 @@ controllers in ``servo`` mode track with the same inner loop the DCC uses. All r
 the shared vehicle bus, which is what the bus-traffic comparison measures. A repeated IMU sample
 of a step already answered gets the same references again, so the law runs once per step.
 
+Timing (the prototype's CAN bus, control/mpid.py): the references answering step k's IMU carry
+step k, and the corners apply them at step k + ``mpid.reference_latency_steps``. So the plant does
+not wait for this node within a step: it waits for the corners, which wait for the previous step's
+references, and this node computes step k while the corners answer it.
+
 Run alone:  mpid_controller --ros-args --params-file config/vehicle_dcc.yaml
 """
 from __future__ import annotations
