@@ -62,6 +62,13 @@ def test_the_shipped_layout_is_the_generators_output_and_every_panel_is_placed()
         assert wanted in titles
 
 
+def test_a_layout_for_a_namespaced_run_plots_that_namespace_only():
+    paths = [path for path, _ in _plot_paths(_generator().layout(3, "/truck2"))]
+    assert paths and all(path.startswith(("/truck2/plant/state.", "/truck2/imu/data.")) for path in paths)
+    with pytest.raises(SystemExit):  # a relative namespace is an argparse error naming it, no traceback
+        _generator().main(["--namespace", "truck2", "--output", "-"])
+
+
 def test_every_layout_path_exists_in_a_recorded_bags_schema(graph_bag):
     bag, _ = graph_bag
     layout = json.loads(LAYOUT.read_text())
@@ -95,7 +102,7 @@ def test_every_layout_path_exists_in_a_recorded_bags_schema(graph_bag):
                 assert int(index) < len(value), f"{path}: index {index} beyond the {len(value)} recorded"
                 value = value[int(index)]
                 node, detail = detail[0]
-                if topic == topics.PLANT_STATE and name == "corners":
+                if topic == topics.resolve(topics.PLANT_STATE) and name == "corners":
                     assert value.id == label, f"{path}: labelled {label!r}, the bag's corner there is {value.id}"
             else:
                 assert index is None, f"{path}: {name} is not an array"
@@ -108,10 +115,10 @@ def test_every_layout_path_exists_in_a_recorded_bags_schema(graph_bag):
 
 def test_plant_state_recorded_over_dds_is_named_and_holds_the_live_record(graph_bag):
     bag, live = graph_bag
-    assert BagReader(bag).topics[topics.PLANT_STATE].type_name == plant_state.TYPE
+    assert BagReader(bag).topics[topics.resolve(topics.PLANT_STATE)].type_name == plant_state.TYPE
     with AnyReader([bag]) as reader:  # decoded from the stored schema by a reader that is not ours
         states = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
-                  if c.topic == topics.PLANT_STATE]
+                  if c.topic == topics.resolve(topics.PLANT_STATE)]
     assert [s.step for s in states] == list(range(live.steps))
     assert all(s.commanded and s.header.frame_id == "base_link" for s in states)
     assert [c.id for c in states[0].corners] == list(live.record.corners)

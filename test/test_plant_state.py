@@ -139,14 +139,14 @@ def test_a_live_plant_row_goes_through_the_message_unchanged():
 
 def test_a_bag_of_the_previous_version_still_loads_value_for_value():
     reader = BagReader(LEGACY_BAG)
-    assert reader.topics[topics.PLANT_STATE].type_name == plant_state.LEGACY_TYPE  # the old type indeed
+    assert reader.topics[topics.resolve(topics.PLANT_STATE)].type_name == plant_state.LEGACY_TYPE  # the old type indeed
     record, config, metadata = record_from_bag(LEGACY_BAG)
     assert metadata["controller"] == "dcc" and record.steps == 25
     # The same values decoded by an independent reader (rosbags, from the schema stored in the bag),
     # sliced by the layout labels the old writer put into each message.
     with AnyReader([LEGACY_BAG], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as any_reader:
         states = [any_reader.deserialize(raw, c.msgtype) for c, _, raw in any_reader.messages()
-                  if c.topic == topics.PLANT_STATE]
+                  if c.topic == topics.resolve(topics.PLANT_STATE)]
     assert len(states) == 25
     for k, msg in enumerate(states):
         offset = 0
@@ -160,7 +160,7 @@ def test_a_bag_of_the_previous_version_still_loads_value_for_value():
             ours = np.asarray(record.signals[key][k], dtype=np.float64).reshape(-1)
             assert ours.tobytes() == np.asarray(block, dtype=np.float64).tobytes(), (k, dim.label)
     # and the step reader of the logger's flow control / the completeness check reads the old type too
-    for msg in BagReader(LEGACY_BAG, topics=[topics.PLANT_STATE]).messages():
+    for msg in BagReader(LEGACY_BAG, topics=[topics.resolve(topics.PLANT_STATE)]).messages():
         assert message_step(plant_state.LEGACY_TYPE, msg.data, 4_000_000) in range(25)
 
 
@@ -179,8 +179,8 @@ def test_a_plant_state_of_an_unknown_type_fails_naming_the_type_and_the_version(
 
     meta = run_metadata(scenario="bump10", controller="dcc", parameters=load_config().to_nested())
     with BagWriter(tmp_path / "odd", run_metadata={**meta, "project_version": "0.0.7"}) as writer:
-        writer.add_topic(topics.PLANT_STATE, "std_msgs/msg/String")
-        writer.write(topics.PLANT_STATE, serialize_message(String(data="step 0")), 1)
+        writer.add_topic(topics.resolve(topics.PLANT_STATE), "std_msgs/msg/String")
+        writer.write(topics.resolve(topics.PLANT_STATE), serialize_message(String(data="step 0")), 1)
     with pytest.raises(BagError, match=r"recorded as 'std_msgs/msg/String' \(bag written by vehicle_dcc 0\.0\.7\)"):
         record_from_bag(tmp_path / "odd")
     proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "report", str(tmp_path / "odd")],

@@ -46,14 +46,16 @@ def recorded_steps(bag, config, wanted) -> dict[str, list[int]]:
         if hasattr(decoded, "step"):  # our messages, /plant/state (PlantState) among them
             k = int(decoded.step)
         else:
-            t = decoded.clock if msg.topic == topics.CLOCK else decoded.header.stamp
+            t = decoded.clock if msg.topic == topics.resolve(topics.CLOCK) else decoded.header.stamp
             k = (t.sec * 10**9 + t.nanosec) // step_ns
         steps[msg.topic].append(k)
     return steps
 
 
 def per_step_topics(config, controller: str) -> list[str]:
-    chosen = [t for t in step_topics(config.axles) if not t.endswith("/stroke_reference") or controller == "mpid"]
+    """The run's per-step topics under their fully qualified names (root namespace), as the bag holds them."""
+    chosen = [topics.resolve(t) for t in step_topics(config.axles)
+              if not t.endswith("/stroke_reference") or controller == "mpid"]
     if controller == "hps":  # nothing answers: no valve, telemetry or reference traffic
         chosen = [t for t in chosen if not t.endswith(("/valve_current", "/telemetry"))]
     return chosen

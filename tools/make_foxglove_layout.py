@@ -5,12 +5,15 @@ corner labels from vehicle_dcc/corners.py; test_foxglove_layout.py checks that t
 this script's output and that every path it plots exists in a recorded bag's schema.
 
 Panels (Foxglove's layout JSON: ``configById`` per panel, ``layout`` the split tree): body heave
-acceleration (/plant/state and the /imu sensor view), pitch and roll, and per corner stroke,
+acceleration (/plant/state and the /imu/data sensor view), pitch and roll, and per corner stroke,
 actuator force and valve current, from /plant/state; a Raw Messages panel on /plant/state.
 Per-corner values are addressed by index (``corners[0]`` ...), which Foxglove supports in every
 version, with the corner id as the series label; index i is corner i of the canonical order.
 
-    python tools/make_foxglove_layout.py [--axles 3] [--output config/foxglove/vehicle_dcc.json]
+Topic names are the project's relative names resolved in a namespace (the root by default; a bag
+of ``--namespace /truck2`` needs ``--namespace /truck2``), because Foxglove matches them exactly.
+
+    python tools/make_foxglove_layout.py [--axles 3] [--namespace /] [--output config/foxglove/vehicle_dcc.json]
 """
 from __future__ import annotations
 
@@ -37,9 +40,11 @@ def _plot(title: str, series: list[dict]) -> dict:
             "sidebarDimension": 240}
 
 
-def layout(axles: int = 3) -> dict:
+def layout(axles: int = 3, namespace: str = topics.ROOT_NAMESPACE) -> dict:
     corners = corner_ids(axles)
-    state = topics.PLANT_STATE
+    namespace = topics.validate_namespace(namespace)
+    state = topics.resolve(topics.PLANT_STATE, namespace)
+    imu = topics.resolve(topics.IMU, namespace)
 
     def per_corner(field: str) -> list[dict]:
         return [_series(f"{state}.corners[{i}].{field}", c) for i, c in enumerate(corners)]
@@ -47,7 +52,7 @@ def layout(axles: int = 3) -> dict:
     panels = {
         "Plot!body_acceleration": _plot("Body heave acceleration [m/s²]", [
             _series(f"{state}.body.heave_acceleration", "plant: heave acceleration"),
-            _series(f"{topics.IMU}.linear_acceleration.z", "imu: linear_acceleration.z")]),
+            _series(f"{imu}.linear_acceleration.z", "imu: linear_acceleration.z")]),
         "Plot!pitch_roll": _plot("Pitch (nose up +) and roll (left up +) [rad]", [
             _series(f"{state}.body.pitch", "pitch"), _series(f"{state}.body.roll", "roll")]),
         "Plot!stroke": _plot("Actuator stroke [m]", per_corner("stroke")),
@@ -69,16 +74,23 @@ def layout(axles: int = 3) -> dict:
             "playbackConfig": {"speed": 1.0}, "layout": tree}
 
 
-def render(axles: int = 3) -> str:
-    return json.dumps(layout(axles), indent=2, ensure_ascii=False) + "\n"
+def render(axles: int = 3, namespace: str = topics.ROOT_NAMESPACE) -> str:
+    return json.dumps(layout(axles, namespace), indent=2, ensure_ascii=False) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--axles", type=int, default=3, help="axle count of the truck the bags are of (default 3)")
+    parser.add_argument("--namespace", default=topics.ROOT_NAMESPACE,
+                        help="ROS namespace the bags' run used (default /, the root)")
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="layout file to write ('-': stdout)")
     args = parser.parse_args(argv)
-    text = render(args.axles)
+    from vehicle_dcc.errors import ConfigError  # noqa: PLC0415
+
+    try:
+        text = render(args.axles, args.namespace)
+    except ConfigError as err:
+        parser.error(str(err))
     if str(args.output) == "-":
         sys.stdout.write(text)
     else:

@@ -93,20 +93,31 @@ class Progress:
         self.stream.flush()
 
 
+def add_namespace_argument(parser) -> None:
+    parser.add_argument("--namespace", default="/", metavar="NS",
+                        help="ROS namespace of every node of the run, e.g. /truck2 (ros engine; default /): two "
+                             "trucks in two namespaces share a ROS domain without meeting")
+
+
 def run_one(engine: str, config, scenario, controller: str, *, record: str | None = None,
             faults: list[str] | None = None, progress: Progress | None = None, run_dir: str | None = None,
-            timing: str = "lockstep", rt_scheduling: bool = False, cpu_affinity: dict[str, str] | None = None):
+            timing: str = "lockstep", rt_scheduling: bool = False, cpu_affinity: dict[str, str] | None = None,
+            namespace: str = "/"):
     """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
+    from ..topics import validate_namespace  # noqa: PLC0415
+
+    namespace = validate_namespace(namespace)  # before anything starts
     progress = progress or Progress(1)
     callback = progress.start(f"{engine} {controller} {scenario.name}")
     result = _run_one(engine, config, scenario, controller, record=record, faults=faults, progress=callback,
-                      run_dir=run_dir, timing=timing, rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity)
+                      run_dir=run_dir, timing=timing, rt_scheduling=rt_scheduling, cpu_affinity=cpu_affinity,
+                      namespace=namespace)
     progress.finish(result)
     return result
 
 
 def _run_one(engine: str, config, scenario, controller: str, *, record, faults, progress, run_dir, timing,
-             rt_scheduling, cpu_affinity):
+             rt_scheduling, cpu_affinity, namespace):
     if engine == "ros":
         from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
@@ -117,13 +128,15 @@ def _run_one(engine: str, config, scenario, controller: str, *, record, faults, 
 
         return run_ros(config, scenario, controller, record=record, faults=faults or [], progress=progress,
                        run_dir=run_dir, timing=timing, rt_scheduling=rt_scheduling,
-                       cpu_affinity=cpu_affinity or None)
+                       cpu_affinity=cpu_affinity or None, namespace=namespace)
     if engine != "inproc":
         raise ConfigError(f"--engine {engine!r}: one of {', '.join(ENGINES)}")
     for flag, used in (("--timing realtime", timing != "lockstep"), ("--rt-scheduling", rt_scheduling),
                        ("--cpu-affinity", bool(cpu_affinity))):
         if used:
             raise ConfigError(f"{flag}: needs --engine ros (it schedules the node processes)")
+    if namespace != "/":
+        raise ConfigError(f"--namespace {namespace!r}: a namespace places ROS nodes; it needs --engine ros")
     if faults:
         raise ConfigError(f"--inject-fault {faults[0]!r}: fault injection needs --engine ros (it acts on the node "
                           "graph)")

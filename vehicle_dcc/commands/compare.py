@@ -20,8 +20,8 @@ import argparse
 from ..engine import CONTROLLERS, run_ideal
 from ..errors import ConfigError
 from ..plots import FORMATS
-from ._runner import (ENGINES, Progress, add_run_options, apply_duration, load_run_inputs, output_directory,
-                      recording_gaps, run_one, text_table, write_json)
+from ._runner import (ENGINES, Progress, add_namespace_argument, add_run_options, apply_duration, load_run_inputs,
+                      output_directory, recording_gaps, run_one, text_table, write_json)
 
 NAME = "compare"
 HELP = "run hps, mpid, dcc and the ideal impedance on one scenario and print the paper-style comparison table"
@@ -40,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="record every run: ros engine DIR/<controller>/ bag directories, in process "
                              "DIR/<controller>.npz")
     add_run_options(parser)
+    add_namespace_argument(parser)
 
 
 COLUMN_TITLES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC", "ideal": "ideal (DCC target)"}
@@ -106,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
         if record_dir is not None:
             record = str(record_dir / controller) if args.engine == "ros" else str(record_dir / f"{controller}.npz")
         results[controller] = run_one(args.engine, config, scenario, controller, record=record, progress=progress,
-                                      run_dir=str(run_root / controller) if run_root else None)
+                                      run_dir=str(run_root / controller) if run_root else None,
+                                      namespace=args.namespace)
     callback = progress.start(f"inproc ideal {scenario.name}")
     results["ideal"] = run_ideal(config, scenario, progress=callback)
     progress.finish(results["ideal"])

@@ -14,7 +14,8 @@ import sys
 
 from ..engine import CONTROLLERS
 from ..errors import ConfigError
-from ._runner import ENGINES, add_run_options, apply_duration, load_run_inputs, recording_gaps, run_one, write_json
+from ._runner import (ENGINES, add_namespace_argument, add_run_options, apply_duration, load_run_inputs,
+                      recording_gaps, run_one, write_json)
 
 NAME = "simulate"
 HELP = "run one scenario with one controller and print its metrics"
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cpu-affinity", action="append", metavar="KIND=CPUS", default=[],
                         help="ros engine: pin a node kind (plant, corner, mpid) to CPUs once the graph is up, "
                              "e.g. plant=0 or corner=0-1 (repeatable)")
+    add_namespace_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         affinity[kind] = cpus
     result = run_one(args.engine, config, scenario, args.controller, record=args.record, faults=args.inject_fault,
                      run_dir=args.run_dir, timing=args.timing, rt_scheduling=args.rt_scheduling,
-                     cpu_affinity=affinity)
+                     cpu_affinity=affinity, namespace=args.namespace)
     scheduling = result.extra.get("scheduling")
     if scheduling and scheduling["refused"]:
         print(f"warning: real-time scheduling {scheduling['summary']}", file=sys.stderr)

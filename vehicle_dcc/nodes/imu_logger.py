@@ -68,7 +68,7 @@ def scenario_description(scenario: str) -> tuple[str, str]:
 class ImuLoggerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.LOGGER_NODE)
-        self.config = declare_project_parameters(self)
+        self.config = declare_project_parameters(self, "imu_logger")
         output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
         scenario = declare(self, "scenario", "", "scenario of the run (built-in name or YAML path); its name and "
                            "whole YAML go into the bag's metadata")
@@ -89,14 +89,16 @@ class ImuLoggerNode(Node):
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
         name, text = scenario_description(scenario)
-        metadata = run_metadata(scenario=name, controller=controller, parameters=self.config.to_nested(),
-                                extra={"scenario_yaml": text} if text else None)
+        # the namespace says where the run's topics are in the bag (bag.bag_topic)
+        extra = {"namespace": self.get_namespace(), **({"scenario_yaml": text} if text else {})}
+        metadata = run_metadata(scenario=name, controller=controller, parameters=self.config.to_nested(), extra=extra)
         self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection,
                                 max_file_duration_s=max_duration_s, max_file_bytes=max_size)
         record_types = default_record_topics(self.config.axles)
         self._period_ns = period_ns(self.config)
-        self._step_index = {t: i for i, t in enumerate(step_topics(self.config.axles))}
-        self._step_types = {t: record_types[t] for t in self._step_index}
+        # keyed by the fully qualified names the recorder writes (the node's namespace resolved)
+        self._step_index = {self.resolve_topic_name(t): i for i, t in enumerate(step_topics(self.config.axles))}
+        self._step_types = {self.resolve_topic_name(t): record_types[t] for t in step_topics(self.config.axles)}
         self._newest = [-1] * len(self._step_index)
         self._report_due = False
         self._last_report = 0.0

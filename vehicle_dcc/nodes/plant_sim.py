@@ -116,7 +116,7 @@ class SensorFaults:
 class PlantSimNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.PLANT_NODE)
-        self.config = declare_project_parameters(self)
+        self.config = declare_project_parameters(self, "plant_sim")
         scenario_name = declare(self, "scenario", "convex10", "built-in scenario name or path of a scenario YAML")
         self.controller = check_controller(declare(self, "controller", "hps",
                                                    "hps (passive, no controllers), dcc or mpid"))
@@ -652,7 +652,9 @@ class PlantSimNode(Node):
                 "longest_logger_wait_s": self.longest_logger_wait_s,
             },
             # per step topic, the steps the plant knows were published (its own, and each corner's answers)
-            "published": {t: log.runs for t, log in self.published.items() if log.runs} if self.logger_attached
+            # under the fully qualified names, as the bag holds them (the node's namespace resolved)
+            "published": {self.resolve_topic_name(t): log.runs for t, log in self.published.items() if log.runs}
+            if self.logger_attached
             else None,
             "realtime": None if self.timing != "realtime" else {
                 "deadline_misses": self.deadline_misses,

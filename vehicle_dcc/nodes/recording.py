@@ -99,19 +99,24 @@ def plant_state_message(step: int, row, commands, corner_ids, stamp=(0, 0)):
     return msg
 
 
-def project_writer_qos(topic: str) -> QoSProfile | None:
-    """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic."""
+def project_writer_qos(topic: str, namespace: str = topic_names.ROOT_NAMESPACE) -> QoSProfile | None:
+    """The QoS this project's own nodes create the writers of ``topic`` with; None for any other topic.
+
+    ``topic`` is a fully qualified name of a run in ``namespace`` (as the graph and the bag show it), or
+    a name as vehicle_dcc.topics spells it."""
     from .common import BUS_STATISTICS_QOS, CLOCK_QOS, CONTROL_QOS  # noqa: PLC0415
 
-    if topic in (topic_names.CLOCK, topic_names.PLANT_PROGRESS):
+    name = topic_names.relative(topic, namespace) if topic.startswith("/") else topic
+    if name is None:
+        return None
+    if name in (topic_names.CLOCK, topic_names.PLANT_PROGRESS):
         return CLOCK_QOS
-    if topic == topic_names.BUS_STATISTICS:
+    if name == topic_names.BUS_STATISTICS:
         return BUS_STATISTICS_QOS
-    if topic in (topic_names.IMU, PLANT_STATE_TOPIC):
+    if name in (topic_names.IMU, PLANT_STATE_TOPIC):
         return CONTROL_QOS
-    corner_roles = set(CORNER_ROLE_TYPES)
-    parts = topic.split("/")
-    if len(parts) == 4 and parts[1] == "corner" and parts[3] in corner_roles:
+    parts = name.split("/")
+    if len(parts) == 3 and parts[0] == "corner" and parts[2] in CORNER_ROLE_TYPES:
         return CONTROL_QOS
     return None
 
@@ -198,8 +203,10 @@ class RawTopicRecorder:
         self.writer = writer
         self.depth = depth
         self.message_info = message_info
-        self.type_names = {t: canonical_type_name(ty) for t, ty in (type_names or {}).items()}
-        self.wanted = [t for t in topics]
+        # Fully qualified names (the node's namespace and remappings applied), as the graph shows them and
+        # as rosbag2 writes them: a namespaced truck's bag holds /truck2/corner/l1/pressure.
+        self.type_names = {node.resolve_topic_name(t): canonical_type_name(ty) for t, ty in (type_names or {}).items()}
+        self.wanted = [node.resolve_topic_name(t) for t in topics]
         for topic in self.type_names:
             if topic not in self.wanted:
                 self.wanted.append(topic)
@@ -240,7 +247,7 @@ class RawTopicRecorder:
 
         def declare_once() -> None:
             if topic not in self._declared:
-                ours = project_writer_qos(topic)
+                ours = project_writer_qos(topic, self.node.get_namespace())
                 offered = [qos_from_rclpy(info.qos_profile, ours)
                            for info in self.node.get_publishers_info_by_topic(topic)] or [
                     qos_from_rclpy(o, ours) for o in offers]
@@ -329,15 +336,16 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=["recording", *ros_args])
     # SIGTERM ends the spin like Ctrl-C does, so the finally-block below finishes the bag.
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = rclpy.create_node("recorder")
+    # the default topics in this node's namespace (``-r __ns:=/truck2``), fully qualified
+    known = {node.resolve_topic_name(t): ty for t, ty in default_record_topics(args.axles).items()}
     if args.topics is None:
-        type_names = default_record_topics(args.axles)
+        type_names = known
         wanted = list(type_names)
     else:
-        known = default_record_topics(args.axles)
-        wanted = list(args.topics)
+        wanted = [node.resolve_topic_name(t) for t in args.topics]
         type_names = {t: known[t] for t in wanted if t in known}
     metadata = json.loads(args.metadata_json) if args.metadata_json else None
-    node = rclpy.create_node("recorder")
     recorder = None
     code = 0
     try:
