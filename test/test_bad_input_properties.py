@@ -21,7 +21,6 @@ from collections import Counter
 from dataclasses import fields
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, example, given, settings

@@ -1,7 +1,6 @@
 """The distributed node graph for real: every node its own process over DDS, lockstep results
 bit-identical to the in-process engine, the graph as read from ROS, and faults survived."""
 import json
-import os
 import signal
 import subprocess
 import sys

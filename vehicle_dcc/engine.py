@@ -25,7 +25,6 @@ import numpy as np
 
 from .errors import ConfigError
 from .params import ProjectConfig
-from .signals import CornerCommand
 
 CONTROLLERS = ("hps", "mpid", "dcc")
 

@@ -104,7 +104,7 @@ def fault_names(bits: int) -> list[str]:
 def bag_survival(bag: Path, steps_run: int | None) -> dict[str, Any]:
     """Readable messages of a bag (recovering killed files in place) and the plant steps it still holds."""
     try:
-        files = bag_files(bag)
+        bag_files(bag)  # raises for a path that is no bag
     except BagError as err:
         return {"files": 0, "error": str(err), "messages": 0, "plant_steps": 0, "steps_run": steps_run}
     recovered = [r.file.name for r in recover(bag)]
