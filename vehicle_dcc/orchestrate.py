@@ -214,7 +214,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                      argv("corner_controller", name, params, f"corner:={corner}",
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
                                                 *reference_timeout,
-                                                f"recorders:={recorders}",
+                                                f"recorders:={recorders}", f"observers:={int(observers)}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 *sched("corner", name),
                                                 # time comes from the sensor stamps: no /clock reader
@@ -225,7 +225,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
                                       *sched("mpid", topics.MPID_NODE),
-                                            f"recorders:={recorders}", *bus_params,
+                                            f"recorders:={recorders}", f"observers:={int(observers)}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=full(topics.IMU)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'

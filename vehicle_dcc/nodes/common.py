@@ -14,10 +14,12 @@ import array
 import math
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -151,6 +153,28 @@ def _refuse_if_invalid(node: Node, names: tuple[str, ...], params, where: str) -
     return SetParametersResult(successful=True)
 
 
+# A reliable reader gets a lost sample again only on the writer's next heartbeat (Fast DDS: every 3 s).
+DRAIN_TIMEOUT_S = 5.0
+
+
+def drain_publishers(node: Node, publishers, observers: int, timeout_s: float = DRAIN_TIMEOUT_S) -> None:
+    """Before a node leaves: with ``observers`` (readers outside the run, a traffic meter) wait until every
+    reliable reader acknowledged every sample of ``publishers``, so a sample a starved observer lost is
+    sent again before the writer is gone (a node that exits first takes it with it, and a reliable
+    reader then delivers no later sample of that writer either). Without observers nothing waits: the
+    logger has reported every step written before the plant leaves, and the plant's own readers are
+    best effort. Bounded by ``timeout_s`` in all; a reader that never acknowledges is logged."""
+    if observers <= 0:
+        return
+    deadline = time.monotonic() + timeout_s
+    for pub in publishers:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
+            node.get_logger().warning(f"{pub.topic_name}: not every reader acknowledged the last samples "
+                                      f"within {timeout_s} s")
+            return
+
+
 def declare(node: Node, name: str, default, description: str, *, read_only: bool = True):
     """Declare one node-specific parameter and return its value, of the default's type.
 
@@ -213,8 +237,16 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
     exactly as Ctrl-C does. A :class:`VehicleDccError` (bad parameter) is one log line and exit 2.
     """
     rclpy.init(args=sys.argv if args is None else args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
+
+    def on_sigterm(*_) -> None:
+        # A node with readers outside the run (a traffic meter) lets them have every sample first.
+        drain = getattr(node, "drain", None)
+        if drain is not None:
+            drain()
+        rclpy.try_shutdown()
+
+    signal.signal(signal.SIGTERM, on_sigterm)
     code = 0
     try:
         node = factory()

@@ -28,6 +28,7 @@ from ..errors import ConfigError
 from ..secoc import key_from_environment, reference_mac
 from ..signals import StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_project_parameters,
+                     drain_publishers,
                      period_ns, run_node, sample_step)
 from .convert import imu_from_message, reference_from_message, reference_message
 
@@ -56,6 +57,11 @@ class MpidControllerNode(Node):
                                  "matched every reference writer before the first references go out")
         if isinstance(self.recorders, bool) or not isinstance(self.recorders, int) or self.recorders < 0:
             raise ConfigError(f"recorders = {self.recorders!r}: a whole number >= 0")
+        self.observers = declare(self, "observers", 0,
+                                 "readers outside the run (a traffic meter) among the recorders: on SIGTERM this "
+                                 "node waits for their acknowledgements before it leaves (nodes.common.drain_publishers)")
+        if isinstance(self.observers, bool) or not isinstance(self.observers, int) or self.observers < 0:
+            raise ConfigError(f"observers = {self.observers!r}: a whole number >= 0")
         self.delay_at_s = declare(self, "delay_at_s", -1.0,
                                   "[s] fault injection: hold back the references answering the first IMU sample "
                                   "at or after this simulated time (negative: never)")
@@ -63,6 +69,9 @@ class MpidControllerNode(Node):
         self._delayed = False
         self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
+
+    def drain(self) -> None:
+        drain_publishers(self, self.reference_pubs, self.observers)
 
     def _readers_matched(self) -> bool:
         return all(pub.get_subscription_count() >= 1 + self.recorders for pub in self.reference_pubs)
