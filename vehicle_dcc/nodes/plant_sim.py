@@ -36,7 +36,6 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -51,7 +50,8 @@ from ..faults import SENSOR_KINDS, parse_faults
 from ..plant import Plant
 from ..scenarios import load_scenario
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerCommand, CornerMeasurement
-from .common import CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare, declare_project_parameters, period_ns, run_node, step_stamp
+from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare,
+                     declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
 from .recording import step_topics
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve
@@ -536,20 +536,11 @@ class PlantSimNode(Node):
         at the end of every run, a tenth of a 20 s run's wall time. The controllers' readers are best
         effort (nothing to acknowledge; their answers to the last step prove they had it), and the
         logger has reported every step written (the final flow-control wait) before this point.
-
-        A reader that lost a packet (a traffic meter starved on a loaded machine) gets it again only
-        on the writer's next heartbeat; a plant that exited first took the sample with it, and the
-        reader could never deliver any later one of that writer either. Bounded by step_timeout_s."""
-        deadline = time.monotonic() + self.step_timeout_s
+        Bounded by step_timeout_s (nodes.common.drain_publishers says why a lost sample needs it)."""
         publishers = [self.clock_pub, self.imu_pub, *self.pressure_pubs, *self.stroke_pubs]
         if self.state_pub is not None:
             publishers.append(self.state_pub)
-        for pub in publishers:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
-                self.get_logger().warning(f"{pub.topic_name}: not every reader acknowledged the last samples "
-                                          f"within step_timeout_s = {self.step_timeout_s} s")
-                return
+        drain_publishers(self, publishers, self.observers, timeout_s=self.step_timeout_s)
 
     def _report_progress(self) -> None:
         """The plant's simulated time on PLANT_PROGRESS: at step 1 (every controller answered step 0),
