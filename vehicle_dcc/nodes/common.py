@@ -175,6 +175,22 @@ def drain_publishers(node: Node, publishers, observers: int, timeout_s: float = 
             return
 
 
+def declare_outside_readers(node: Node, writers: str) -> tuple[int, int]:
+    """(recorders, observers) of a controller node: the readers outside the control loop (the logger, a
+    traffic meter) its ``writers`` must have matched before its first answer, and the observers among
+    them (a traffic meter), for whose acknowledgements it waits on SIGTERM (:func:`drain_publishers`)."""
+    recorders = declare(node, "recorders", 0,
+                        "readers outside the control loop (the logger, a traffic meter) that must have matched "
+                        f"{writers} before the first answer")
+    observers = declare(node, "observers", 0,
+                        "readers outside the run (a traffic meter) among the recorders: on SIGTERM this node waits "
+                        "for their acknowledgements before it leaves")
+    for name, value in (("recorders", recorders), ("observers", observers)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"{name} = {value!r}: a whole number >= 0")
+    return recorders, observers
+
+
 def declare(node: Node, name: str, default, description: str, *, read_only: bool = True):
     """Declare one node-specific parameter and return its value, of the default's type.
 

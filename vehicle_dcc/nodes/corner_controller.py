@@ -43,7 +43,7 @@ from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
-from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, drain_publishers, declare_project_parameters, period_ns, run_node, sample_step
+from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import measurement_from_messages, reference_from_message
 from .wire import pack_telemetry, pack_valve, read_pressures, read_stroke
 
@@ -73,16 +73,7 @@ class CornerControllerNode(Node):
         self.run_steps = declare(self, "run_steps", 0,
                                  "steps of the run (0: unknown); silence after the last one is its end, not a fault")
         self.stats_path = declare(self, "stats_file", "", "write reference/guard/watchdog totals as JSON here on exit")
-        self.recorders = declare(self, "recorders", 0,
-                                 "readers outside the control loop (the logger, a traffic meter) that must have "
-                                 "matched this node's valve and telemetry writers before its first answer")
-        if isinstance(self.recorders, bool) or not isinstance(self.recorders, int) or self.recorders < 0:
-            raise ConfigError(f"recorders = {self.recorders!r}: a whole number >= 0")
-        self.observers = declare(self, "observers", 0,
-                                 "readers outside the run (a traffic meter) among the recorders: on SIGTERM this "
-                                 "node waits for their acknowledgements before it leaves (nodes.common.drain_publishers)")
-        if isinstance(self.observers, bool) or not isinstance(self.observers, int) or self.observers < 0:
-            raise ConfigError(f"observers = {self.observers!r}: a whole number >= 0")
+        self.recorders, self.observers = declare_outside_readers(self, "this node's valve and telemetry writers")
         self.rt = RtScheduling(self)
         corner_index(self.corner, self.config.axles)
         if self.mode not in MODES:

@@ -24,10 +24,9 @@ from vehicle_dcc_msgs.msg import StrokeReference
 
 from .. import topics
 from ..control import MpidController
-from ..errors import ConfigError
 from ..secoc import key_from_environment, reference_mac
 from ..signals import StrokeReferenceSample
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_project_parameters,
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
                      drain_publishers,
                      period_ns, run_node, sample_step)
 from .convert import imu_from_message, reference_from_message, reference_message
@@ -52,16 +51,7 @@ class MpidControllerNode(Node):
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
-        self.recorders = declare(self, "recorders", 0,
-                                 "readers outside the control loop (the logger, a traffic meter) that must have "
-                                 "matched every reference writer before the first references go out")
-        if isinstance(self.recorders, bool) or not isinstance(self.recorders, int) or self.recorders < 0:
-            raise ConfigError(f"recorders = {self.recorders!r}: a whole number >= 0")
-        self.observers = declare(self, "observers", 0,
-                                 "readers outside the run (a traffic meter) among the recorders: on SIGTERM this "
-                                 "node waits for their acknowledgements before it leaves (nodes.common.drain_publishers)")
-        if isinstance(self.observers, bool) or not isinstance(self.observers, int) or self.observers < 0:
-            raise ConfigError(f"observers = {self.observers!r}: a whole number >= 0")
+        self.recorders, self.observers = declare_outside_readers(self, "every reference writer")
         self.delay_at_s = declare(self, "delay_at_s", -1.0,
                                   "[s] fault injection: hold back the references answering the first IMU sample "
                                   "at or after this simulated time (negative: never)")
