@@ -102,21 +102,26 @@ def test_bus_traffic_on_the_graph_with_one_namespace_per_ecu(tmp_path):
     assert not [n for n in netns.list_namespaces() if n.startswith(mine)]  # the run removed its namespaces
 
 
-def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and_a_named_100_percent_line():
+def _layout_result() -> dict:
+    """bus-traffic results for 2-6 axles with graph-side rates scaled from the CAN schedule: any
+    positive numbers serve a layout check."""
     from vehicle_dcc import can_bus
-    from vehicle_dcc.commands.bus_traffic import bus_figure
 
     runs = []
     for axles in (2, 3, 4, 5, 6):
         for arch in ("dcc", "centralized"):
             load = can_bus.bus_load(arch, axles)
-            # graph-side rates scaled from the CAN schedule: any positive numbers serve the layout check
             frames = load.control_frames + axles
             runs.append({"axles": axles, "architecture": arch, **load.as_dict(),
                          "control_bus_bytes_per_s": 250.0 * 8 * load.control_frames,
                          "bus_bytes_per_s": 250.0 * 8 * frames, "wire_bytes_per_s": 4e4 + 1e3 * frames})
-    result = {"runs": runs, "can_load_limit_pct": 50.0, "can_bitrate_bit_s": 500_000, "wire_mode": "lo tx bytes"}
-    fig = bus_figure(result)
+    return {"runs": runs, "can_load_limit_pct": 50.0, "can_bitrate_bit_s": 500_000, "wire_mode": "lo tx bytes"}
+
+
+def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and_a_named_100_percent_line():
+    from vehicle_dcc.commands.bus_traffic import bus_figure
+
+    fig = bus_figure(_layout_result())
     try:
         for ax in fig.axes:
             assert list(ax.get_xticks()) == [2, 3, 4, 5, 6]
@@ -132,3 +137,14 @@ def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+
+
+def test_bus_figure_is_written_in_the_format_asked_for_and_a_bad_format_is_named(tmp_path):
+    from vehicle_dcc.commands.bus_traffic import plot
+    from vehicle_dcc.errors import ConfigError
+
+    svg = plot(_layout_result(), tmp_path, "svg")
+    assert svg == tmp_path / "bus_traffic.svg" and b"<svg" in svg.read_bytes()[:400]
+    assert plot(_layout_result(), tmp_path, "pdf").read_bytes().startswith(b"%PDF")
+    with pytest.raises(ConfigError, match="'bmp'"):
+        plot(_layout_result(), tmp_path, "bmp")

@@ -30,6 +30,7 @@ import yaml
 from .. import can_bus, netns
 from ..corners import MAX_AXLES, MIN_AXLES
 from ..errors import ConfigError, GraphError
+from ..plots import FORMATS
 from ..traffic import counts_from_json, summarize
 
 NAME = "bus-traffic"
@@ -63,7 +64,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"(default {can_bus.DEFAULT_LOAD_LIMIT_PCT:g} %%)")
     parser.add_argument("--can-bitrate", type=int, default=can_bus.BITRATE_BIT_S, help="CAN bit rate (default 500000)")
     parser.add_argument("--json", metavar="FILE", help="write the results JSON here")
-    parser.add_argument("--plots", metavar="DIR", help="write bus_traffic.png here")
+    parser.add_argument("--plots", metavar="DIR", help="write bus_traffic.<format> here")
+    parser.add_argument("--format", choices=FORMATS, default="png", dest="fmt",
+                        help="figure file format (default png)")
     parser.add_argument("--run-dir", metavar="DIR", help="keep per-run logs and files here (default: temporary)")
     parser.add_argument("--worker", metavar="SPEC", help=argparse.SUPPRESS)
 
@@ -279,15 +282,17 @@ def table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(result: dict, out_dir: Path) -> Path:
-    """Write :func:`bus_figure` as ``out_dir/bus_traffic.png``."""
+def plot(result: dict, out_dir: Path, fmt: str = "png") -> Path:
+    """Write :func:`bus_figure` as ``out_dir/bus_traffic.<fmt>`` (png, svg or pdf, as compare's figures)."""
+    from ..plots import DPI  # noqa: PLC0415
+
+    if fmt not in FORMATS:
+        raise ConfigError(f"figure format {fmt!r}: one of {', '.join(FORMATS)}")
     fig = bus_figure(result)  # selects the Agg backend before pyplot is imported here
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
-    from ..plots import DPI  # noqa: PLC0415
-
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "bus_traffic.png"
+    path = out_dir / f"bus_traffic.{fmt}"
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
@@ -397,7 +402,7 @@ def run(args: argparse.Namespace) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=1))
     if args.plots:
-        print(f"plot: {plot(result, Path(args.plots))}")
+        print(f"plot: {plot(result, Path(args.plots), args.fmt)}")
     return 0
 
 
