@@ -39,6 +39,27 @@ def _saturate_and_integrate(law, u: float, s: float, shaping: float) -> float:
     return u
 
 
+def _setup_common(law, config: ProjectConfig) -> None:
+    """What both sliding laws read from the config and start from: the error exponent and gain, the
+    reaching law, b0, the current limit, the step, the linear zone on |e|^a1, and a state not yet
+    put on the surface."""
+    dcc = config.dcc
+    law._a1 = dcc.smc_alpha1
+    law._s1 = dcc.smc_sigma1
+    law._k1 = dcc.smc_k1
+    law._k2 = dcc.smc_k2
+    law._inv_phi = 1.0 / dcc.smc_boundary_layer
+    law._b0 = dcc.smc_b0
+    law._limit = config.actuator.rated_current_a
+    law._period = config.simulation.control_period_s
+    law._zone_e = dcc.smc_linear_zone_m
+    law._lin_e = law._zone_e ** (law._a1 - 1.0) if law._zone_e > 0.0 else 0.0
+    law.integral = 0.0
+    law.initialized = False
+    law.sliding_variable = 0.0
+    law.saturated = False
+
+
 class TerminalSlidingModeLaw:
     """Stroke tracking error + disturbance estimate -> valve current [A] (eq. 17)."""
 
@@ -47,25 +68,12 @@ class TerminalSlidingModeLaw:
                  "saturated")
 
     def __init__(self, config: ProjectConfig) -> None:
+        _setup_common(self, config)
         dcc = config.dcc
-        self._a1 = dcc.smc_alpha1
         self._a2 = dcc.smc_alpha2
-        self._s1 = dcc.smc_sigma1
         self._s2 = dcc.smc_sigma2
-        self._k1 = dcc.smc_k1
-        self._k2 = dcc.smc_k2
-        self._inv_phi = 1.0 / dcc.smc_boundary_layer
-        self._b0 = dcc.smc_b0
-        self._limit = config.actuator.rated_current_a
-        self._period = config.simulation.control_period_s
-        self._zone_e = dcc.smc_linear_zone_m
         self._zone_de = dcc.smc_linear_zone_m_s
-        self._lin_e = self._zone_e ** (self._a1 - 1.0) if self._zone_e > 0.0 else 0.0
         self._lin_de = self._zone_de ** (self._a2 - 1.0) if self._zone_de > 0.0 else 0.0
-        self.integral = 0.0
-        self.initialized = False
-        self.sliding_variable = 0.0
-        self.saturated = False
 
     def reset(self, error_rate: float) -> None:
         """Put the state on the surface: s = e' + integral = 0."""
@@ -113,21 +121,7 @@ class VelocityTerminalSlidingModeLaw:
                  "integral", "initialized", "sliding_variable", "saturated")
 
     def __init__(self, config: ProjectConfig) -> None:
-        dcc = config.dcc
-        self._a1 = dcc.smc_alpha1
-        self._s1 = dcc.smc_sigma1
-        self._k1 = dcc.smc_k1
-        self._k2 = dcc.smc_k2
-        self._inv_phi = 1.0 / dcc.smc_boundary_layer
-        self._b0 = dcc.smc_b0
-        self._limit = config.actuator.rated_current_a
-        self._period = config.simulation.control_period_s
-        self._zone_e = dcc.smc_linear_zone_m
-        self._lin_e = self._zone_e ** (self._a1 - 1.0) if self._zone_e > 0.0 else 0.0
-        self.integral = 0.0
-        self.initialized = False
-        self.sliding_variable = 0.0
-        self.saturated = False
+        _setup_common(self, config)
 
     def reset(self, error: float) -> None:
         self.integral = -error
