@@ -10,10 +10,10 @@ The number of generated cases per property is printed by the summary test at the
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -218,7 +218,30 @@ GARBAGE = ["nan", "inf", "-1", "0", "", "x", "1e999", "no/such/file.yaml", "kill
 
 
 class _WouldRun(Exception):
-    """Raised instead of starting a simulation: the arguments were accepted."""
+    """Raised instead of starting a command's real work: the arguments were accepted."""
+
+
+# Where each subcommand's real work starts once its checks have passed (module, attribute, looked up
+# when the command runs). The in-process cases replace each with a stub raising _WouldRun, so an
+# accepted argument list stops right there, at the same point on every run. Not a time limit: an
+# earlier version stopped accepted commands with a 1 s SIGALRM whose handler raised, and an exception
+# raised at whatever bytecode runs when the signal lands broke numba's first compile of the plant
+# kernels inside servo-response (llvmlite objects freed twice, then a segmentation fault, or
+# "RuntimeError: no compiled object yet" for the rest of the session; docs/reliability.md,
+# tools/repro_alarm_numba.py). Every subcommand is listed, the ones that finish on their own with an
+# empty list, so a new one has to say where its work starts (test_every_subcommand_says_where_its_work_starts).
+WORK_ENTRIES: dict[str, list[tuple[str, str]]] = {
+    "simulate": [("vehicle_dcc.engine", "run_inproc"), ("vehicle_dcc.orchestrate", "run_ros")],
+    "compare": [("vehicle_dcc.engine", "run_inproc"), ("vehicle_dcc.orchestrate", "run_ros")],
+    "faults": [("vehicle_dcc.fault_campaign", "run_campaign")],
+    "bus-impairment": [("vehicle_dcc.orchestrate", "run_ros")],
+    "design-impedance": [("vehicle_dcc.engine", "run_inproc")],      # its first run is an HPS run_inproc
+    "servo-response": [("vehicle_dcc.servo_bench", "full_report")],  # builds plants: numba's first compile
+    "bus-traffic": [("vehicle_dcc.commands.bus_traffic", "measure_run")],  # starts a worker and its nodes
+    # Finish on their own within a second: a road of at most a few 10^5 points, the modes of one vehicle,
+    # and bag commands on paths that hold no bag (random words name nothing in the empty scratch folder).
+    "road": [], "modes": [], "report": [], "bag": [], "replay": [],
+}
 
 
 # Random words never start with "/": an accepted command may write its output where a word points,
@@ -241,19 +264,13 @@ def cli_argv(draw):
 
 
 def _run_cli_in_process(argv: list[str]) -> tuple[int | str, str]:
-    import vehicle_dcc.engine as engine
-    import vehicle_dcc.fault_campaign as campaign
-    import vehicle_dcc.orchestrate as orchestrate
-
     def would_run(*args, **kwargs):
         raise _WouldRun()
 
-    saved = (engine.run_inproc, orchestrate.run_ros, campaign.run_campaign)
-    engine.run_inproc = orchestrate.run_ros = campaign.run_campaign = would_run
-    # A command that got past its checks and started real work (a road, a bag replay) is accepted input:
-    # stop it after a second instead of waiting for it.
-    previous = signal.signal(signal.SIGALRM, would_run)
-    signal.setitimer(signal.ITIMER_REAL, 1.0)
+    targets = {(module, name) for entries in WORK_ENTRIES.values() for module, name in entries}
+    saved = {(module, name): getattr(importlib.import_module(module), name) for module, name in targets}
+    for module, name in targets:
+        setattr(importlib.import_module(module), name, would_run)
     err, out = io.StringIO(), io.StringIO()
     cwd = os.getcwd()
     os.chdir(tempfile.mkdtemp(dir=SCRATCH, prefix="cli_"))  # relative output paths land here
@@ -267,10 +284,16 @@ def _run_cli_in_process(argv: list[str]) -> tuple[int | str, str]:
                 code = "accepted"
     finally:
         os.chdir(cwd)
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-        engine.run_inproc, orchestrate.run_ros, campaign.run_campaign = saved
+        for (module, name), original in saved.items():
+            setattr(importlib.import_module(module), name, original)
     return code, err.getvalue()
+
+
+def test_every_subcommand_says_where_its_work_starts():
+    assert sorted(WORK_ENTRIES) == sorted(SUBCOMMANDS)
+    for command, entries in WORK_ENTRIES.items():
+        for module, name in entries:
+            assert callable(getattr(importlib.import_module(module), name)), (command, module, name)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
