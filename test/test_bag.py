@@ -8,7 +8,6 @@ and stores real CDR messages built by the nodes' own conversion functions, as th
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
 import signal
 import subprocess
@@ -22,6 +21,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
+
+from proc_guard import run_guarded
 
 from vehicle_dcc import plant_state, topics
 from vehicle_dcc.bag import (PLANT_STATE_TOPIC, BagReader, BagWriter, TopicSelection, bag_info, bag_runs,
@@ -314,8 +315,8 @@ for k in range(5000):
     w.write('/p', serialize_message(ChamberPressures(step=k)), k)
 os.kill(os.getpid(), signal.SIGKILL)
 """
-    proc = subprocess.run([sys.executable, "-c", script], timeout=60)
-    assert proc.returncode == -signal.SIGKILL
+    proc = run_guarded([sys.executable, "-c", script])
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     with pytest.raises(BagError, match="messages can be read"):
         BagReader(tmp_path / "bag")
     (report,) = recover(tmp_path / "bag")
@@ -375,15 +376,12 @@ def test_topic_selection_by_name_and_regex(tmp_path):
 def test_cli_report_and_bag_info(run_bag, tmp_path):
     path, *_ = run_bag
     out = tmp_path / "m.json"
-    env = dict(os.environ)
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "report", str(path), "--json", str(out)],
-                          capture_output=True, text=True, timeout=120, env=env)
+    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.cli", "report", str(path), "--json", str(out)])
     assert proc.returncode == 0, proc.stderr
     import json
 
     assert json.loads(out.read_text())["engine"] == "bag"
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "replay", str(tmp_path / "nothing")],
-                          capture_output=True, text=True, timeout=60)
+    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.cli", "replay", str(tmp_path / "nothing")])
     assert proc.returncode == 2 and "no bag at" in proc.stderr and "Traceback" not in proc.stderr
 
 
@@ -448,9 +446,10 @@ def test_a_single_file_bag_cannot_be_split(tmp_path):
         BagWriter(tmp_path / "one.mcap", max_file_duration_s=60.0)
 
 
-def _cli(*argv: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", *argv], capture_output=True, text=True,
-                          timeout=timeout)
+def _cli(*argv: str) -> subprocess.CompletedProcess:
+    # Guarded by the child's CPU use, not wall time: report --plots once ran out of a 120 s timeout at
+    # load average 35 while still plotting (test/proc_guard.py).
+    return run_guarded([sys.executable, "-m", "vehicle_dcc.cli", *argv])
 
 
 def test_bag_info_shows_size_duration_start_and_per_topic_count_and_rate(run_bag):
