@@ -9,7 +9,10 @@ times START and END (seconds) attacks:
 - ``references``: on /corner/l1/stroke_reference, forged references (wrong MAC), replays of
   valid references captured earlier, and, with the run key (an insider), validly signed but stale
   references (old step, fresh counter);
-- ``listen``: publishes nothing, records for END wall seconds which topics and nodes it can see.
+- ``listen``: publishes nothing, records which topics and nodes it can see until the file OUT.stop
+  exists (START and END unused): the test creates it once the run is over. Not a fixed number of
+  wall seconds: under load the run's nodes came up after a 12 s window had closed, and the
+  same-domain control saw none of them (test_intruders, two busy loops beside, load average 16).
 
 The node is named $INTRUDER_NAME (default ``intruder``).
 
@@ -59,17 +62,18 @@ def main() -> int:
     def count(kind):
         state["sent"][kind] = state["sent"].get(kind, 0) + 1
 
-    deadline = time.monotonic() + 120.0
-    listen_until = time.monotonic() + end_s
+    # Only a guard against a listener the test left behind; a listener's normal end is the stop file.
+    deadline = time.monotonic() + (600.0 if mode == "listen" else 120.0)
+    stop_file = out + ".stop"
     attacked_at = None
     while rclpy.ok() and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.005)
         t = state["sim_s"]
-        if mode == "listen":  # for END seconds of wall time: everything this domain shows
+        if mode == "listen":  # until the test says the run is over: everything this domain shows
             state["seen_topics"] = sorted(set(state["seen_topics"]) |
                                           {name for name, _ in node.get_topic_names_and_types()})
             state["seen_nodes"] = sorted(set(state.get("seen_nodes", [])) | set(node.get_node_names()))
-            if time.monotonic() > listen_until:
+            if os.path.exists(stop_file):
                 break
             continue
         if t < start_s:

@@ -77,8 +77,8 @@ def test_foreign_valve_and_sensor_publishers_are_detected_and_never_applied_and_
     intruder = f"intruder_{uuid.uuid4().hex[:12]}"
     other_domain = random.choice([d for d in range(1, 102) if d != ros_domain_id])
     attacker = start_attacker("valve", 1.5, 2.5, attack_out, env=dict(os.environ, INTRUDER_NAME=intruder))
-    listener = start_attacker("listen", 0.0, 12.0, listen_out, env=dict(os.environ, ROS_DOMAIN_ID=str(other_domain)))
-    control = start_attacker("listen", 0.0, 12.0, control_out)  # same domain: the positive control
+    listener = start_attacker("listen", 0.0, 0.0, listen_out, env=dict(os.environ, ROS_DOMAIN_ID=str(other_domain)))
+    control = start_attacker("listen", 0.0, 0.0, control_out)  # same domain: the positive control
     thread, box = run_in_thread(config=config, scenario=scenario, controller="dcc", run_dir=tmp_path / "run")
     environments = []
     deadline = time.monotonic() + 60
@@ -86,6 +86,9 @@ def test_foreign_valve_and_sensor_publishers_are_detected_and_never_applied_and_
         environments = [p.environ() for p in node_processes(tmp_path / "run")]
         time.sleep(0.2)
     thread.join(timeout=240)
+    # The listeners watch the whole run, however long start-up takes under load, and stop only now.
+    for out in (listen_out, control_out):
+        Path(f"{out}.stop").touch()
     assert attacker.wait(timeout=120) == 0, attacker.stdout.read().decode()
     assert listener.wait(timeout=120) == 0, listener.stdout.read().decode()
     assert control.wait(timeout=120) == 0, control.stdout.read().decode()
