@@ -94,3 +94,63 @@ def test_clock_and_imu_bytes_are_what_rclpy_would_send():
     built = imu_message(sample, config.vehicle.gravity_m_s2, stamp(stamp_))
     assert same_message(deserialize_message(packed, Imu), built)
     assert len(packed) == len(serialize_message(built))
+
+
+@pytest.mark.parametrize("frame_id", FRAMES)
+def test_the_per_step_packers_and_readers_agree_with_rclpy(frame_id):
+    """The plant's precompiled sensor packer, its answer reader, and the M-PID node's IMU reader and
+    reference packer (nodes.wire), against rclpy's serialization: the same fields bit for bit, the same length."""
+    import struct
+
+    from sensor_msgs.msg import Imu
+    from vehicle_dcc_msgs.msg import StrokeReference
+
+    def bits(*xs):
+        return struct.pack(f"<{len(xs)}d", *xs)
+
+    stamp = (123, 456_000_000)
+    step = 2**40 + 7
+    pack = wire.step_2f_packer(frame_id)
+    for a, b in zip(VALUES, reversed(VALUES)):
+        assert pack(step, *stamp, a, b) == wire.pack_pressures(step, stamp, frame_id, a, b) == \
+            wire.pack_stroke(step, stamp, frame_id, a, b)
+        assert same_message(deserialize_message(pack(step, *stamp, a, b), StrokeState),
+                            with_header(StrokeState(stroke=a, stroke_rate=b), step, stamp, frame_id))
+        answer = wire.read_valve_answer(serialize_message(with_header(
+            ValveCommand(current=a, saturated=True, fallback=False, faults=0xBEEF), step, stamp, frame_id)))
+        assert (answer.step, bits(answer.current), answer.saturated, answer.fallback, answer.faults) == \
+            (step, bits(a), True, False, 0xBEEF)
+        for mac in (b"", bytes(range(1, 9)), b"\xff\x00\x7f"):
+            reference = with_header(StrokeReference(stroke=a, stroke_rate=b, stroke_acceleration=a,
+                                                    freshness=2**63 + 11, mac=list(mac)), step, stamp, frame_id)
+            packed = wire.reference_packer(frame_id)(step, *stamp, a, b, a, 2**63 + 11, mac)
+            assert same_message(deserialize_message(packed, StrokeReference), reference)
+            assert len(packed) == len(serialize_message(reference))
+        imu = Imu()
+        imu.header.stamp.sec, imu.header.stamp.nanosec = stamp
+        imu.header.frame_id = frame_id
+        o, w, acc = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+        o.x, o.y, o.z, o.w, w.x, w.y, w.z, acc.x, acc.y, acc.z = a, b, a, b, b, a, b, a, b, a
+        imu.orientation_covariance = [b] * 9  # skipped by the reader, but in the bytes between the fields
+        sec, nanosec, orientation, rates, acceleration = wire.read_imu(serialize_message(imu))
+        assert (sec, nanosec) == stamp
+        assert bits(*orientation, *rates, *acceleration) == bits(a, b, a, b, b, a, b, a, b, a)
+    data = bytearray(pack(1, 0, 0, 0.0, 0.0))
+    data[1] = 0
+    for reader in (wire.read_valve_answer, wire.read_imu):
+        with pytest.raises(ValueError, match="not little-endian CDR"):
+            reader(bytes(data))
+
+
+def test_the_signer_gives_reference_mac():
+    """secoc.ReferenceSigner (the M-PID node's per-corner HMAC state) against reference_mac, whole-message HMAC."""
+    from vehicle_dcc.secoc import ReferenceSigner, new_run_key, reference_mac
+    from vehicle_dcc.signals import StrokeReferenceSample
+
+    key = new_run_key()
+    for corner in ("l1", "r3", "l12"):
+        signer = ReferenceSigner(key, corner)
+        for step, value in enumerate(VALUES):
+            reference = StrokeReferenceSample(step, value, -value, 0.5 * value)
+            assert signer.mac(step, value, -value, 0.5 * value, 10**18 + step) == \
+                reference_mac(key, corner, reference, 10**18 + step)

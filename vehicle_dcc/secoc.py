@@ -67,6 +67,23 @@ def reference_mac(key: bytes, corner: str, reference: StrokeReferenceSample, fre
     return hmac.new(key, _DOMAIN + corner.encode() + b"\0" + payload, hashlib.sha256).digest()[:MAC_BYTES]
 
 
+class ReferenceSigner:
+    """:func:`reference_mac` of one corner's references, for a sender that signs one every step.
+
+    The HMAC state after the key and the fixed prefix (domain, corner) is computed once and copied per
+    message, which gives the same digest as hashing the whole message afresh (HMAC is a hash over the
+    concatenation), at about half the cost: the key's two pad blocks are not hashed again each time."""
+
+    def __init__(self, key: bytes, corner: str) -> None:
+        self._prefix = hmac.new(key, _DOMAIN + corner.encode() + b"\0", hashlib.sha256)
+
+    def mac(self, step: int, stroke_m: float, stroke_rate_m_s: float, stroke_acceleration_m_s2: float,
+            freshness: int) -> bytes:
+        h = self._prefix.copy()
+        h.update(_PAYLOAD.pack(step, stroke_m, stroke_rate_m_s, stroke_acceleration_m_s2, freshness))
+        return h.digest()[:MAC_BYTES]
+
+
 @dataclass
 class ReferenceVerifier:
     """The receiving corner's check of every stroke reference; counts what it rejected and why."""

@@ -402,7 +402,9 @@ class PublisherGuard:
         self.detections = 0
 
     def foreign_publishers(self) -> list[str]:
-        count = self.subscription.get_publisher_count()
+        # the handle's own count: Subscription.get_publisher_count() adds only a context manager, and
+        # this runs for every guarded topic every step
+        count = self.subscription.handle.get_publisher_count()
         if count <= 1:
             self._checked_count = count
             self._foreign = []

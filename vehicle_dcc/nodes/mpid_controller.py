@@ -10,6 +10,11 @@ step k, and the corners apply them at step k + ``mpid.reference_latency_steps``.
 not wait for this node within a step: it waits for the corners, which wait for the previous step's
 references, and this node computes step k while the corners answer it.
 
+Per step it takes the IMU as raw CDR and reads it with struct (nodes.wire.read_imu), and sends its
+six references as CDR bytes packed with struct (nodes.wire.reference_packer), the MAC from a
+per-corner HMAC state keyed once (secoc.ReferenceSigner): the same bytes and values rclpy's message
+objects would carry (test_wire.py), without building, serializing and deserializing seven of them a step.
+
 Run alone:  mpid_controller --ros-args --params-file config/vehicle_dcc.yaml
 """
 from __future__ import annotations
@@ -24,12 +29,12 @@ from vehicle_dcc_msgs.msg import StrokeReference
 
 from .. import topics
 from ..control import MpidController
-from ..secoc import key_from_environment, reference_mac
-from ..signals import StrokeReferenceSample
+from ..secoc import ReferenceSigner, key_from_environment
+from ..signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
                      drain_publishers,
-                     period_ns, run_node, sample_step)
-from .convert import imu_from_message, reference_from_message, reference_message
+                     period_ns, run_node)
+from .wire import read_imu, reference_packer
 
 
 class MpidControllerNode(Node):
@@ -41,16 +46,20 @@ class MpidControllerNode(Node):
         self._period_ns = period_ns(self.config)
         self._gravity = self.config.vehicle.gravity_m_s2
         self._last_step = -1
-        self._last_answer: list[StrokeReference] = []
+        self._last_answer: list[bytes] = []   # the references last sent, as sent (re-sent as they are)
+        self._last_references: list[StrokeReferenceSample] = []
         # Freshness starts from the wall clock in ns (SecOC's time-based freshness), not 0: a restarted
         # central node must count above what the corners accepted from its predecessor, or every
         # reference it sends is rejected as a replay.
         self._freshness = time.time_ns()
         self.reference_pubs = [self.create_publisher(StrokeReference, topics.corner_stroke_reference(c), CONTROL_QOS)
                                for c in self.corners]
-        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS)
+        self._packers = [reference_packer(c) for c in self.corners]
+        # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
+        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
+        self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
         self.recorders, self.observers = declare_outside_readers(self, "every reference writer")
         self.delay_at_s = declare(self, "delay_at_s", -1.0,
                                   "[s] fault injection: hold back the references answering the first IMU sample "
@@ -66,8 +75,9 @@ class MpidControllerNode(Node):
     def _readers_matched(self) -> bool:
         return all(pub.get_subscription_count() >= 1 + self.recorders for pub in self.reference_pubs)
 
-    def _on_imu(self, msg: Imu) -> None:
-        step = sample_step(msg.header.stamp, self._period_ns)
+    def _on_imu(self, data: bytes) -> None:
+        sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
+        step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
@@ -80,9 +90,13 @@ class MpidControllerNode(Node):
             return
         if self.imu_guard.foreign_publishers() and self._last_answer:
             # An intruder shares the IMU topic: hold the last set-points rather than act on its data.
-            references = [replace(reference_from_message(r), step=step) for r in self._last_answer]
+            references = [replace(r, step=step) for r in self._last_references]
         else:
-            delivered = self.imu_link.use(step, imu_from_message(msg, step, self._gravity))
+            # nodes.convert.imu_from_message's sample: the accelerometer's gravity taken out of z again
+            imu = ImuSample(step=step, orientation_xyzw=orientation, angular_velocity_rad_s=angular_velocity,
+                            linear_acceleration_m_s2=(acceleration[0], acceleration[1],
+                                                      acceleration[2] - self._gravity))
+            delivered = self.imu_link.use(step, imu)
             if delivered is None:
                 # Nothing has crossed the impaired bus yet: command the nominal stroke x_r = 0.
                 references = [StrokeReferenceSample(step, 0.0, 0.0, 0.0) for _ in self.corners]
@@ -90,12 +104,12 @@ class MpidControllerNode(Node):
                 # Tag the answer with the step it answers, whatever sample the impaired bus let through.
                 references = [replace(r, step=step) for r in self.law.update(delivered)]
         answer = []
-        for r, corner in zip(references, self.corners):
+        for i, r in enumerate(references):
             self._freshness += 1
-            ref = reference_message(r, corner, msg.header.stamp, self._freshness)
-            if self.key is not None:
-                ref.mac = list(reference_mac(self.key, corner, r, self._freshness))
-            answer.append(ref)
+            mac = b"" if self._signers is None else self._signers[i].mac(
+                r.step, r.stroke_m, r.stroke_rate_m_s, r.stroke_acceleration_m_s2, self._freshness)
+            answer.append(self._packers[i](r.step, sec, nanosec, r.stroke_m, r.stroke_rate_m_s,
+                                           r.stroke_acceleration_m_s2, self._freshness, mac))
         if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
             self._delayed = True  # fault injection: one set of references arrives late
             self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
@@ -104,6 +118,7 @@ class MpidControllerNode(Node):
             pub.publish(ref)
         self._last_step = step
         self._last_answer = answer
+        self._last_references = references
         self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
 
 

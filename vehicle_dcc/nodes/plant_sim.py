@@ -31,7 +31,8 @@ import json
 import math
 import sys
 import time
-from dataclasses import replace
+from collections import namedtuple
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,7 @@ from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
 from .recording import step_topics
-from .wire import pack_clock, pack_pressures, pack_stroke, read_valve
+from .wire import pack_clock, pack_pressures, pack_stroke, read_valve_answer, step_2f_packer
 
 TIMINGS = ("lockstep", "realtime")
 STARTUP_RESEND_S = 0.1
@@ -78,6 +79,18 @@ def command_from_valve(msg) -> CornerCommand:
                          mode=-1, actuator_force_n=nan, force_error_n=nan, stroke_reference_m=nan,
                          stroke_reference_rate_m_s=nan, sliding_variable=nan, disturbance_estimate=nan,
                          faults=int(msg.faults))
+
+
+# What the lockstep records of an applied answer: CornerCommand's fields (the recorder and plant_state.pack
+# read them by name), as a tuple. Building the frozen dataclass cost about 2.5 us a corner every step.
+AppliedCommand = namedtuple("AppliedCommand", [f.name for f in fields(CornerCommand)])
+_NAN = math.nan
+
+
+def applied_command(answer) -> AppliedCommand:
+    """:func:`command_from_valve`'s values, for the lockstep's per-step path."""
+    return AppliedCommand(answer.step, answer.current, answer.saturated, answer.fallback, -1, _NAN, _NAN, _NAN,
+                          _NAN, _NAN, _NAN, answer.faults)
 
 
 def null_command(step: int) -> CornerCommand:
@@ -189,17 +202,29 @@ class PlantSimNode(Node):
                               for c in self.corners]
         self.stroke_pubs = [self.create_publisher(StrokeState, topics.corner_stroke(c), CONTROL_QOS)
                             for c in self.corners]
+        # Each corner's frame id never changes: its two packers are built once (nodes.wire.step_2f_packer).
+        self._sensor_packers = [(step_2f_packer(c), step_2f_packer(c)) for c in self.corners]
+        self._sensor_topics = [(topics.corner_pressure(c), topics.corner_stroke(c)) for c in self.corners]
+        # rclpy's Publisher.publish() only type-checks and enters the handle, about 4 us of Python each time,
+        # a third of what sending costs with nobody listening: the per-step samples go straight to the
+        # handle's publish_raw (the same call, on this one thread, which alone ever destroys the node).
+        self._sensor_raw = [(p.handle.publish_raw, s.handle.publish_raw)
+                            for p, s in zip(self.pressure_pubs, self.stroke_pubs)]
+        # Without sensor faults every corner publishes its own sample of the step: the lean path of _publish_step.
+        self._sensor_faults_armed = bool(self.sensor_faults.specs)
+        # The step whose log row and commands wait to be recorded until the next step's samples are out.
+        self._unrecorded: tuple | None = None
         self.expects_answers = self.controller != "hps"
         self.valve_subs = []
         if self.expects_answers:
             # raw: the answers are read with struct (nodes.wire), not deserialized into message objects
             self.valve_subs = [self.create_subscription(ValveCommand, topics.corner_valve_current(c),
-                                                        lambda data, i=i: self._on_valve(i, read_valve(data)),
+                                                        lambda data, i=i: self._on_valve(i, read_valve_answer(data)),
                                                         CONTROL_READER_QOS, raw=True)
                                for i, c in enumerate(self.corners)]
         self.valve_guards = [PublisherGuard(self, sub, topics.corner_valve_current(c), topics.node_name_corner(c))
                              for sub, c in zip(self.valve_subs, self.corners)]
-        self._answers: list[ValveCommand | None] = [None] * len(self.corners)
+        self._answers: list = [None] * len(self.corners)  # nodes.wire.ValveAnswer of each corner, this step
         self._answer_wall: list[float] = [math.nan] * len(self.corners)
         self._latest_current = np.zeros(len(self.corners))
         self._lost = [False] * len(self.corners)
@@ -239,8 +264,8 @@ class PlantSimNode(Node):
                         f"step {self.plant.step} on")
 
     def _on_valve(self, index: int, msg) -> None:
-        """``msg``: the answer as read by nodes.wire.read_valve (the ValveCommand fields)."""
-        step = int(msg.step)
+        """``msg``: the answer as read by nodes.wire.read_valve_answer (the ValveCommand fields)."""
+        step = msg.step
         if step == self.plant.step and self._answers[index] is None:
             self._answers[index] = msg
             if self.logger_attached:
@@ -294,6 +319,34 @@ class PlantSimNode(Node):
                 # The keep-alive re-sends the IMU too: the M-PID node reads it best effort, and a lost one
                 # is repaired only by a repeat (it answers a repeated IMU with its cached references).
                 self._last_sensor_messages.append((self.imu_pub, imu))
+        if not self._sensor_faults_armed:
+            self._publish_sensors(k, step_t, sent)
+        else:
+            self._publish_faulted_sensors(k, step_t, sent)
+        if self.logger_attached:
+            for topic in sent:
+                self.published[topic].add(k)
+        self._published_at = time.monotonic()
+
+    def _publish_sensors(self, k: int, step_t: tuple[int, int], sent: list[str]) -> None:
+        """Every corner's pressure and stroke sample of step k, packed from the plant's signal row."""
+        sec, nanosec = step_t
+        messages = self._last_sensor_messages
+        for i, cap, rod, stroke, rate in zip(range(len(self.corners)), *self.plant.sensor_lists()):
+            pack_pressures_i, pack_stroke_i = self._sensor_packers[i]
+            pressures = pack_pressures_i(k, sec, nanosec, cap, rod)
+            stroke_bytes = pack_stroke_i(k, sec, nanosec, stroke, rate)
+            send_pressures, send_stroke = self._sensor_raw[i]
+            send_pressures(pressures)
+            send_stroke(stroke_bytes)
+            messages.append((self.pressure_pubs[i], pressures))
+            messages.append((self.stroke_pubs[i], stroke_bytes))
+        if self.logger_attached:
+            for pair in self._sensor_topics:
+                sent += pair
+
+    def _publish_faulted_sensors(self, k: int, step_t: tuple[int, int], sent: list[str]) -> None:
+        """The same with sensor faults armed: each corner's sample through SensorFaults (dropped, frozen ...)."""
         for i, (corner, m) in enumerate(zip(self.corners, self.plant.corner_measurements())):
             published, sample_step_index = self.sensor_faults.apply(corner, m, self.plant.time_s)
             if published is None:
@@ -306,11 +359,7 @@ class PlantSimNode(Node):
             self.pressure_pubs[i].publish(pressures)
             self.stroke_pubs[i].publish(stroke)
             self._last_sensor_messages += [(self.pressure_pubs[i], pressures), (self.stroke_pubs[i], stroke)]
-            sent += [topics.corner_pressure(corner), topics.corner_stroke(corner)]
-        if self.logger_attached:
-            for topic in sent:
-                self.published[topic].add(k)
-        self._published_at = time.monotonic()
+            sent += self._sensor_topics[i]
 
     def _resend_sensors(self) -> None:
         """Keep-alive of a waiting plant: the last sensor samples again (corners answer them from cache)."""
@@ -360,27 +409,32 @@ class PlantSimNode(Node):
             executor.spin_once(timeout_sec=0.01)
 
     def _collect_answers(self, executor) -> None:
+        # One clock read per pass and no list of the pending corners while every corner is still in the
+        # loop (None in answers): this loop runs once per answer, six or more times a step.
         started = time.monotonic()
         deadline = started + self.step_timeout_s
         next_keepalive = started + KEEPALIVE_S
+        graph_check_at = started + GRAPH_CHECK_AFTER_S
         graph_checked = False
+        answers = self._answers
+        spin_once = executor.spin_once
         while rclpy.ok():
-            pending = self._pending()
-            if not pending:
+            if None not in answers or not self._pending():
                 self._note_wait(time.monotonic() - started)
                 return
-            if time.monotonic() >= next_keepalive:
+            now = time.monotonic()
+            if now >= next_keepalive:
                 self._resend_sensors()
-                next_keepalive = time.monotonic() + KEEPALIVE_S
+                next_keepalive = now + KEEPALIVE_S
             # Graph queries cost more than a whole step, so ask only once an answer is overdue.
-            if not graph_checked and time.monotonic() - started > GRAPH_CHECK_AFTER_S:
+            if not graph_checked and now > graph_check_at:
                 graph_checked = True
-                for i in pending:
+                for i in self._pending():
                     if self.valve_subs[i].get_publisher_count() == 0:
                         self._lost[i] = True
                         self._fault("corner_lost", self.corners[i],
                                     "its controller left the graph; valve held at null")
-            remaining = deadline - time.monotonic()
+            remaining = deadline - now
             if remaining <= 0.0:
                 for i in self._pending():
                     self._lost[i] = True
@@ -388,7 +442,7 @@ class PlantSimNode(Node):
                                 f"no answer within step_timeout_s = {self.step_timeout_s} s; valve held at null")
                 self._note_wait(time.monotonic() - started)
                 return
-            executor.spin_once(timeout_sec=min(remaining, 0.05))
+            spin_once(timeout_sec=min(remaining, 0.05))
 
     def _logger_lagging(self, *, final: bool) -> list[str]:
         """Step topics the logger has not written far enough: before step k every step up to
@@ -463,7 +517,7 @@ class PlantSimNode(Node):
                 continue
             self._foreign_reported[i] = False
             self._foreign_steps[i] = 0
-            commands.append(command_from_valve(answer) if answer is not None else null_command(self.plant.step))
+            commands.append(applied_command(answer) if answer is not None else null_command(self.plant.step))
         return commands
 
     def _mark(self, name: str) -> None:
@@ -498,6 +552,10 @@ class PlantSimNode(Node):
         self.rt.apply_once()  # the graph is up (rt_sched: never at start)
         self._mark("graph")
         first = True
+        # The critical path of a step runs from the last answer of step k to the samples of step k + 1:
+        # on it only what the next samples need (the commands, the integration). Step k's record (and
+        # /plant/state) waits in _unrecorded until step k + 1's samples are out, and is then written while
+        # the corners compute; so does the progress report.
         while rclpy.ok() and not self.plant.finished:
             if self.expects_answers:
                 if first:
@@ -506,21 +564,26 @@ class PlantSimNode(Node):
                 else:
                     self._wait_for_logger(executor)
                     self._publish_step()
+                    self._record_unrecorded()
+                    self._report_progress()
                     self._collect_answers(executor)
                 commands = self._commands_of_step()
                 currents = np.array([c.current_a for c in commands])
-                self._record(commands)
             else:
                 self._wait_for_logger(executor)
                 self._publish_step()
+                self._record_unrecorded()
+                self._report_progress()
                 executor.spin_once(timeout_sec=0.0)
+                commands = None
                 currents = np.zeros(len(self.corners))
-                self._record(None)
+            self._keep_unrecorded(commands)
             self._answers = [None] * len(self.corners)
             self.plant.advance(currents)
             if self.plant.step == 1:
                 self._mark("step1")
-            self._report_progress()
+        self._record_unrecorded()
+        self._report_progress()
         self._mark("end")
         self._wait_for_logger(executor, final=True)
         self._mark("logger_done")
@@ -600,14 +663,30 @@ class PlantSimNode(Node):
 
     def _record(self, commands: list[CornerCommand] | None) -> None:
         """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
-        row = self.plant.log_row()
+        self._keep_unrecorded(commands)
+        self._record_unrecorded()
+
+    def _keep_unrecorded(self, commands) -> None:
+        """Step k's log row and applied commands, held for :meth:`_record_unrecorded` (a copy of the signal
+        row: the plant moves on to k + 1 before they are written)."""
+        self._unrecorded = (self.plant.step, self.plant.log_vector().copy(), commands)
+
+    def _record_unrecorded(self) -> None:
+        """Write the held step: into the run record (the in-process engine's add_vector path, so both
+        engines fill the record alike) and, with a recorder, as /plant/state."""
+        if self._unrecorded is None:
+            return
+        k, vector, commands = self._unrecorded
+        self._unrecorded = None
         if self.recorder is not None:
-            self.recorder.add(row, commands)
+            self.recorder.add_vector(vector, self.plant.row_layout, commands)
         if self.state_pub is not None:
+            # the log_row() of step k, read from its copied row vector (the same float64 values)
+            row = {key: vector[offset] if width == 0 else vector[offset:offset + width]
+                   for key, offset, width in self.plant.row_layout}
             # packed bytes (vehicle_dcc.plant_state): about 14 us a step against about 80 us for the object
-            k = self.plant.step
             self.state_pub.publish(plant_state.pack(k, step_stamp(k, self.period_ns), row, commands, self.corners))
-            self.published[topics.PLANT_STATE].add(self.plant.step)
+            self.published[topics.PLANT_STATE].add(k)
 
     def run(self, executor) -> None:
         started = time.monotonic()
@@ -622,6 +701,10 @@ class PlantSimNode(Node):
             self.write_result()
 
     def write_result(self) -> None:
+        if self._unrecorded is not None and self.recorder is not None:
+            # a run cut short (an error inside a step): its last integrated step still belongs to the record
+            self.recorder.add_vector(self._unrecorded[1], self.plant.row_layout, self._unrecorded[2])
+            self._unrecorded = None
         if self.recorder is None or len(self.recorder) == 0:
             return
         path = Path(self.result_path)

@@ -19,6 +19,7 @@ What a raw callback gets back is a :class:`Sample`: the fields the nodes read (`
 from __future__ import annotations
 
 import struct
+from collections import namedtuple
 from types import SimpleNamespace
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
@@ -75,6 +76,36 @@ def pack_telemetry(step: int, stamp: tuple[int, int], frame_id: str, *, mode: in
                                    sliding_variable, disturbance_estimate, current, bool(saturated), int(faults)))
 
 
+def step_2f_packer(frame_id: str):
+    """``pack(step, sec, nanosec, a, b)`` of one sender's ChamberPressures or StrokeState (the same layout):
+    the bytes of :func:`pack_pressures` / :func:`pack_stroke` with this ``frame_id``, from one precompiled
+    :class:`struct.Struct` (the plant's per-step path: 12 messages a step at 3 axles, and the frame id,
+    its length and its padding never change, so they are worked out once here, not per message)."""
+    name = frame_id.encode() + b"\x00"
+    pad = -(_STAMP.size + _U32.size + len(name)) % 8
+    whole = struct.Struct(f"<4s{_STAMP.format[1:]}I{len(name)}s{pad}x{_STEP_2F.format[1:]}")
+    pack = whole.pack
+
+    def packer(step: int, sec: int, nanosec: int, a: float, b: float) -> bytes:
+        return pack(_ENCAPSULATION, sec, nanosec, len(name), name, step, a, b)
+
+    return packer
+
+
+# What the plant keeps of a valve answer: the fields of vehicle_dcc_msgs/ValveCommand it applies and logs.
+ValveAnswer = namedtuple("ValveAnswer", "step current saturated fallback faults")
+
+
+def read_valve_answer(data: bytes) -> ValveAnswer:
+    """The payload of a ValveCommand as a :class:`ValveAnswer` (the plant's per-answer path): what
+    :func:`read_valve` reads, without decoding the header into objects the plant never looks at."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    (length,) = _U32.unpack_from(data, 12)
+    body = 12 + length
+    return ValveAnswer._make(_VALVE.unpack_from(data, 4 + body + (-body % 8)))
+
+
 def read_pressures(data: bytes) -> SimpleNamespace:
     header, at = _read_header(data)
     step, cap, rod = _STEP_2F.unpack_from(data, at)
@@ -110,3 +141,38 @@ def pack_imu(stamp: tuple[int, int], frame_id: str, orientation_xyzw, angular_ve
                                                       *linear_acceleration, *_ZERO9)
 
 
+
+
+_IMU_READ = struct.Struct("<4d72x3d72x3d")   # orientation, (covariance), angular velocity, (cov.), acceleration
+
+
+def read_imu(data: bytes) -> tuple[int, int, tuple, tuple, tuple]:
+    """(stamp sec, nanosec, orientation xyzw, angular velocity, linear acceleration) of a sensor_msgs/Imu in
+    little-endian CDR: what the M-PID node reads of it (covariances are skipped), every value bit for bit."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    (length,) = _U32.unpack_from(data, 12)
+    body = 12 + length
+    v = _IMU_READ.unpack_from(data, 4 + body + (-body % 8))
+    return sec, nanosec, v[0:4], v[4:7], v[7:10]
+
+
+_REFERENCE_BODY = struct.Struct("<Q3dQI")   # step, stroke, rate, acceleration, freshness, MAC length
+
+
+def reference_packer(frame_id: str):
+    """``pack(step, sec, nanosec, stroke, stroke_rate, stroke_acceleration, freshness, mac)`` of one corner's
+    vehicle_dcc_msgs/StrokeReference (``mac``: bytes, the ``uint8[]`` field; empty when authentication is
+    off). Header and frame id are worked out once, as in :func:`step_2f_packer`."""
+    head = struct.Struct(f"<4s{_STAMP.format[1:]}I")
+    name = frame_id.encode() + b"\x00"
+    tail = name + b"\x00" * (-(_STAMP.size + _U32.size + len(name)) % 8)
+    pack_head, pack_body = head.pack, _REFERENCE_BODY.pack
+
+    def packer(step: int, sec: int, nanosec: int, stroke: float, rate: float, acceleration: float,
+               freshness: int, mac: bytes) -> bytes:
+        return b"".join((pack_head(_ENCAPSULATION, sec, nanosec, len(name)), tail,
+                         pack_body(step, stroke, rate, acceleration, freshness, len(mac)), mac))
+
+    return packer
