@@ -55,6 +55,8 @@ class MpidControllerNode(Node):
         self.reference_pubs = [self.create_publisher(StrokeReference, topics.corner_stroke_reference(c), CONTROL_QOS)
                                for c in self.corners]
         self._packers = [reference_packer(c) for c in self.corners]
+        # the handles' publish_raw: Publisher.publish() adds only a type check and a context manager (~4 us)
+        self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
@@ -101,8 +103,9 @@ class MpidControllerNode(Node):
                 # Nothing has crossed the impaired bus yet: command the nominal stroke x_r = 0.
                 references = [StrokeReferenceSample(step, 0.0, 0.0, 0.0) for _ in self.corners]
             else:
-                # Tag the answer with the step it answers, whatever sample the impaired bus let through.
-                references = [replace(r, step=step) for r in self.law.update(delivered)]
+                # Tag the answer with the step it answers, whatever sample the impaired bus let through
+                # (dataclasses.replace costs about 3 us: only where the tag differs, i.e. on an impaired bus).
+                references = [r if r.step == step else replace(r, step=step) for r in self.law.update(delivered)]
         answer = []
         for i, r in enumerate(references):
             self._freshness += 1
@@ -114,8 +117,8 @@ class MpidControllerNode(Node):
             self._delayed = True  # fault injection: one set of references arrives late
             self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
             time.sleep(self.delay_s)
-        for pub, ref in zip(self.reference_pubs, answer):
-            pub.publish(ref)
+        for send, ref in zip(self._send, answer):
+            send(ref)
         self._last_step = step
         self._last_answer = answer
         self._last_references = references

@@ -210,6 +210,8 @@ class PlantSimNode(Node):
         # handle's publish_raw (the same call, on this one thread, which alone ever destroys the node).
         self._sensor_raw = [(p.handle.publish_raw, s.handle.publish_raw)
                             for p, s in zip(self.pressure_pubs, self.stroke_pubs)]
+        self._clock_readers = self.clock_pub.handle.get_subscription_count
+        self._imu_readers = self.imu_pub.handle.get_subscription_count
         # Without sensor faults every corner publishes its own sample of the step: the lean path of _publish_step.
         self._sensor_faults_armed = bool(self.sensor_faults.specs)
         # The step whose log row and commands wait to be recorded until the next step's samples are out.
@@ -308,10 +310,10 @@ class PlantSimNode(Node):
         # /clock and the IMU go pre-serialized (nodes.wire; as message objects they cost about 70 µs a step
         # for both, even with nobody listening), and only while someone has matched them (the logger, the
         # M-PID node, an outside tool). The matched count is a local query; the IMU sample is a pure read.
-        if self.clock_pub.get_subscription_count():
+        if self._clock_readers():
             self.clock_pub.publish(pack_clock(step_t))
             sent.append(topics.CLOCK)
-        if self.imu_pub.get_subscription_count():
+        if self._imu_readers():
             imu = imu_bytes(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, step_t)
             self.imu_pub.publish(imu)
             sent.append(topics.IMU)
