@@ -35,7 +35,7 @@ from rclpy.serialization import deserialize_message
 
 from ..completeness import message_step, same_message
 from .common import declare, declare_project_parameters, period_ns, run_node
-from .recording import RawTopicRecorder, default_record_topics, message_class, step_topics
+from .recording import RawTopicRecorder, default_record_topics, message_class, pack_written, step_topics
 
 
 DEFAULT_MAX_BAG_DURATION_S = 600.0
@@ -105,7 +105,8 @@ class ImuLoggerNode(Node):
         self._warm_up()
         self.written_pub = self.create_publisher(Int64MultiArray, topics.LOGGER_WRITTEN, WRITTEN_QOS)
         self.recorder = RawTopicRecorder(self, self.writer, type_names=record_types, skip_repeats=True,
-                                         on_written=self._on_written, is_repeat=self._is_repeat)
+                                         on_written=self._on_written, is_repeat=self._is_repeat,
+                                         step_of=self._step_of)
         self.create_timer(WRITTEN_REPORT_PERIOD_S, self._report_written, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
                                f"{self.writer.file_path}")
@@ -128,29 +129,30 @@ class ImuLoggerNode(Node):
                 except VehicleDccError:
                     pass  # an empty message may carry no step; the reader's code is loaded all the same
 
-    def _on_written(self, topic: str, data: bytes) -> None:
-        i = self._step_index.get(topic)
-        if i is None:
-            return
+    def _step_of(self, topic: str, data: bytes) -> int | None:
+        """The control step of a message on a step topic (None: not a step topic, or unreadable)."""
+        type_name = self._step_types.get(topic)
+        if type_name is None:
+            return None
         try:
-            step = message_step(self._step_types[topic], data, self._period_ns)
+            return message_step(type_name, data, self._period_ns)
         except VehicleDccError as err:
             self.get_logger().error(f"{topic}: {err}", throttle_duration_sec=1.0)
+            return None
+
+    def _on_written(self, topic: str, data: bytes, step: int | None) -> None:
+        if step is None:
             return
+        i = self._step_index[topic]
         if step > self._newest[i]:
             self._newest[i] = step
             self._report_due = True
 
     def _is_repeat(self, topic: str, data: bytes, last: bytes) -> bool:
-        """A message of the same step as the last one written, with the same fields: a re-send whose CDR
-        padding bytes differ. Deserialized only in that rare case (a different step is never a repeat)."""
+        """A message of the same step as the last one written (the recorder asks only then), with the same
+        fields: a re-send whose CDR padding bytes differ. Deserialized only in that rare case."""
         type_name = self._step_types.get(topic)
         if type_name is None:
-            return False
-        try:
-            if message_step(type_name, data, self._period_ns) != message_step(type_name, last, self._period_ns):
-                return False
-        except VehicleDccError:
             return False
         cls = message_class(type_name)
         return same_message(deserialize_message(data, cls), deserialize_message(last, cls))
@@ -160,7 +162,7 @@ class ImuLoggerNode(Node):
         if self._report_due or now - self._last_report >= WRITTEN_REPEAT_S:
             self._report_due = False
             self._last_report = now
-            self.written_pub.publish(Int64MultiArray(data=self._newest))
+            self.written_pub.publish(pack_written(self._newest))  # packed bytes (recording.pack_written)
 
     def close(self) -> None:
         stats = self.recorder.stats()

@@ -53,7 +53,7 @@ from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerComma
 from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
-from .recording import step_topics
+from .recording import read_written, step_topics
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve
 
 TIMINGS = ("lockstep", "realtime")
@@ -180,8 +180,9 @@ class PlantSimNode(Node):
         self._logger_in_flow = self.logger_attached
         self._logger_floor = 0
         self._logger_heard = 0.0  # time.monotonic() of the last report that showed progress
-        self.logger_sub = self.create_subscription(Int64MultiArray, topics.LOGGER_WRITTEN, self._on_logger_written,
-                                                   CLOCK_QOS) if self.logger_attached else None
+        # raw: the report is read with struct (recording.read_written), not deserialized into a message object
+        self.logger_sub = self.create_subscription(Int64MultiArray, topics.LOGGER_WRITTEN, self._on_logger_report,
+                                                   CLOCK_QOS, raw=True) if self.logger_attached else None
         self._last_sensor_messages: list[tuple[object, object]] = []
         self.longest_logger_wait_s = 0.0
         self.imu_pub = self.create_publisher(Imu, topics.IMU, CONTROL_QOS)
@@ -222,12 +223,20 @@ class PlantSimNode(Node):
         self._marks: dict[str, tuple[float, float, int]] = {}
 
     # -- messages ---------------------------------------------------------------------------------
-    def _on_logger_written(self, msg: Int64MultiArray) -> None:
-        if len(msg.data) != len(self.step_topics):
-            self.get_logger().error(f"{topics.LOGGER_WRITTEN} reports {len(msg.data)} topics, expected "
+    def _on_logger_report(self, data: bytes) -> None:
+        try:
+            newest = read_written(data)
+        except ValueError as err:
+            self.get_logger().error(f"{topics.LOGGER_WRITTEN}: {err}: ignored", throttle_duration_sec=1.0)
+            return
+        self._on_logger_written(newest)
+
+    def _on_logger_written(self, newest: list[int]) -> None:
+        """The logger's report: the newest step it wrote per step topic (recording.step_topics order)."""
+        if len(newest) != len(self.step_topics):
+            self.get_logger().error(f"{topics.LOGGER_WRITTEN} reports {len(newest)} topics, expected "
                                     f"{len(self.step_topics)}: ignored", throttle_duration_sec=1.0)
             return
-        newest = list(msg.data)
         if newest != self._logger_newest:
             self._logger_heard = time.monotonic()  # it made progress
         self._logger_newest = newest

@@ -15,6 +15,7 @@ import argparse
 import importlib
 import json
 import signal
+import struct
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -71,6 +72,37 @@ def step_topics(axles: int = 3) -> list[str]:
     from ..completeness import STEP_TYPES  # noqa: PLC0415
 
     return sorted(t for t, ty in default_record_topics(axles).items() if ty in STEP_TYPES)
+
+
+# The logger's flow-control report (topics.LOGGER_WRITTEN, std_msgs/Int64MultiArray: no layout
+# dimensions, data_offset 0, the newest step written per step topic) as CDR bytes, packed and read with
+# struct: the logger sends it up to 200 times a second and the plant reads every one, and as a message
+# object it cost the logger about 130 µs of CPU a report (test_recording_report.py checks the bytes
+# against rclpy's serialization both ways).
+_WRITTEN_HEAD = struct.Struct("<4sIII")  # encapsulation, dim count, data_offset, data count
+_CDR_LE = b"\x00\x01\x00\x00"
+
+
+def pack_written(newest) -> bytes:
+    """The report of ``newest`` (steps per step topic) as the CDR rclpy sends for an Int64MultiArray."""
+    n = len(newest)
+    # the int64 sequence is 8-aligned from the payload start: 4 bytes of padding after its count
+    return _WRITTEN_HEAD.pack(_CDR_LE, 0, 0, n) + (b"\x00" * 4 if n else b"") + struct.pack(f"<{n}q", *newest)
+
+
+def read_written(data: bytes) -> list[int]:
+    """The steps of a report as packed by :func:`pack_written` or serialized by rclpy (any padding bytes).
+
+    Raises ValueError naming what is wrong with a report that is not one."""
+    if len(data) < _WRITTEN_HEAD.size or data[1] != 1:
+        raise ValueError(f"a report of {len(data)} bytes is not little-endian CDR")
+    _, dims, _, n = _WRITTEN_HEAD.unpack_from(data, 0)
+    if dims != 0:
+        raise ValueError(f"a report with {dims} layout dimensions (expected none)")
+    start = _WRITTEN_HEAD.size + (4 if n else 0)
+    if len(data) < start + 8 * n:
+        raise ValueError(f"a report of {len(data)} bytes cannot hold its {n} steps")
+    return list(struct.unpack_from(f"<{n}q", data, start))
 
 
 def plant_state_message(step: int, row, commands, corner_ids, stamp=(0, 0)):
@@ -185,21 +217,30 @@ class RawTopicRecorder:
     ``skip_repeats=True`` does not write a message equal to the one written just before on the same
     topic: a lockstep re-send (the plant re-sends a step until every controller answered, a
     controller re-sends its answer to it), counted per topic as ``repeats``. Equal means the same
-    bytes, or ``is_repeat(topic, data, last_data)`` says so (the same fields with other CDR padding). ``on_written(topic, data)``
-    is called after each message is written (imu_logger's flow control reads its step there).
+    bytes, or ``is_repeat(topic, data, last_data)`` says so (the same fields with other CDR padding).
+    ``step_of(topic, data)`` is the control step of a message (None: the topic has none); it is read
+    once per message, and ``is_repeat`` is asked only about a message of the same step as the last one
+    written (a message of another step is never a re-send). ``on_written(topic, data, step)`` is called
+    after each message is written (imu_logger's flow control counts its step there).
+
+    The per-message path is what a recorded run pays 27 times a step, so it does only that: one step
+    read, one comparison, one clock read straight from the clock's handle (``Clock.now()`` builds a
+    ``Time`` object: about 4x the cost), one write.
     """
 
     def __init__(self, node: Node, writer: BagWriter, topics: Iterable[str] = (),
                  type_names: Mapping[str, str] | None = None, *, depth: int = 1000, discover: bool = False,
                  discovery_period_s: float = 0.5, message_info: bool = False, skip_repeats: bool = False,
-                 on_written: Callable[[str, bytes], None] | None = None,
-                 is_repeat: Callable[[str, bytes, bytes], bool] | None = None) -> None:
+                 on_written: Callable[[str, bytes, int | None], None] | None = None,
+                 is_repeat: Callable[[str, bytes, bytes], bool] | None = None,
+                 step_of: Callable[[str, bytes], int | None] | None = None) -> None:
         self.node = node
         self.skip_repeats = skip_repeats
         self.on_written = on_written
         self.is_repeat = is_repeat
+        self.step_of = step_of
         self.repeats: dict[str, int] = {}
-        self._last_data: dict[str, bytes] = {}
+        self._last_data: dict[str, tuple[bytes, int | None]] = {}  # per topic: last written bytes, their step
         self.writer = writer
         self.depth = depth
         self.message_info = message_info
@@ -254,25 +295,35 @@ class RawTopicRecorder:
                 writer.add_topic(topic, type_name, offered_qos=offered or (QosProfile(),))
                 self._declared.add(topic)
 
+        clock_handle = clock.handle
+        step_of, is_repeat, on_written = self.step_of, self.is_repeat, self.on_written
+        last_data, received, written, repeats = self._last_data, self.received, self.written, self.repeats
+
+        def same_step(a: int | None, b: int | None) -> bool:
+            # without step_of every message may be a re-send; with it, only one of the same readable step
+            return step_of is None or (a is not None and a == b)
+
         def store(data: bytes, publish_ns: int | None, sequence: int) -> None:
-            self.received[topic] += 1
+            received[topic] += 1
+            step = step_of(topic, data) if step_of is not None else None
             if self.skip_repeats:
-                last = self._last_data.get(topic)
-                if last is not None and (last == data or (self.is_repeat is not None and
-                                                          self.is_repeat(topic, data, last))):
-                    self.repeats[topic] += 1
+                last = last_data.get(topic)
+                if last is not None and (last[0] == data or (is_repeat is not None and same_step(step, last[1]) and
+                                                             is_repeat(topic, data, last[0]))):
+                    repeats[topic] += 1
                     return
-                self._last_data[topic] = data
+                last_data[topic] = (data, step)
             try:
-                declare_once()
-                writer.write(topic, data, clock.now().nanoseconds, publish_ns, sequence)
+                if topic not in self._declared:
+                    declare_once()
+                writer.write(topic, data, clock_handle.get_now().nanoseconds, publish_ns, sequence)
             except BagError as err:
                 self.failed[topic] += 1
                 self.node.get_logger().error(f"lost a message on {topic}: {err}")
                 return
-            self.written[topic] += 1
-            if self.on_written is not None:
-                self.on_written(topic, data)
+            written[topic] += 1
+            if on_written is not None:
+                on_written(topic, data, step)
 
         if self.message_info:
             def callback(data: bytes, info: dict) -> None:
