@@ -1,5 +1,8 @@
 """The logger's flow-control report (/imu_logger/written) as packed bytes against rclpy's own
 serialization of std_msgs/Int64MultiArray, both ways, and the recorder's per-message bookkeeping."""
+import subprocess
+import sys
+
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Int64MultiArray, MultiArrayDimension, MultiArrayLayout
@@ -39,3 +42,16 @@ def test_a_report_of_the_real_step_topics_round_trips():
 def test_a_malformed_report_is_named(data, words):
     with pytest.raises(ValueError, match=words):
         read_written(data)
+
+
+@pytest.mark.parametrize("params, words", [
+    (["receive_time:=wall"], "receive_time = 'wall': must be one of node, clock"),
+    (["receive_time:=clock", "topic_regex:=/imu/data"], "receive_time = 'clock' needs /clock recorded"),
+])
+def test_a_bad_receive_time_is_one_line_naming_it(tmp_path, params, words):
+    argv = [sys.executable, "-m", "vehicle_dcc.nodes.imu_logger", "--ros-args", "-p", f"output:={tmp_path}/bag"]
+    for p in params:
+        argv += ["-p", p]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert words in proc.stderr and "Traceback" not in proc.stderr + proc.stdout

@@ -194,8 +194,11 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             topics.LOGGER_NODE, "logger", "logger",
             argv("imu_logger", topics.LOGGER_NODE, params, f"output:={Path(record).resolve()}",
                        f"scenario:={scenario_arg}", f"controller:={controller}",
-                       # the logger stamps receive times in simulated time, as rosbag2 does under use_sim_time
-                       f"stats_file:={(run_dir / 'logger_stats.json').resolve()}", use_sim_time=True),
+                       f"stats_file:={(run_dir / 'logger_stats.json').resolve()}",
+                       # The logger stamps receive times in simulated time, as rosbag2 does under use_sim_time,
+                       # but from the /clock it records (receive_time:=clock): use_sim_time's time source
+                       # would take every /clock sample a second time, deserialized, one delivery a step more.
+                       "receive_time:=clock", use_sim_time=False),
             logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=full(topics.IMU)))
     if controller != "hps":
         mode = "servo" if controller == "mpid" else "dcc"

@@ -39,6 +39,7 @@ from .recording import RawTopicRecorder, default_record_topics, message_class, p
 
 
 DEFAULT_MAX_BAG_DURATION_S = 600.0
+RECEIVE_TIMES = ("node", "clock")
 WRITTEN_REPORT_PERIOD_S = 0.005
 WRITTEN_REPEAT_S = 0.1  # the report also goes out this often unchanged: a first one sent before the plant matched
 # The report is a state (only the newest counts), so one sample of history is enough.
@@ -74,6 +75,12 @@ class ImuLoggerNode(Node):
                            "whole YAML go into the bag's metadata")
         controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
         regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
+        receive_time = declare(self, "receive_time", "node",
+                               "what stamps a message's receive time (the bag's log time): 'node' (the node "
+                               "clock) or 'clock' (the simulated time of the newest recorded clock message, what "
+                               "use_sim_time gives, without its second /clock subscription)")
+        if receive_time not in RECEIVE_TIMES:
+            raise ConfigError(f"receive_time = {receive_time!r}: must be one of {', '.join(RECEIVE_TIMES)}")
         self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
         # As ros2 bag record --max-bag-duration / --max-bag-size: a long run goes into several files, which
         # also bounds the MCAP writer's memory (it indexes every chunk until its file is finished).
@@ -88,6 +95,10 @@ class ImuLoggerNode(Node):
         if not output:
             raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
         selection = TopicSelection(regex=regex) if regex else TopicSelection()
+        clock_topic = self.resolve_topic_name(topics.CLOCK) if receive_time == "clock" else None
+        if clock_topic is not None and not selection.selects(clock_topic):
+            raise ConfigError(f"receive_time = 'clock' needs {clock_topic} recorded, and topic_regex = {regex!r} "
+                              "leaves it out")
         name, text = scenario_description(scenario)
         # the namespace says where the run's topics are in the bag (bag.bag_topic)
         extra = {"namespace": self.get_namespace(), **({"scenario_yaml": text} if text else {})}
@@ -106,7 +117,7 @@ class ImuLoggerNode(Node):
         self.written_pub = self.create_publisher(Int64MultiArray, topics.LOGGER_WRITTEN, WRITTEN_QOS)
         self.recorder = RawTopicRecorder(self, self.writer, type_names=record_types, skip_repeats=True,
                                          on_written=self._on_written, is_repeat=self._is_repeat,
-                                         step_of=self._step_of)
+                                         step_of=self._step_of, clock_topic=clock_topic)
         self.create_timer(WRITTEN_REPORT_PERIOD_S, self._report_written, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
                                f"{self.writer.file_path}")

@@ -81,6 +81,7 @@ def step_topics(axles: int = 3) -> list[str]:
 # against rclpy's serialization both ways).
 _WRITTEN_HEAD = struct.Struct("<4sIII")  # encapsulation, dim count, data_offset, data count
 _CDR_LE = b"\x00\x01\x00\x00"
+_CLOCK_STAMP = struct.Struct("<iI")
 
 
 def pack_written(newest) -> bytes:
@@ -223,9 +224,15 @@ class RawTopicRecorder:
     written (a message of another step is never a re-send). ``on_written(topic, data, step)`` is called
     after each message is written (imu_logger's flow control counts its step there).
 
+    ``clock_topic`` (a ``rosgraph_msgs/Clock`` topic among those recorded): receive times are the
+    simulated time of the newest message on it, read from its bytes as it is recorded, which is what
+    the node clock says under ``use_sim_time``, without the time source's own /clock subscription
+    (one more delivery a step, deserialized into a message object). Before the first one: 0, as
+    under ``use_sim_time``.
+
     The per-message path is what a recorded run pays 27 times a step, so it does only that: one step
-    read, one comparison, one clock read straight from the clock's handle (``Clock.now()`` builds a
-    ``Time`` object: about 4x the cost), one write.
+    read, one comparison, one clock read (straight from the clock's handle: ``Clock.now()`` builds a
+    ``Time`` object, about 4x the cost), one write.
     """
 
     def __init__(self, node: Node, writer: BagWriter, topics: Iterable[str] = (),
@@ -233,8 +240,11 @@ class RawTopicRecorder:
                  discovery_period_s: float = 0.5, message_info: bool = False, skip_repeats: bool = False,
                  on_written: Callable[[str, bytes, int | None], None] | None = None,
                  is_repeat: Callable[[str, bytes, bytes], bool] | None = None,
-                 step_of: Callable[[str, bytes], int | None] | None = None) -> None:
+                 step_of: Callable[[str, bytes], int | None] | None = None,
+                 clock_topic: str | None = None) -> None:
         self.node = node
+        self.clock_topic = node.resolve_topic_name(clock_topic) if clock_topic else None
+        self._sim_now_ns = 0  # with clock_topic: the newest simulated time received
         self.skip_repeats = skip_repeats
         self.on_written = on_written
         self.is_repeat = is_repeat
@@ -296,6 +306,8 @@ class RawTopicRecorder:
                 self._declared.add(topic)
 
         clock_handle = clock.handle
+        is_clock = topic == self.clock_topic
+        node_time = self.clock_topic is None
         step_of, is_repeat, on_written = self.step_of, self.is_repeat, self.on_written
         last_data, received, written, repeats = self._last_data, self.received, self.written, self.repeats
 
@@ -305,6 +317,9 @@ class RawTopicRecorder:
 
         def store(data: bytes, publish_ns: int | None, sequence: int) -> None:
             received[topic] += 1
+            if is_clock and len(data) >= 12:
+                sec, nanosec = _CLOCK_STAMP.unpack_from(data, 4)  # rosgraph_msgs/Clock: the stamp after encapsulation
+                self._sim_now_ns = sec * 1_000_000_000 + nanosec
             step = step_of(topic, data) if step_of is not None else None
             if self.skip_repeats:
                 last = last_data.get(topic)
@@ -316,7 +331,8 @@ class RawTopicRecorder:
             try:
                 if topic not in self._declared:
                     declare_once()
-                writer.write(topic, data, clock_handle.get_now().nanoseconds, publish_ns, sequence)
+                receive_ns = clock_handle.get_now().nanoseconds if node_time else self._sim_now_ns
+                writer.write(topic, data, receive_ns, publish_ns, sequence)
             except BagError as err:
                 self.failed[topic] += 1
                 self.node.get_logger().error(f"lost a message on {topic}: {err}")
