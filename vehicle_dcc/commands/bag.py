@@ -16,8 +16,8 @@ from pathlib import Path
 
 NAME = "bag"
 HELP = "bag info and crash recovery"
-# Log times before this are a simulated clock that started at 0 (the logger stamps simulated time: receive_time:=clock or use_sim_time),
-# not a date: 2001-09-09, 1e9 s after the epoch.
+# Log times before this are a simulated clock that started at 0 (the logger stamps simulated time:
+# receive_time:=clock or use_sim_time), not a date: 2001-09-09, 1e9 s after the epoch.
 SIMULATED_CLOCK_LIMIT_NS = 10**18
 
 
