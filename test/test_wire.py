@@ -63,11 +63,64 @@ def test_reading_rclpy_bytes_gives_every_field_bit_for_bit(frame_id):
         assert (v.header.stamp.sec, v.header.stamp.nanosec) == stamp
 
 
+@pytest.mark.parametrize("frame_id", FRAMES)
+def test_the_corner_tuple_readers_give_every_field_of_rclpy_bytes_bit_for_bit(frame_id):
+    """read_sensor_values / read_reference_values (the corner's per-step path) on rclpy's own bytes."""
+    import struct
+
+    from vehicle_dcc_msgs.msg import StrokeReference
+
+    def bits(*xs):
+        return struct.pack(f"<{len(xs)}d", *xs)
+
+    stamp = (7, 999_999_999)
+    for a, b in zip(VALUES, reversed(VALUES)):
+        step, sec, nanosec, cap, rod = wire.read_sensor_values(serialize_message(
+            with_header(ChamberPressures(cap_pressure=a, rod_pressure=b), 2**40 + 9, stamp, frame_id)))
+        assert (step, sec, nanosec, bits(cap, rod)) == (2**40 + 9, *stamp, bits(a, b))
+        step, sec, nanosec, x, rate = wire.read_sensor_values(serialize_message(
+            with_header(StrokeState(stroke=a, stroke_rate=b), 10, stamp, frame_id)))
+        assert (step, sec, nanosec, bits(x, rate)) == (10, *stamp, bits(a, b))
+        for mac in ([], [0, 255, 7, 1, 2, 3, 4, 5], list(range(33))):
+            msg = with_header(StrokeReference(stroke=a, stroke_rate=b, stroke_acceleration=-a, freshness=2**63 + 5,
+                                              mac=mac), 11, stamp, frame_id)
+            step, sec, nanosec, x, rate, acceleration, freshness, got = wire.read_reference_values(
+                serialize_message(msg))
+            assert (step, sec, nanosec, bits(x, rate, acceleration), freshness, got) == (
+                11, *stamp, bits(a, b, -a), 2**63 + 5, bytes(mac))
+
+
+@pytest.mark.parametrize("frame_id", FRAMES)
+def test_the_per_corner_packers_give_the_bytes_of_pack_valve_and_pack_telemetry(frame_id):
+    valve, telemetry = wire.valve_packer(frame_id), wire.telemetry_packer(frame_id)
+    for a, b in zip(VALUES, reversed(VALUES)):
+        for stamp in ((0, 0), (-5, 999_999_999), (2**31 - 1, 4)):
+            for saturated, fallback, faults in ((True, False, 0x1234), (False, True, 0), (False, False, 65535)):
+                assert valve(2**40 + 7, *stamp, a, saturated, fallback, faults) == wire.pack_valve(
+                    2**40 + 7, stamp, frame_id, a, saturated, fallback, faults)
+                fields = dict(mode=1, actuator_force=a, force_error=b, stroke_reference=-a, stroke_reference_rate=b,
+                              sliding_variable=a, disturbance_estimate=-b, current=a, saturated=saturated,
+                              faults=faults)
+                assert telemetry(3, *stamp, *fields.values()) == wire.pack_telemetry(3, stamp, frame_id, **fields)
+
+
+def test_a_reference_whose_mac_runs_past_the_end_is_refused():
+    from vehicle_dcc_msgs.msg import StrokeReference
+
+    data = serialize_message(with_header(StrokeReference(mac=[1, 2, 3, 4, 5, 6, 7, 8]), 1, (0, 0), "l1"))
+    with pytest.raises(ValueError, match="past the end"):
+        wire.read_reference_values(data[:-3])
+
+
 def test_a_big_endian_message_is_refused():
     data = bytearray(wire.pack_valve(1, (0, 0), "l1", 0.0, False, False, 0))
     data[1] = 0
     with pytest.raises(ValueError, match="not little-endian CDR"):
         wire.read_valve(bytes(data))
+    with pytest.raises(ValueError, match="not little-endian CDR"):
+        wire.read_sensor_values(bytes(data))
+    with pytest.raises(ValueError, match="not little-endian CDR"):
+        wire.read_reference_values(bytes(data))
 
 
 def test_clock_and_imu_bytes_are_what_rclpy_would_send():

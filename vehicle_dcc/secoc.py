@@ -22,7 +22,6 @@ SecOC practice on classic CAN, where a frame holds 8 bytes in all.
 """
 from __future__ import annotations
 
-import hashlib
 import hmac
 import os
 import secrets
@@ -61,10 +60,21 @@ def key_from_environment(env: dict[str, str] | None = None) -> bytes | None:
     return key
 
 
+def _mac_prefix(corner: str) -> bytes:
+    return _DOMAIN + corner.encode() + b"\0"
+
+
+def _mac(key: bytes, prefix: bytes, step: int, stroke: float, rate: float, acceleration: float,
+         freshness: int) -> bytes:
+    # hmac.digest: OpenSSL's one-shot HMAC, the same bytes as hmac.new(...).digest() without the
+    # Python HMAC object (about 2 us against 8 us here; the M-PID node signs six a step, a corner checks one).
+    return hmac.digest(key, prefix + _PAYLOAD.pack(step, stroke, rate, acceleration, freshness),
+                       "sha256")[:MAC_BYTES]
+
+
 def reference_mac(key: bytes, corner: str, reference: StrokeReferenceSample, freshness: int) -> bytes:
-    payload = _PAYLOAD.pack(reference.step, reference.stroke_m, reference.stroke_rate_m_s,
-                            reference.stroke_acceleration_m_s2, freshness)
-    return hmac.new(key, _DOMAIN + corner.encode() + b"\0" + payload, hashlib.sha256).digest()[:MAC_BYTES]
+    return _mac(key, _mac_prefix(corner), reference.step, reference.stroke_m, reference.stroke_rate_m_s,
+                reference.stroke_acceleration_m_s2, freshness)
 
 
 @dataclass
@@ -78,15 +88,23 @@ class ReferenceVerifier:
     last_freshness: int = -1
     counts: dict[str, int] = field(default_factory=lambda: {ACCEPTED: 0, FORGED: 0, REPLAYED: 0, STALE: 0})
 
+    def __post_init__(self) -> None:
+        self._prefix = _mac_prefix(self.corner)
+
     def check(self, reference: StrokeReferenceSample, freshness: int, mac: bytes, measurement_step: int) -> str:
         """ACCEPTED, or why not. A rejected message leaves the freshness state untouched."""
-        expected = reference_mac(self.key, self.corner, reference, freshness)
-        if len(mac) != MAC_BYTES or not hmac.compare_digest(expected, bytes(mac)):
+        return self.check_values(reference.step, reference.stroke_m, reference.stroke_rate_m_s,
+                                 reference.stroke_acceleration_m_s2, freshness, mac, measurement_step)
+
+    def check_values(self, step: int, stroke: float, rate: float, acceleration: float, freshness: int, mac: bytes,
+                     measurement_step: int) -> str:
+        """:meth:`check` on the reference's plain fields (a corner reads them from the raw sample)."""
+        if len(mac) != MAC_BYTES or not hmac.compare_digest(
+                _mac(self.key, self._prefix, step, stroke, rate, acceleration, freshness), bytes(mac)):
             verdict = FORGED
         elif freshness <= self.last_freshness:
             verdict = REPLAYED
-        elif (reference.step + self.latency_steps + self.max_age_steps < measurement_step
-              or reference.step > measurement_step):
+        elif step + self.latency_steps + self.max_age_steps < measurement_step or step > measurement_step:
             verdict = STALE
         else:
             verdict = ACCEPTED

@@ -246,8 +246,12 @@ def spin_until_shutdown(node: Node, executor, *, tick: Callable[[], None] | None
 
 
 def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
-             loop: Callable[[Node, object], None] | None = None) -> int:
+             loop: Callable[[Node, object], None] | None = None,
+             executor_factory: Callable[[], object] | None = make_executor) -> int:
     """The frame of every node's ``main()``: init, build, spin, and a clean shutdown on any exit path.
+
+    ``loop(node, executor)`` replaces the executor's spin; with ``executor_factory`` None it gets None
+    for the executor (a loop that needs none: nodes.waitset).
 
     SIGTERM is turned into a normal shutdown, so an orchestrator's terminate() finishes recordings
     exactly as Ctrl-C does. A :class:`VehicleDccError` (bad parameter) is one log line and exit 2.
@@ -267,7 +271,7 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
     try:
         node = factory()
         node.get_logger().info(READY_LOG_MARK)
-        executor = make_executor()
+        executor = executor_factory() if executor_factory is not None else None
         if loop is None:
             spin_until_shutdown(node, executor)
         else:

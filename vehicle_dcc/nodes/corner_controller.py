@@ -28,10 +28,10 @@ Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehi
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
-from dataclasses import replace
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -42,12 +42,17 @@ from ..control import CornerController, initial_reference
 from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
-from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
-from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node, sample_step
-from .convert import measurement_from_messages, reference_from_message
-from .wire import pack_telemetry, pack_valve, read_pressures, read_stroke
+from ..signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
+                       MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
+from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node
+from .waitset import WaitSetLoop
+from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer
 
 MODES = ("dcc", "servo")
+_isfinite = math.isfinite
+# How often a corner without recorders asks whether someone reads its telemetry [s] (a reader that
+# comes later, `ros2 topic echo`, gets it from at most this much later on; with recorders it is always sent).
+TELEMETRY_READERS_CHECK_S = 0.1
 
 
 class CornerControllerNode(Node):
@@ -84,43 +89,57 @@ class CornerControllerNode(Node):
         if not self.delay_s >= 0.0:
             raise ConfigError(f"delay_s = {self.delay_s!r}: must be >= 0")
         self.law = CornerController(self.corner, self.config, self.mode)
+        self._servo = self.mode == "servo"
+        self._mode_code = MODE_SERVO if self._servo else MODE_DCC
         self._latency = self.config.mpid.reference_latency_steps
-        self._pressures: dict[int, ChamberPressures] = {}
-        self._strokes: dict[int, StrokeState] = {}
-        self._references: dict[int, StrokeReference] = {}
+        # The per-step buffers hold plain tuples, not message objects: step -> (stamp sec, nanosec, a, b),
+        # a and b being cap and rod pressure, or stroke and stroke rate.
+        self._pressures: dict[int, tuple[int, int, float, float]] = {}
+        self._strokes: dict[int, tuple[int, int, float, float]] = {}
+        self._references: dict[int, StrokeReferenceSample] = {}
         self._waiting_since: dict[int, float] = {}
         # After one reference timeout the central node counts as silent: later steps do not wait for
         # it (a SIGKILLed node stays in the graph until its DDS lease expires), until a reference arrives.
         self._central_silent = False
         self._last_step = -1
         self._newest_sensor_step = -1  # the newest step any sensor sample carried (ahead of _last_step in real time)
-        # (step, stamp, command, valve bytes) of the last answer: re-sent as is, or nulled by the watchdog
-        self._last_answer: tuple[int, tuple[int, int], object, bytes] | None = None
+        self._newest_pressure_step = -1
+        self._newest_stroke_step = -1
+        # (step, stamp, CornerCommand fields as a tuple, valve bytes) of the last answer: re-sent as is, or
+        # nulled by the watchdog (a tuple: a frozen dataclass per step costs more than the whole law)
+        self._answer: tuple[int, tuple[int, int], tuple, bytes] | None = None
         self._period_ns = period_ns(self.config)
         self._last_sensor_wall: float | None = None
         self._watchdog_tripped = False
         self.watchdog_trips = 0
         self.watchdog_trip_times: list[float] = []  # time.monotonic() of each trip (one clock for all processes)
         self._delayed = False
+        self._pack_valve = valve_packer(self.corner)
+        self._pack_telemetry = telemetry_packer(self.corner)
+        self._telemetry_readers = 0
+        self._telemetry_checked_at = -math.inf
         self.valve_pub = self.create_publisher(ValveCommand, topics.corner_valve_current(self.corner), CONTROL_QOS)
         self.telemetry_pub = self.create_publisher(CornerTelemetry, topics.corner_telemetry(self.corner),
                                                    CONTROL_QOS)
         # raw: the samples are read with struct (nodes.wire), not deserialized into message objects
-        pressure_sub = self.create_subscription(ChamberPressures, topics.corner_pressure(self.corner),
-                                                lambda data: self._on_pressure(read_pressures(data)), CONTROL_READER_QOS,
-                                                raw=True)
-        stroke_sub = self.create_subscription(StrokeState, topics.corner_stroke(self.corner),
-                                              lambda data: self._on_stroke(read_stroke(data)), CONTROL_READER_QOS,
-                                              raw=True)
-        self.publisher_guards = [PublisherGuard(self, pressure_sub, topics.corner_pressure(self.corner), topics.PLANT_NODE),
-                       PublisherGuard(self, stroke_sub, topics.corner_stroke(self.corner), topics.PLANT_NODE)]
+        self.pressure_sub = self.create_subscription(
+            ChamberPressures, topics.corner_pressure(self.corner),
+            lambda data: self._pressure(*read_sensor_values(data)), CONTROL_READER_QOS, raw=True)
+        self.stroke_sub = self.create_subscription(
+            StrokeState, topics.corner_stroke(self.corner),
+            lambda data: self._stroke(*read_sensor_values(data)), CONTROL_READER_QOS, raw=True)
+        self.publisher_guards = [PublisherGuard(self, self.pressure_sub, topics.corner_pressure(self.corner), topics.PLANT_NODE),
+                       PublisherGuard(self, self.stroke_sub, topics.corner_stroke(self.corner), topics.PLANT_NODE)]
+        # The sensor reader whose sample completed the last step: the one spin() wakes on (module docstring).
+        self._completing_sub = self.stroke_sub
         self.reference_sub = None
         self.verifier = None
         self._rejected_this_step = False
         self._last_reference_identity: tuple[int, int, bytes] | None = None
-        if self.mode == "servo":
+        if self._servo:
             self.reference_sub = self.create_subscription(
-                StrokeReference, topics.corner_stroke_reference(self.corner), self._on_reference, CONTROL_READER_QOS)
+                StrokeReference, topics.corner_stroke_reference(self.corner),
+                lambda data: self._reference(*read_reference_values(data)), CONTROL_READER_QOS, raw=True)
             self.publisher_guards.append(PublisherGuard(self, self.reference_sub, topics.corner_stroke_reference(self.corner),
                                               topics.MPID_NODE))
             # Until a first reference crosses an impaired bus the corner holds the initial one (the timing model).
@@ -162,23 +181,31 @@ class CornerControllerNode(Node):
         self._watchdog_tripped = True
         self.watchdog_trips += 1
         self.watchdog_trip_times.append(time.monotonic())
-        step, stamp_, command, _ = self._last_answer
+        step, (sec, nanosec), values, _ = self._answer
         # The step already answered: a plant that is alive but waiting ignores it, a valve driver applies it.
-        null = replace(command, current_a=0.0, saturated=False, fallback=True, faults=FAULT_STALE_INPUT)
-        self.valve_pub.publish(pack_valve(step, stamp_, self.corner, 0.0, False, True, FAULT_STALE_INPUT))
-        self.telemetry_pub.publish(self._telemetry_bytes(step, stamp_, null))
+        self.valve_pub.publish(self._pack_valve(step, sec, nanosec, 0.0, False, True, FAULT_STALE_INPUT))
+        self.telemetry_pub.publish(self._telemetry_bytes(step, sec, nanosec, values, current=0.0, saturated=False,
+                                                         faults=FAULT_STALE_INPUT))
         self.get_logger().warning(f"no sensor sample for {self.sensor_timeout_s} s after step {step}: "
                                   "valve commanded to null (FAULT_STALE_INPUT)")
         if self.stats_path:
             self._write_stats()  # at once: an orchestrator watching a lost plant waits for this
 
-    def _telemetry_bytes(self, step: int, stamp_: tuple[int, int], c) -> bytes:
-        """The CornerTelemetry of command ``c`` (nodes.convert.telemetry_message's fields), pre-serialized."""
-        return pack_telemetry(step, stamp_, self.corner, mode=int(c.mode), actuator_force=c.actuator_force_n,
-                              force_error=c.force_error_n, stroke_reference=c.stroke_reference_m,
-                              stroke_reference_rate=c.stroke_reference_rate_m_s, sliding_variable=c.sliding_variable,
-                              disturbance_estimate=c.disturbance_estimate, current=c.current_a,
-                              saturated=bool(c.saturated), faults=int(c.faults))
+    def _telemetry_bytes(self, step: int, sec: int, nanosec: int, values: tuple, *, current: float,
+                         saturated: bool, faults: int) -> bytes:
+        """The CornerTelemetry of the command ``values`` (CornerCommand's fields in order; nodes.convert.
+        telemetry_message's mapping) with the current, saturation and faults that went to the valve."""
+        _, _, _, _, mode, force, force_error, reference, reference_rate, sliding, disturbance, _ = values
+        return self._pack_telemetry(step, sec, nanosec, mode, force, force_error, reference, reference_rate, sliding,
+                                    disturbance, current, saturated, faults)
+
+    @property
+    def _last_answer(self) -> tuple[int, tuple[int, int], CornerCommand, bytes] | None:
+        """(step, stamp, command, valve bytes) of the last answer, or None before the first (for tests and logs)."""
+        if self._answer is None:
+            return None
+        step, stamp_, values, valve = self._answer
+        return step, stamp_, CornerCommand(*values), valve
 
     def totals(self) -> dict:
         """What this corner counted over its life: for tests, the fault campaign and the shutdown log."""
@@ -204,20 +231,43 @@ class CornerControllerNode(Node):
         if self.stats_path:
             self._write_stats()
 
-    def _on_pressure(self, msg) -> None:
+    # --- samples in: the raw subscriptions' callbacks (and spin()'s takes) call these with plain values
+
+    def _pressure(self, step: int, sec: int, nanosec: int, cap: float, rod: float) -> None:
         self._sensor_arrived()
-        self._newest_sensor_step = max(self._newest_sensor_step, int(msg.step))
-        self._pressures[int(msg.step)] = msg
-        self._try_answer(int(msg.step))
+        if step > self._newest_pressure_step:
+            self._newest_pressure_step = step
+            if step > self._newest_sensor_step:
+                self._newest_sensor_step = step
+        self._pressures[step] = (sec, nanosec, cap, rod)
+        self._try_answer(step)
+
+    def _stroke(self, step: int, sec: int, nanosec: int, stroke: float, stroke_rate: float) -> None:
+        self._sensor_arrived()
+        if step > self._newest_stroke_step:
+            self._newest_stroke_step = step
+            if step > self._newest_sensor_step:
+                self._newest_sensor_step = step
+        self._strokes[step] = (sec, nanosec, stroke, stroke_rate)
+        self._try_answer(step)
+
+    def _on_pressure(self, msg) -> None:
+        """A ChamberPressures message object (or anything with its fields), as an executor would deliver it."""
+        self._pressure(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.cap_pressure,
+                       msg.rod_pressure)
 
     def _on_stroke(self, msg) -> None:
-        self._sensor_arrived()
-        self._newest_sensor_step = max(self._newest_sensor_step, int(msg.step))
-        self._strokes[int(msg.step)] = msg
-        self._try_answer(int(msg.step))
+        """A StrokeState message object, as :meth:`_on_pressure`."""
+        self._stroke(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.stroke, msg.stroke_rate)
 
     def _on_reference(self, msg: StrokeReference) -> None:
-        identity = (int(msg.step), int(msg.freshness), bytes(msg.mac))
+        """A StrokeReference message object, as :meth:`_on_pressure`."""
+        self._reference(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.stroke, msg.stroke_rate,
+                        msg.stroke_acceleration, int(msg.freshness), bytes(msg.mac))
+
+    def _reference(self, step: int, sec: int, nanosec: int, stroke: float, stroke_rate: float,
+                   stroke_acceleration: float, freshness: int, mac: bytes) -> None:
+        identity = (step, freshness, mac)
         if identity == self._last_reference_identity:
             return  # the central node re-sent the answer to a re-sent sample: a duplicate, not a replay
         if self.verifier is not None:
@@ -226,8 +276,8 @@ class CornerControllerNode(Node):
             # reference for the step now sampled is the freshest there is. In lockstep the two agree.
             # A reference may also come before its step's sensor sample: hence at least _last_step + 1.
             # The verifier judges the step the reference is applied at (its own step + L), secoc.py.
-            verdict = self.verifier.check(reference_from_message(msg), int(msg.freshness), bytes(msg.mac),
-                                          max(self._newest_sensor_step, self._last_step + 1))
+            verdict = self.verifier.check_values(step, stroke, stroke_rate, stroke_acceleration, freshness, mac,
+                                                 max(self._newest_sensor_step, self._last_step + 1))
             if verdict == STALE and self._central_silent:
                 # Authentic and with a fresh counter, only too late: the central node is alive again (back
                 # from a restart or a stall) and working through its backlog of IMU samples. Wait for its
@@ -236,15 +286,15 @@ class CornerControllerNode(Node):
                 self._central_silent = False
             if verdict != ACCEPTED:
                 self._rejected_this_step = True
-                self.get_logger().warning(f"rejected a {verdict} stroke reference for step {msg.step} "
+                self.get_logger().warning(f"rejected a {verdict} stroke reference for step {step} "
                                           f"(totals {self.verifier.counts})", throttle_duration_sec=1.0)
                 return
         self._last_reference_identity = identity
         self._central_silent = False
-        self._references[int(msg.step)] = msg
-        if self._latency > 0 and (int(msg.step) == 0 or int(msg.step) + 1 == self.run_steps):
-            self._try_answer(int(msg.step))  # the opening or the closing handshake (module docstring)
-        self._try_answer(int(msg.step) + self._latency)  # the step that applies it
+        self._references[step] = StrokeReferenceSample(step, stroke, stroke_rate, stroke_acceleration)
+        if self._latency > 0 and (step == 0 or step + 1 == self.run_steps):
+            self._try_answer(step)  # the opening or the closing handshake (module docstring)
+        self._try_answer(step + self._latency)  # the step that applies it
 
     def _check_reference_timeouts(self) -> None:
         now = time.monotonic()
@@ -256,25 +306,29 @@ class CornerControllerNode(Node):
                 self._central_silent = True
                 self._try_answer(step, give_up_on_reference=True)
 
+    # --- the answer
+
     def _try_answer(self, step: int, *, give_up_on_reference: bool = False) -> None:
         if step <= self._last_step:
-            if step == self._last_step and self._last_answer is not None:
-                self._resend(step)
+            if step == self._last_step and self._answer is not None:
+                self.valve_pub.publish(self._answer[3])  # a re-sent sample: the same answer again
             return
-        if step not in self._pressures or step not in self._strokes:
+        pressures = self._pressures.get(step)
+        strokes = self._strokes.get(step)
+        if pressures is None or strokes is None:
             return
-        if self._last_answer is None and not self._readers_matched():
+        if self._answer is None and not self._readers_matched():
             # The first answer waits until every reader has matched this node's writers: a sample sent
             # before a reader matched is lost to it (volatile durability), so a recorder would miss the
             # first steps. The plant re-sends the step's sensors while it waits, which retries this.
             return
         reference = None
-        if self.mode == "servo":
+        if self._servo:
             source = step - self._latency  # the step whose IMU gave the reference this step applies
             # At step 0 the reference tagged 0 is only the handshake; from step L on it is the one applied.
-            ref_msg = self._references.get(max(source, 0))
+            reference = self._references.get(max(source, 0))
             last_step = self._latency > 0 and 0 < self.run_steps == step + 1
-            missing = ref_msg is None and (source >= 0 or step == 0)
+            missing = reference is None and (source >= 0 or step == 0)
             if missing or (last_step and step not in self._references):  # the closing handshake (docstring)
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
@@ -283,44 +337,75 @@ class CornerControllerNode(Node):
             if source < 0:
                 reference = initial_reference(step)
             else:
-                if ref_msg is not None:
-                    reference = reference_from_message(ref_msg)
                 # The bus impairment counts in the sender's cycles: the reference was sent in cycle `source`.
                 reference = self.reference_link.use(source, reference)
-        pressures, strokes = self._pressures[step], self._strokes[step]
+        sec, nanosec, cap, rod = pressures
+        stroke_sec, stroke_nanosec, stroke, stroke_rate = strokes
         # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
         # shows up as a step that stops advancing; the answer carries the lockstep step it answers.
-        sampled = min(sample_step(pressures.header.stamp, self._period_ns),
-                      sample_step(strokes.header.stamp, self._period_ns))
-        measurement = replace(measurement_from_messages(pressures, strokes), step=sampled)
-        command = guard_command(self.law.update(measurement, reference))
-        extra_faults = FAULT_REFERENCE_REJECTED if self._rejected_this_step else 0
-        if any(guard.foreign_publishers() for guard in self.publisher_guards):
-            command = replace(command, current_a=0.0, saturated=False, fallback=True)
-            extra_faults |= FAULT_FOREIGN_PUBLISHER
-        if extra_faults:
-            command = replace(command, faults=command.faults | extra_faults)
-        self._rejected_this_step = False
+        period = self._period_ns
+        sampled = min((sec * 1_000_000_000 + nanosec) // period,
+                      (stroke_sec * 1_000_000_000 + stroke_nanosec) // period)
+        law = self.law
+        current = law.update_values(sampled, cap, rod, stroke, stroke_rate, reference)
+        saturated, fallback, faults = law.saturated, law.fallback, law.faults
+        # The command as CornerCommand's fields (what CornerController.update returns), before the node's overrides
+        values = (sampled, current, saturated, fallback, self._mode_code, law.actuator_force_n, law.force_error_n,
+                  law.stroke_reference_m, law.stroke_reference_rate_m_s, law.sliding_variable,
+                  law.disturbance_estimate, faults)
+        overridden = False
+        if not _isfinite(current):
+            # signals.guard_command, the last line before a valve: a law that overflowed on absurd input
+            current, saturated, fallback, faults = 0.0, False, True, faults | FAULT_NONFINITE_INPUT
+            overridden = True
+        if self._rejected_this_step:
+            faults |= FAULT_REFERENCE_REJECTED
+            self._rejected_this_step = False
+            overridden = True
+        for guard in self.publisher_guards:
+            if guard.foreign_publishers():
+                current, saturated, fallback = 0.0, False, True
+                faults |= FAULT_FOREIGN_PUBLISHER
+                overridden = True
+                break
+        if overridden:
+            values = (sampled, current, saturated, fallback, *values[4:11], faults)
         if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
             self._delayed = True  # fault injection: one answer arrives late, past the plant's timeout
             self.get_logger().warning(f"delay fault: holding back the answer to step {step} for {self.delay_s} s")
             time.sleep(self.delay_s)
         # pre-serialized (nodes.wire): the same CDR rclpy would send, without building message objects
-        answer_stamp = (pressures.header.stamp.sec, pressures.header.stamp.nanosec)
-        valve = pack_valve(step, answer_stamp, self.corner, command.current_a, command.saturated, command.fallback,
-                           command.faults)
+        valve = self._pack_valve(step, sec, nanosec, current, saturated, fallback, faults)
         self.valve_pub.publish(valve)
-        if self.telemetry_pub.get_subscription_count():  # nobody reads telemetry without a recorder
-            self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
+        if self._telemetry_read():  # nobody reads telemetry without a recorder
+            self.telemetry_pub.publish(self._telemetry_bytes(step, sec, nanosec, values, current=current,
+                                                             saturated=saturated, faults=faults))
         self._last_step = step
-        self._last_answer = (step, answer_stamp, command, valve)
-        self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
+        self._answer = (step, (sec, nanosec), values, valve)
+        if not self.rt.done:
+            self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
+        # What this step used is done with; in real time the sensors may be ahead (later steps stay).
         for buffer in (self._pressures, self._strokes, self._waiting_since):
-            for old in [k for k in buffer if k <= step]:
-                del buffer[old]
+            buffer.pop(step, None)
+            if buffer:
+                for old in [k for k in buffer if k < step]:
+                    del buffer[old]
         # A reference is done with once the step that applies it is answered (the next one may be here already).
-        for old in [k for k in self._references if k <= step - self._latency]:
-            del self._references[old]
+        if self._references:
+            for old in [k for k in self._references if k <= step - self._latency]:
+                del self._references[old]
+
+    def _telemetry_read(self) -> bool:
+        """Whether someone reads the telemetry: always with recorders (they matched before the first answer);
+        else the writer's matched count, asked at most every TELEMETRY_READERS_CHECK_S (a query per step
+        cost a few us of a step's ~100)."""
+        if self.recorders:
+            return True
+        now = self._last_sensor_wall
+        if now - self._telemetry_checked_at >= TELEMETRY_READERS_CHECK_S:
+            self._telemetry_checked_at = now
+            self._telemetry_readers = self.telemetry_pub.get_subscription_count()
+        return self._telemetry_readers > 0
 
     def _readers_matched(self) -> bool:
         """The writers' own view (not the graph's): the plant and the recorders on the valve topic, the
@@ -328,8 +413,37 @@ class CornerControllerNode(Node):
         return (self.valve_pub.get_subscription_count() >= 1 + self.recorders
                 and self.telemetry_pub.get_subscription_count() >= self.recorders)
 
-    def _resend(self, step: int) -> None:
-        self.valve_pub.publish(self._last_answer[3])
+    # --- the loop
+
+    def spin(self) -> None:
+        """Serve this node until shutdown on a :class:`~vehicle_dcc.nodes.waitset.WaitSetLoop` (what
+        ``main`` runs; an executor spinning the node works too, message by message).
+
+        Each wait is for the one sensor reader whose sample completes the next step (module docstring),
+        plus the reference reader while a step waits for its reference; after any wake-up every reader
+        is emptied, references first, so a step whose samples are all in is answered on that wake-up."""
+        loop = WaitSetLoop(self)
+        pressure, stroke, references = self.pressure_sub, self.stroke_sub, self.reference_sub
+        take_pressure, take_stroke = pressure.handle.take_message, stroke.handle.take_message
+        take_reference = references.handle.take_message if references is not None else None
+        while not loop.stopped:
+            if self._newest_stroke_step > self._newest_pressure_step:
+                waited = pressure
+            elif self._newest_pressure_step > self._newest_stroke_step:
+                waited = stroke
+            else:
+                waited = self._completing_sub
+            answered = self._last_step
+            ready = loop.wait((waited, references) if self._waiting_since else (waited,))
+            if take_reference is not None:
+                while (taken := take_reference(StrokeReference, True)) is not None:
+                    self._reference(*read_reference_values(taken[0]))
+            while (taken := take_pressure(ChamberPressures, True)) is not None:
+                self._pressure(*read_sensor_values(taken[0]))
+            while (taken := take_stroke(StrokeState, True)) is not None:
+                self._stroke(*read_sensor_values(taken[0]))
+            if self._last_step != answered and waited.handle.pointer in ready:
+                self._completing_sub = waited
 
 
 def _corner_from_args(argv: list[str]) -> str | None:
@@ -342,7 +456,8 @@ def _corner_from_args(argv: list[str]) -> str | None:
 
 def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
-    return run_node(lambda: CornerControllerNode(_corner_from_args(argv)), args=argv)
+    return run_node(lambda: CornerControllerNode(_corner_from_args(argv)), args=argv,
+                    loop=lambda node, _: node.spin(), executor_factory=None)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,9 @@ objects they cost about 30-70 µs each per step. Their readers (the logger, the 
 take them as usual; only the sending side changes.
 
 What a raw callback gets back is a :class:`Sample`: the fields the nodes read (``step``, the stamp as
-``header.stamp.sec`` / ``.nanosec``, the payload fields by their message names).
+``header.stamp.sec`` / ``.nanosec``, the payload fields by their message names). A corner's per-step
+path reads plain tuples instead (:func:`read_sensor_values`, :func:`read_reference_values`): no object
+per sample and no ``frame_id`` decoded, which it never reads.
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ from types import SimpleNamespace
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
 _STAMP = struct.Struct("<iI")
+_STAMP_FRAME_LEN = struct.Struct("<iII")           # stamp sec, nanosec, length of frame_id (with its NUL)
+_REFERENCE = struct.Struct("<Q3dQI")               # step, stroke, rate, acceleration, freshness, mac length
 _U32 = struct.Struct("<I")
 _STEP_2F = struct.Struct("<Q2d")                # step, then two float64 (pressures, stroke)
 _VALVE = struct.Struct("<Qd??H")                 # step, current, saturated, fallback, faults
@@ -75,6 +79,37 @@ def pack_telemetry(step: int, stamp: tuple[int, int], frame_id: str, *, mode: in
                                    sliding_variable, disturbance_estimate, current, bool(saturated), int(faults)))
 
 
+def valve_packer(frame_id: str):
+    """:func:`pack_valve` for one ``frame_id`` as one precompiled :class:`struct.Struct`: a function
+    ``(step, sec, nanosec, current, saturated, fallback, faults) -> bytes`` giving the same bytes, without
+    encoding the frame id and joining four pieces per call (a corner packs one every step)."""
+    name = frame_id.encode() + b"\x00"
+    layout = struct.Struct(f"<4siII{len(name)}s{-(12 + len(name)) % 8}xQd??H")
+    pack, length = layout.pack, len(name)
+
+    def packed(step: int, sec: int, nanosec: int, current: float, saturated: bool, fallback: bool,
+               faults: int) -> bytes:
+        return pack(_ENCAPSULATION, sec, nanosec, length, name, step, current, saturated, fallback, faults)
+    return packed
+
+
+def telemetry_packer(frame_id: str):
+    """:func:`pack_telemetry` for one ``frame_id``, as :func:`valve_packer`: a function ``(step, sec, nanosec,
+    mode, actuator_force, force_error, stroke_reference, stroke_reference_rate, sliding_variable,
+    disturbance_estimate, current, saturated, faults) -> bytes``."""
+    name = frame_id.encode() + b"\x00"
+    layout = struct.Struct(f"<4siII{len(name)}s{-(12 + len(name)) % 8}xQB7x7d?xH")
+    pack, length = layout.pack, len(name)
+
+    def packed(step: int, sec: int, nanosec: int, mode: int, actuator_force: float, force_error: float,
+               stroke_reference: float, stroke_reference_rate: float, sliding_variable: float,
+               disturbance_estimate: float, current: float, saturated: bool, faults: int) -> bytes:
+        return pack(_ENCAPSULATION, sec, nanosec, length, name, step, mode, actuator_force, force_error,
+                    stroke_reference, stroke_reference_rate, sliding_variable, disturbance_estimate, current,
+                    saturated, faults)
+    return packed
+
+
 def read_pressures(data: bytes) -> SimpleNamespace:
     header, at = _read_header(data)
     step, cap, rod = _STEP_2F.unpack_from(data, at)
@@ -85,6 +120,33 @@ def read_stroke(data: bytes) -> SimpleNamespace:
     header, at = _read_header(data)
     step, stroke, rate = _STEP_2F.unpack_from(data, at)
     return SimpleNamespace(header=header, step=step, stroke=stroke, stroke_rate=rate)
+
+
+def read_sensor_values(data: bytes) -> tuple[int, int, int, float, float]:
+    """(step, stamp sec, stamp nanosec, first, second) of a ChamberPressures (cap, rod pressure) or a
+    StrokeState (stroke, stroke rate): the two share their layout after the header."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    sec, nanosec, length = _STAMP_FRAME_LEN.unpack_from(data, 4)
+    body = 12 + length
+    step, first, second = _STEP_2F.unpack_from(data, 4 + body + (-body % 8))
+    return step, sec, nanosec, first, second
+
+
+def read_reference_values(data: bytes) -> tuple[int, int, int, float, float, float, int, bytes]:
+    """(step, stamp sec, stamp nanosec, stroke, stroke rate, stroke acceleration, freshness, mac) of a
+    vehicle_dcc_msgs/StrokeReference."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    sec, nanosec, length = _STAMP_FRAME_LEN.unpack_from(data, 4)
+    body = 12 + length
+    at = 4 + body + (-body % 8)
+    step, stroke, rate, acceleration, freshness, mac_length = _REFERENCE.unpack_from(data, at)
+    at += _REFERENCE.size
+    mac = bytes(data[at:at + mac_length])
+    if len(mac) != mac_length:
+        raise ValueError("StrokeReference: the mac runs past the end of the sample")
+    return step, sec, nanosec, stroke, rate, acceleration, freshness, mac
 
 
 def read_valve(data: bytes) -> SimpleNamespace:
