@@ -17,7 +17,8 @@ BENCHMARKS = [("bench_plant.py", []), ("bench_engine.py", []), ("bench_dds.py", 
               ("bench_graph.py", ["--record"]),
               ("bench_graph.py", ["--params", str(HERE.parent / "config" / "vehicle_dcc_6axle.yaml"),
                                   "--realtime-duration", "0"]),
-              ("bench_bag.py", []), ("bench_plant_state.py", [])]
+              ("bench_bag.py", []), ("bench_plant_state.py", []),
+              ("bench_corner.py", ["--mode", "dcc"]), ("bench_corner.py", ["--mode", "servo"])]
 
 
 def main() -> int:

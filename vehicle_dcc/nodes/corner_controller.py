@@ -23,6 +23,18 @@ Each answer is tagged with the step of the sensor sample it answers. A repeated 
 already answered (the plant re-sends step 0 until the graph is up) gets the same answer again, so
 the law runs exactly once per step, as in the in-process engine.
 
+How it is spun (issue 12, the corner's CPU per step): ``main`` runs :meth:`CornerControllerNode.spin`,
+a wait-set loop (nodes/waitset.py), not an executor. Each wait is for one sensor reader: the one whose
+sample completed the last step (the plant sends the pressure, then the stroke, so normally the stroke;
+learnt from the wake-ups, so the other order costs nothing either), or the one that is behind; plus the
+reference reader while a step waits for its reference. After any wake-up every reader is emptied,
+references first, so one wake-up answers a step whose samples are all in: an executor woke once per
+message. Samples are read into plain tuples (nodes.wire) and the law runs on plain numbers
+(``CornerController.update_values``, as the in-process engine does), so a step builds no message,
+namespace or dataclass object. Timers, parameter services and SIGTERM work as under an executor
+(waitset.py); an executor spinning the node still works too, message by message, through the raw
+subscriptions' callbacks.
+
 Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehicle_dcc.yaml
 """
 from __future__ import annotations

@@ -15,8 +15,10 @@ Everything else of the node keeps working as under an executor:
 - its waitables (the QoS event handlers rclpy gives every publisher and subscription: warnings of
   an incompatible QoS or type), at most every :data:`HOUSEKEEPING_S`: a warning may come that much
   later, and the control path's wake-ups do not pay for a dozen event handles each;
-- shutdown: the context's shutdown (SIGTERM through ``run_node``, Ctrl-C) wakes the wait through a
-  guard condition and sets :attr:`WaitSetLoop.stopped`.
+- shutdown: the context's shutdown (SIGTERM through ``run_node``) wakes the wait through a guard
+  condition and sets :attr:`WaitSetLoop.stopped`; Ctrl-C (SIGINT), which rclpy's own handler turns
+  into its SIGINT guard condition, raises KeyboardInterrupt out of :meth:`WaitSetLoop.wait`, as an
+  executor's spin does.
 
 Subscriptions the node does not name are never waited on; their samples stay in the reader's history
 (KEEP_LAST) until the node takes them. Clients are not served: a node with one is refused.
@@ -28,6 +30,7 @@ import time
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.waitable import NumberOfEntities
 
 # The longest one wait blocks [ns]: a Python signal handler runs only between two waits, so this
@@ -47,6 +50,7 @@ class WaitSetLoop:
         self.stopped = False
         context = node.context
         self._wake = GuardCondition(lambda: None, None, context=context)
+        self._sigint = SignalHandlerGuardCondition(context)
         context.on_shutdown(self._on_shutdown)
         self._timers = list(node.timers)
         self._services = list(node.services)
@@ -55,7 +59,7 @@ class WaitSetLoop:
         for waitable in self._waitables:
             extra += waitable.get_num_entities()
         self._wait_set = _rclpy.WaitSet(
-            len(list(node.subscriptions)) + extra.num_subscriptions, 1 + extra.num_guard_conditions,
+            len(list(node.subscriptions)) + extra.num_subscriptions, 2 + extra.num_guard_conditions,
             len(self._timers) + extra.num_timers, extra.num_clients, len(self._services) + extra.num_services,
             extra.num_events, context.handle)
         self._next_housekeeping = 0.0
@@ -77,6 +81,7 @@ class WaitSetLoop:
         for sub in subscriptions:
             ws.add_subscription(sub.handle)
         ws.add_guard_condition(self._wake.handle)
+        ws.add_guard_condition(self._sigint.handle)
         for timer in self._timers:
             ws.add_timer(timer.handle)
         for service in self._services:
@@ -92,6 +97,8 @@ class WaitSetLoop:
         ws.wait(min(timeout_ns, MAX_WAIT_NS))
         if self.stopped:
             return []
+        if self._sigint.handle.pointer in ws.get_ready_entities("guard_condition"):
+            raise KeyboardInterrupt
         if self._timers:
             due = ws.get_ready_entities("timer")
             if due:
