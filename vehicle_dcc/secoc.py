@@ -22,6 +22,7 @@ SecOC practice on classic CAN, where a frame holds 8 bytes in all.
 """
 from __future__ import annotations
 
+import hashlib
 import hmac
 import os
 import secrets
@@ -75,6 +76,23 @@ def _mac(key: bytes, prefix: bytes, step: int, stroke: float, rate: float, accel
 def reference_mac(key: bytes, corner: str, reference: StrokeReferenceSample, freshness: int) -> bytes:
     return _mac(key, _mac_prefix(corner), reference.step, reference.stroke_m, reference.stroke_rate_m_s,
                 reference.stroke_acceleration_m_s2, freshness)
+
+
+class ReferenceSigner:
+    """:func:`reference_mac` of one corner's references, for a sender that signs one every step.
+
+    The HMAC state after the key and the fixed prefix (domain, corner) is computed once and copied per
+    message, which gives the same digest as hashing the whole message afresh (HMAC is a hash over the
+    concatenation), at about half the cost: the key's two pad blocks are not hashed again each time."""
+
+    def __init__(self, key: bytes, corner: str) -> None:
+        self._prefix = hmac.new(key, _DOMAIN + corner.encode() + b"\0", hashlib.sha256)
+
+    def mac(self, step: int, stroke_m: float, stroke_rate_m_s: float, stroke_acceleration_m_s2: float,
+            freshness: int) -> bytes:
+        h = self._prefix.copy()
+        h.update(_PAYLOAD.pack(step, stroke_m, stroke_rate_m_s, stroke_acceleration_m_s2, freshness))
+        return h.digest()[:MAC_BYTES]
 
 
 @dataclass
