@@ -294,6 +294,58 @@ def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
     return code
 
 
+class FileWriter:
+    """Writes small files (a node's stats) from a thread of its own, never from the executor's thread.
+
+    Why: a file write can block the writing thread in the kernel (state D) for tens of milliseconds on a
+    busy disk; writing a file under an existing name through a rename makes ext4 flush it first
+    (auto_da_alloc). Measured in a real-time run (perf sched_switch, one busy loop, docs/graph.md): every
+    corner's main thread went into D once a second, at its stats timer, and once for 35 ms, which cost
+    nine deadlines in a row. Here only this thread waits: the write and the rename release the GIL while
+    they block. The thread shares the process's scheduling (rt_sched.apply gives every thread the
+    policy): a thread below real time that held the GIL for a moment (json is made by the caller, but
+    the interpreter still runs here between two system calls) could be preempted by any ordinary task
+    and hold up the real-time thread waiting for the GIL.
+
+    Files are written in submission order, each atomically (``name.partial``, then a rename), so a reader
+    never sees half a file and never an older version after a newer one."""
+
+    def __init__(self) -> None:
+        import queue  # noqa: PLC0415
+        import threading  # noqa: PLC0415
+
+        self._queue: "queue.SimpleQueue[tuple[str, str] | None]" = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name="file_writer", daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def write_now(path: str, text: str) -> None:
+        from pathlib import Path  # noqa: PLC0415
+
+        target = Path(path)
+        partial = target.with_name(target.name + ".partial")
+        partial.write_text(text)
+        partial.replace(target)  # atomic: a reader never sees half a file
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            try:
+                self.write_now(*item)
+            except OSError as err:
+                print(f"file_writer: {item[0]}: {err}", file=sys.stderr, flush=True)
+
+    def submit(self, path: str, text: str) -> None:
+        self._queue.put((path, text))
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        """Write whatever is queued (at most ``timeout_s``), then stop the thread."""
+        self._queue.put(None)
+        self._thread.join(timeout_s)
+
+
 class RtScheduling:
     """What a node does once its part of the graph is up: freeze the garbage collector's long-lived
     objects (always) and apply its real-time scheduling option (vehicle_dcc.rt_sched; never at start),

@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import sys
 import time
-from pathlib import Path
 from dataclasses import replace
 
 from rclpy.clock import Clock, ClockType
@@ -43,7 +42,7 @@ from ..corners import corner_index
 from ..errors import ConfigError
 from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
 from ..signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, guard_command
-from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node, sample_step
+from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node, sample_step
 from .convert import measurement_from_messages, reference_from_message
 from .wire import pack_telemetry, pack_valve, read_pressures, read_stroke
 
@@ -134,6 +133,9 @@ class CornerControllerNode(Node):
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(min(0.05, self.sensor_timeout_s / 4.0), self._check_sensor_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # The file is written by a thread of its own (nodes.common.FileWriter): a write can block for tens
+        # of milliseconds on a busy disk, and in the executor's thread that is a step's answer held back.
+        self._stats_writer = FileWriter() if self.stats_path else None
         if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
             self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
@@ -188,13 +190,10 @@ class CornerControllerNode(Node):
                 "references": dict(self.verifier.counts) if self.verifier is not None else None}
 
     def _write_stats(self) -> None:
-        path = Path(self.stats_path)
-        partial = path.with_name(path.name + ".partial")
         # Compact on purpose: with indent, json falls back to its Python encoder, whose nested closures form
         # reference cycles; written every second, that garbage waited for a full collection and showed as
         # the corner's only growing allocation site (tracemalloc, +242 blocks a minute). The C encoder makes none.
-        partial.write_text(json.dumps(self.totals()))
-        partial.replace(path)  # atomic: a reader never sees half a file
+        self._stats_writer.submit(self.stats_path, json.dumps(self.totals()))
 
     def drain(self) -> None:
         drain_publishers(self, (self.valve_pub, self.telemetry_pub), self.observers)
@@ -202,7 +201,8 @@ class CornerControllerNode(Node):
     def close(self) -> None:
         print(f"corner totals: {json.dumps(self.totals())}", flush=True)
         if self.stats_path:
-            self._write_stats()
+            self._stats_writer.close()  # what is queued first, then the final totals, here and now
+            FileWriter.write_now(self.stats_path, json.dumps(self.totals()))
 
     def _on_pressure(self, msg) -> None:
         self._sensor_arrived()
