@@ -309,12 +309,15 @@ class CornerControllerNode(Node):
         answer_stamp = (pressures.header.stamp.sec, pressures.header.stamp.nanosec)
         valve = pack_valve(step, answer_stamp, self.corner, command.current_a, command.saturated, command.fallback,
                            command.faults)
+        # Before the first answer, not after it: the graph is up (every reader of ours matched; rt_sched: never
+        # at start), and an answer the plant has is then proof that this node runs under its scheduling (the
+        # plant's real-time clock starts once every controller answered step 0).
+        self.rt.apply_once()
         self.valve_pub.publish(valve)
         if self.telemetry_pub.get_subscription_count():  # nobody reads telemetry without a recorder
             self.telemetry_pub.publish(self._telemetry_bytes(step, answer_stamp, command))
         self._last_step = step
         self._last_answer = (step, answer_stamp, command, valve)
-        self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
         for buffer in (self._pressures, self._strokes, self._waiting_since):
             for old in [k for k in buffer if k <= step]:
                 del buffer[old]

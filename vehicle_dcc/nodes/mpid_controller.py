@@ -100,11 +100,13 @@ class MpidControllerNode(Node):
             self._delayed = True  # fault injection: one set of references arrives late
             self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
             time.sleep(self.delay_s)
+        # Before the first references (every reader matched: the graph is up; rt_sched: never at start), so
+        # that a servo corner's answer to step 0, which waits for them, proves this node's scheduling too.
+        self.rt.apply_once()
         for pub, ref in zip(self.reference_pubs, answer):
             pub.publish(ref)
         self._last_step = step
         self._last_answer = answer
-        self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
 
 
 def main(args: list[str] | None = None) -> int:

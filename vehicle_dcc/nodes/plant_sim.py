@@ -259,12 +259,12 @@ class PlantSimNode(Node):
                         for k in range(source + 1, step + 1):
                             log.add(k)
             self._answer_wall[index] = time.monotonic()
-            if self.timing == "realtime":
+            if self.timing == "realtime" and step > 0:  # step 0 is the start handshake, not timed
                 self.latencies_s.append(self._answer_wall[index] - self._published_at)
             if self._lost[index]:
                 self._lost[index] = False
                 self._fault("recovered", self.corners[index], "answered again; its law is back in control")
-        elif step < self.plant.step and self.timing == "realtime":
+        elif 0 < step < self.plant.step and self.timing == "realtime":
             self.late_answers += 1
         if self.timing == "realtime" and math.isfinite(msg.current):
             self._latest_current[index] = msg.current
@@ -553,18 +553,35 @@ class PlantSimNode(Node):
 
     # -- real time --------------------------------------------------------------------------------
     def run_realtime(self, executor) -> None:
+        """Step every control period of wall time with the last current each corner sent.
+
+        The clock starts only after a handshake: step 0 runs as in lockstep, re-sent until every controller
+        answered it. A controller applies its real-time scheduling just before its first answer
+        (nodes.common.RtScheduling), and a servo corner's first answer waits for the central node's first
+        references, so when step 0 is answered every node of the loop has matched its readers and writers,
+        frozen its start-up garbage and runs under its scheduling. Without it the clock started at the graph
+        wait, and the first 150-340 ms of samples queued up behind corners still at ordinary priority and
+        still waiting for their writers to match: 30-180 missed deadlines in the first second of every run
+        (docs/graph.md, "Real time"). Step 0 is therefore no deadline of its own, and it gives no latency."""
         executor.add_node(self)
         self.wait_for_graph(executor)
         self.rt.apply_once()  # the graph is up (rt_sched: never at start)
         self._mark("graph")
         period = self.config.simulation.control_period_s
-        start = time.monotonic()
+        start = math.nan  # the clock, set once step 0 is done: step k >= 1 begins at start + k * period
         while rclpy.ok() and not self.plant.finished:
-            step_deadline = start + (self.plant.step + 1) * period
-            started_late = time.monotonic() > step_deadline
-            self.late_steps += started_late
-            self._publish_step()
-            while rclpy.ok():
+            if self.plant.step == 0:
+                if self.expects_answers:
+                    self._run_first_step(executor)
+                else:
+                    self._publish_step()
+                step_deadline, started_late = math.inf, False
+            else:
+                step_deadline = start + (self.plant.step + 1) * period
+                started_late = time.monotonic() > step_deadline
+                self.late_steps += started_late
+                self._publish_step()
+            while rclpy.ok() and self.plant.step > 0:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):
                     break
@@ -586,10 +603,11 @@ class PlantSimNode(Node):
             if started_late:
                 self.missed_steps.append(self.plant.step)
             self._answers = [None] * len(self.corners)
-            while time.monotonic() < step_deadline:
+            while self.plant.step > 0 and time.monotonic() < step_deadline:
                 executor.spin_once(timeout_sec=max(0.0, step_deadline - time.monotonic()))
             self.plant.advance(currents)
             if self.plant.step == 1:
+                start = time.monotonic() - period
                 self._mark("step1")
             self._report_progress()
         self._mark("end")
