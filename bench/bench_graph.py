@@ -9,12 +9,14 @@ every controller answered), the CPU per simulated step of every process over the
 the load average: the machine is shared, so every figure says how busy it was.
 
 Run alone: ``.venv/bin/python bench/bench_graph.py [--duration S] [--params FILE] [--controllers dcc,mpid]
-[--record] [--realtime-duration S] [--rt-scheduling]``. Six axles: ``--params config/vehicle_dcc_6axle.yaml``.
+[--record] [--realtime-duration S] [--rt-scheduling] [--busy-loops N]``. Six axles: ``--params config/vehicle_dcc_6axle.yaml``.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import tempfile
 from collections import defaultdict
 from dataclasses import replace
@@ -69,17 +71,33 @@ def realtime_line(controller: str, result) -> str:
     lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
     steps = max(result.steps - 1, 1)
     sched = result.extra.get("scheduling")
+    stolen = rt.get("stolen_s")
     return (f"ros realtime {controller:4s} {result.axles} axles convex10 {result.sim_time_s:.0f} s: {result.steps} "
             f"steps, deadline misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / steps:.2f} %: plant "
             f"late {rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
             f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
-            f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}, "
-            f"load average {_load()}\n    {_after_first_second(rt, result)}")
+            f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}"
+            f"{_before_clock(sched, rt)}, CPU time stolen by the hypervisor during the run "
+            f"{'n/a' if stolen is None else f'{stolen * 1e3:.0f} ms'}, load average {_load()}"
+            f"\n    {_after_first_second(rt, result)}")
+
+
+def _before_clock(sched: dict | None, rt: dict) -> str:
+    """Whether every node was under its scheduling before the plant's clock started (the step-0 handshake)."""
+    if not sched or not sched.get("nodes"):
+        return ""
+    start = rt.get("clock_start_monotonic_s")
+    times = [r.get("applied_monotonic_s") for r in sched["nodes"].values() if r.get("applied")]
+    if start is None or not times or any(t is None for t in times):
+        return ""
+    late = sum(t > start for t in times)
+    return (" (every node before the clock started)" if not late
+            else f" ({late} nodes only after the clock started)")
 
 
 def _after_first_second(rt: dict, result) -> str:
-    """Misses after the first simulated second (start-up: the corners' first answers wait for their readers,
-    and scheduling is applied after them), and where the misses fell, per second of the run."""
+    """Misses after the first simulated second (before the step-0 handshake, the start-up misses fell there),
+    and where the misses fell, per second of the run."""
     per_second = rt.get("misses_per_second") or []
     steps_per_second = round(1.0 / result.control_period_s)
     later_steps = max(result.steps - steps_per_second, 1)
@@ -99,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-lockstep", action="store_true", help="only the real-time runs")
     parser.add_argument("--rt-scheduling", action="store_true",
                         help="real-time runs with SCHED_FIFO priorities and CPU affinity (run_ros rt_scheduling)")
+    parser.add_argument("--busy-loops", type=int, default=0,
+                        help="ordinary processes spinning beside each real-time run (issue 12 measures with one)")
     args = parser.parse_args(argv)
     config = load_config(*args.params)
     controllers = [c for c in args.controllers.split(",") if c]
@@ -115,10 +135,17 @@ def main(argv: list[str] | None = None) -> int:
     if rt_duration > 0.0:
         rt_scenario = replace(scenario, duration_s=rt_duration)
         for controller in controllers:
-            with tempfile.TemporaryDirectory() as run_dir:
-                result = run_ros(config, rt_scenario, controller, run_dir=run_dir, timing="realtime",
-                                 **({"rt_scheduling": True} if args.rt_scheduling else {}))
-            print(realtime_line(controller, result), flush=True)
+            busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.busy_loops)]
+            try:
+                with tempfile.TemporaryDirectory() as run_dir:
+                    result = run_ros(config, rt_scenario, controller, run_dir=run_dir, timing="realtime",
+                                     **({"rt_scheduling": True} if args.rt_scheduling else {}))
+            finally:
+                for p in busy:
+                    p.kill()
+                    p.wait()
+            print(realtime_line(controller, result) + (f" ({args.busy_loops} busy loops beside)" if busy else ""),
+                  flush=True)
     return 0
 
 

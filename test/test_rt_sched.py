@@ -36,7 +36,8 @@ def test_affinity_and_priority_are_checked_with_clear_errors():
     for bad in (-1, 100, 1.5, True):
         with pytest.raises(ConfigError, match="rt_priority"):
             rt_sched.check_priority(bad)
-    assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"]
+    # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later
+    assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["mpid"] > 0
 
 
 def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():

@@ -37,7 +37,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 import yaml
 
-from . import topics
+from . import rt_sched, topics
 from .engine import RunRecord, RunResult, check_controller, recover_record
 from .errors import ConfigError, GraphError
 from .faults import FaultSpec, parse_faults
@@ -544,12 +544,14 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     started = time.monotonic()
     cpu = CpuMeter(nodes, config.simulation.control_period_s)
     plant_started_at = plant_exited_at = None
+    stolen_at_start = stolen_at_end = None
     try:
         with _Watcher(domain_id, namespace) as watcher:
             for n in nodes[:-1]:
                 n.start(control_env if n.kind in ("corner", "mpid") else env)
             _wait_for_nodes(watcher, nodes[:-1])
             plant_started_at = time.monotonic()
+            stolen_at_start = rt_sched.stolen_s()
             plant.start(env)
             graph_due = True
             graph_read_since = 0.0
@@ -611,6 +613,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     progress(sim_t, float(scenario.duration_s), (now - t0) * sim_t / (sim_t - s0))
                     next_progress = now + 1.0
             plant_exited_at = time.monotonic()
+            stolen_at_end = rt_sched.stolen_s()
             end_t = watcher.sim_time_s
             for spec in kill_faults:  # the plant finished before the orchestrator saw their time
                 events.append({"kind": "fault_skipped", "where": spec.target, "time_s": end_t,
@@ -653,6 +656,11 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     for timing_summary in ("lockstep", "realtime"):
         if summary.get(timing_summary):
             extra[timing_summary] = summary[timing_summary]
+    if extra.get("realtime") is not None:
+        # What the hypervisor took from this machine's CPUs while the plant ran (all CPUs together): the
+        # share of missed deadlines no scheduling inside the machine can prevent (rt_sched.stolen_s).
+        extra["realtime"]["stolen_s"] = (stolen_at_end - stolen_at_start) \
+            if stolen_at_start is not None and stolen_at_end is not None else None
     if record:
         extra["record"] = str(record)
         extra["recording"] = recording_check(Path(record), summary.get("published") or {}, config)

@@ -5,10 +5,15 @@ to one process, with the outcome reported (never silently refused). No rclpy her
 :func:`apply` once their part of the graph is up, and the orchestrator collects the reports.
 
 The priorities follow what ros2_control's controller manager does with its real-time thread (FIFO 50
-by default): the controllers are what must answer inside the cycle, so the corners (and the central
-M-PID node) run above the plant that waits for them; the logger is not real time at all (it is flow
-control only in lockstep, and in real time it may lag). Any real-time priority is above every
-ordinary (SCHED_OTHER) process, so a busy loop beside the run no longer delays a step.
+by default), ordered by how soon each node's work is due: the corners must answer inside the cycle
+they are sampled in, so they run above the plant that waits for them (60 over 50); the central M-PID
+node's references are applied one cycle later (the CAN timing, control/mpid.py), so it runs below
+the plant (40) and fills the slack after the corners answered instead of delaying them at the start
+of the cycle; the logger is not real time at all (it is flow control only in lockstep, and in real
+time it may lag). Any real-time priority is above every ordinary (SCHED_OTHER) process, so a busy
+loop beside the run no longer delays a step inside this machine. It does not stop the hypervisor:
+this machine's virtual CPUs are held up now and then for 1-11 ms (:func:`stolen_s`, docs/graph.md),
+which no priority inside the guest can prevent.
 
 Applied only once the graph is up, never at start: Fast DDS's discovery threads, started under
 SCHED_FIFO, were seen (issue 12) to spin at that priority and pin both cores of this machine for over
@@ -19,11 +24,12 @@ from __future__ import annotations
 
 import errno
 import os
+import time
 
 from .errors import ConfigError
 
 # SCHED_FIFO priority per node kind (1..99; Linux runs a higher number first).
-PRIORITIES = {"corner": 60, "mpid": 60, "plant": 50}
+PRIORITIES = {"corner": 60, "plant": 50, "mpid": 40}
 
 
 def parse_affinity(text: str) -> tuple[int, ...]:
@@ -65,7 +71,10 @@ def apply(priority: int, cpus: tuple[int, ...] = ()) -> dict:
     """Put every thread of this process under SCHED_FIFO ``priority`` (0: leave the policy) and on
     ``cpus`` (empty: leave the affinity). Returns what happened, for the run's report: ``applied``
     is False with ``error`` naming the refusal (EPERM without CAP_SYS_NICE or an RLIMIT_RTPRIO)."""
-    report = {"priority": priority, "cpus": list(cpus), "applied": True, "error": None, "threads": 0}
+    # applied_monotonic_s: when (time.monotonic(), one clock for every process of the machine), so a run can
+    # show that every node was under its scheduling before the plant's real-time clock started.
+    report = {"priority": priority, "cpus": list(cpus), "applied": True, "error": None, "threads": 0,
+              "applied_monotonic_s": time.monotonic()}
     threads = _threads()
     report["threads"] = len(threads)
     try:
@@ -85,6 +94,18 @@ def apply(priority: int, cpus: tuple[int, ...] = ()) -> dict:
         name = errno.errorcode.get(err.errno, str(err.errno))
         report["error"] = f"{name}: {err.strerror} (cpus {list(cpus)}, priority {priority})"
     return report
+
+
+def stolen_s() -> float | None:
+    """CPU time the hypervisor has taken from this machine's CPUs since boot [s], all CPUs together: the
+    ``steal`` column of /proc/stat (None where there is no such column). Read before and after a run,
+    it tells how long the virtual CPUs were held up while the run's real-time threads wanted them."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def summary(reports: dict[str, dict]) -> str:

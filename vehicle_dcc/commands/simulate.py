@@ -37,8 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="ros engine: lockstep (deterministic, default) or realtime (the plant steps every "
                              "control period of wall time and reports deadline misses and latency)")
     parser.add_argument("--rt-scheduling", action="store_true",
-                        help="ros engine: run the nodes under SCHED_FIFO once the graph is up (corners and the "
-                             "M-PID node at priority 60 above the plant at 50; the logger stays ordinary); a "
+                        help="ros engine: run the nodes under SCHED_FIFO once the graph is up (corners at "
+                             "priority 60, the plant at 50, the M-PID node at 40; the logger stays ordinary); a "
                              "refusal (EPERM) is reported on stderr and in the JSON's \"scheduling\"")
     parser.add_argument("--cpu-affinity", action="append", metavar="KIND=CPUS", default=[],
                         help="ros engine: pin a node kind (plant, corner, mpid) to CPUs once the graph is up, "

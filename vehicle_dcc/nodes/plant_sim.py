@@ -213,6 +213,7 @@ class PlantSimNode(Node):
         self.missed_answer_steps = 0  # steps without every corner's answer by the deadline
         self.late_answers = 0
         self.missed_steps: list[int] = []  # which steps missed: a burst at start or spread over the run
+        self.clock_start_s = math.nan  # real time: time.monotonic() at which step 1 began (after the handshake)
         # Lockstep: the longest wall time one step waited for its answers, so a run shows how close it
         # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
         self.longest_wait_s = 0.0
@@ -608,6 +609,7 @@ class PlantSimNode(Node):
             self.plant.advance(currents)
             if self.plant.step == 1:
                 start = time.monotonic() - period
+                self.clock_start_s = start + period
                 self._mark("step1")
             self._report_progress()
         self._mark("end")
@@ -670,6 +672,8 @@ class PlantSimNode(Node):
                 "late_steps": self.late_steps,
                 "missed_answer_steps": self.missed_answer_steps,
                 "late_answers": self.late_answers,
+                "clock_start_monotonic_s": self.clock_start_s,
+                "missed_steps": self.missed_steps,
                 # misses per second of simulated time (250 steps): where in the run they fell
                 "misses_per_second": np.bincount(
                     np.array(self.missed_steps, dtype=np.int64) // max(1, round(1e9 / self.period_ns)),
