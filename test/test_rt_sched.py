@@ -93,3 +93,28 @@ def test_cli_rejects_an_unknown_node_kind_for_affinity():
                          text=True)
     assert out.returncode == 2
     assert "'logger'" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("controller", ["dcc", "mpid"])
+def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_path, controller):
+    """The step-0 handshake: the plant starts its 4 ms clock only after every controller answered step 0,
+    and a controller takes its scheduling just before its first answer (the M-PID node before its first
+    references, which a servo corner's first answer waits for). So every node, the M-PID node included,
+    was under its scheduling before the first timed step, however slow the start-up on this machine."""
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.4)
+    ros = run_ros(config, scenario, controller, run_dir=tmp_path, timing="realtime", rt_scheduling=True)
+    rt = ros.extra["realtime"]
+    nodes = ros.extra["scheduling"]["nodes"]
+    expected = {topics.PLANT_NODE, *(topics.node_name_corner(c) for c in config.vehicle.geometry.ids)}
+    if controller == "mpid":
+        expected.add(topics.MPID_NODE)
+    assert set(nodes) == expected
+    assert rt["clock_start_monotonic_s"] > 0.0
+    for name, report in nodes.items():
+        assert report["applied_monotonic_s"] < rt["clock_start_monotonic_s"], name
+    assert 0 not in rt["missed_steps"]  # step 0 is the handshake: no deadline of its own
+    assert len(rt["missed_steps"]) == rt["deadline_misses"]
+    assert rt["stolen_s"] is None or rt["stolen_s"] >= 0.0
+    if _fifo_allowed():
+        assert all(r["applied"] for r in nodes.values())
