@@ -74,7 +74,8 @@ def realtime_line(controller: str, result) -> str:
     stolen = rt.get("stolen_s")
     return (f"ros realtime {controller:4s} {result.axles} axles convex10 {result.sim_time_s:.0f} s: {result.steps} "
             f"steps, deadline misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / steps:.2f} %: plant "
-            f"late {rt['late_steps']}, answers missing {rt['missed_answer_steps']}), late answers "
+            f"late {rt['late_steps']} (not sent: {rt.get('skipped_steps', 0)}), answers missing "
+            f"{rt['missed_answer_steps']}), late answers "
             f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
             f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}"
             f"{_before_clock(sched, rt)}, CPU time stolen by the hypervisor during the run "

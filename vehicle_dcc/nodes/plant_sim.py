@@ -214,6 +214,7 @@ class PlantSimNode(Node):
         self.late_answers = 0
         self.missed_steps: list[int] = []  # which steps missed: a burst at start or spread over the run
         self.clock_start_s = math.nan  # real time: time.monotonic() at which step 1 began (after the handshake)
+        self.skipped_steps = 0  # real time: steps not sent because their period was over before they began
         # Lockstep: the longest wall time one step waited for its answers, so a run shows how close it
         # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
         self.longest_wait_s = 0.0
@@ -581,8 +582,17 @@ class PlantSimNode(Node):
                 step_deadline = start + (self.plant.step + 1) * period
                 started_late = time.monotonic() > step_deadline
                 self.late_steps += started_late
-                self._publish_step()
-            while rclpy.ok() and self.plant.step > 0:
+                # A step whose whole period has passed before it began (the plant was held up: the hypervisor
+                # stalls a virtual CPU for up to 11 ms here) is not sent: the truck moves on through it with the
+                # currents it has, as it would with a controller that missed the cycle, and the run is back on
+                # its clock at the first period not yet over. Sending it anyway made every later step late too
+                # while the graph caught up, and a graph that needs most of the machine never caught up: a
+                # 6-axle run at load 37 missed every step for its last 26 s.
+                if started_late:
+                    self.skipped_steps += 1
+                else:
+                    self._publish_step()
+            while rclpy.ok() and self.plant.step > 0 and not started_late:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):
                     break
@@ -673,6 +683,7 @@ class PlantSimNode(Node):
                 "missed_answer_steps": self.missed_answer_steps,
                 "late_answers": self.late_answers,
                 "clock_start_monotonic_s": self.clock_start_s,
+                "skipped_steps": self.skipped_steps,
                 "missed_steps": self.missed_steps,
                 # misses per second of simulated time (250 steps): where in the run they fell
                 "misses_per_second": np.bincount(
