@@ -117,11 +117,19 @@ class MpidControllerNode(Node):
             self._delayed = True  # fault injection: one set of references arrives late
             self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
             time.sleep(self.delay_s)
-        # Before the first references (every reader matched: the graph is up; rt_sched: never at start), so
-        # that a servo corner's answer to step 0, which waits for them, proves this node's scheduling too.
-        self.rt.apply_once()
+        # At the start, before the first references (every reader matched: the graph is up; rt_sched: never at
+        # start), so that a servo corner's answer to step 0, which waits for them, proves this node's
+        # scheduling too. A node restarted mid-run takes it only after its first references: its corners have
+        # stopped waiting for the killed one (reference_timeout_s), so the lockstep runs on at their pace, and
+        # every step that passes during the collection and the scheduling call (apply_once) is one more IMU
+        # sample queued here, each answered with a reference the corners reject as stale. Taken before the
+        # first send, 7-126 stale per corner (test_fault_campaign, restarted central node, load 8-19); after
+        # it, 0: the first references make the corners wait again, so the plant waits during the call.
+        if step == 0:
+            self.rt.apply_once()
         for send, ref in zip(self._send, answer):
             send(ref)
+        self.rt.apply_once()  # done already at step 0; a restarted node's, once its first references are out
         self._last_step = step
         self._last_answer = answer
         self._last_references = references
