@@ -43,7 +43,6 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -56,7 +55,7 @@ from ..errors import ConfigError
 from ..secoc import ACCEPTED, STALE, ReferenceVerifier, key_from_environment
 from ..signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                        MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
-from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node
+from .common import CONTROL_QOS, CONTROL_READER_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare, declare_bus_impairment, declare_outside_readers, drain_publishers, declare_project_parameters, period_ns, run_node
 from .waitset import WaitSetLoop
 from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer
 
@@ -165,6 +164,9 @@ class CornerControllerNode(Node):
             self.create_timer(0.01, self._check_reference_timeouts, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(min(0.05, self.sensor_timeout_s / 4.0), self._check_sensor_watchdog,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # The file is written by a thread of its own (nodes.common.FileWriter): a write can block for tens
+        # of milliseconds on a busy disk, and in the executor's thread that is a step's answer held back.
+        self._stats_writer = FileWriter() if self.stats_path else None
         if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
             self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
@@ -227,13 +229,10 @@ class CornerControllerNode(Node):
                 "references": dict(self.verifier.counts) if self.verifier is not None else None}
 
     def _write_stats(self) -> None:
-        path = Path(self.stats_path)
-        partial = path.with_name(path.name + ".partial")
         # Compact on purpose: with indent, json falls back to its Python encoder, whose nested closures form
         # reference cycles; written every second, that garbage waited for a full collection and showed as
         # the corner's only growing allocation site (tracemalloc, +242 blocks a minute). The C encoder makes none.
-        partial.write_text(json.dumps(self.totals()))
-        partial.replace(path)  # atomic: a reader never sees half a file
+        self._stats_writer.submit(self.stats_path, json.dumps(self.totals()))
 
     def drain(self) -> None:
         drain_publishers(self, (self.valve_pub, self.telemetry_pub), self.observers)
@@ -241,7 +240,8 @@ class CornerControllerNode(Node):
     def close(self) -> None:
         print(f"corner totals: {json.dumps(self.totals())}", flush=True)
         if self.stats_path:
-            self._write_stats()
+            self._stats_writer.close()  # what is queued first, then the final totals, here and now
+            FileWriter.write_now(self.stats_path, json.dumps(self.totals()))
 
     # --- samples in: the raw subscriptions' callbacks (and spin()'s takes) call these with plain values
 
@@ -388,14 +388,17 @@ class CornerControllerNode(Node):
             time.sleep(self.delay_s)
         # pre-serialized (nodes.wire): the same CDR rclpy would send, without building message objects
         valve = self._pack_valve(step, sec, nanosec, current, saturated, fallback, faults)
+        # Before the first answer, not after it: the graph is up (every reader of ours matched; rt_sched: never
+        # at start), and an answer the plant has is then proof that this node runs under its scheduling (the
+        # plant's real-time clock starts once every controller answered step 0).
+        if not self.rt.done:
+            self.rt.apply_once()
         self.valve_pub.publish(valve)
         if self._telemetry_read():  # nobody reads telemetry without a recorder
             self.telemetry_pub.publish(self._telemetry_bytes(step, sec, nanosec, values, current=current,
                                                              saturated=saturated, faults=faults))
         self._last_step = step
         self._answer = (step, (sec, nanosec), values, valve)
-        if not self.rt.done:
-            self.rt.apply_once()  # after the first answer: the graph is up (rt_sched: never at start)
         # What this step used is done with; in real time the sensors may be ahead (later steps stay).
         for buffer in (self._pressures, self._strokes, self._waiting_since):
             buffer.pop(step, None)
