@@ -22,7 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vehicle_dcc.ros_env import isolated_environment, pick_domain_id  # noqa: E402
+from vehicle_dcc.ros.env import isolated_environment, pick_domain_id  # noqa: E402
 
 PUBLISHER = r"""
 import json, sys, time, rclpy
@@ -81,7 +81,7 @@ def main() -> int:
     parser.add_argument("--executor", choices=("single", "events"), default="events",
                         help="standalone recorder executor (default events; single stores publish times, drops at full rate)")
     parser.add_argument("--recorder", choices=("recording", "imu_logger"), default="recording",
-                        help="recording: python -m vehicle_dcc.nodes.recording; imu_logger: the graph's logger node")
+                        help="recording: python -m vehicle_dcc.ros.nodes.recording; imu_logger: the graph's logger node")
     parser.add_argument("--keep", type=Path, default=None, help="record into this directory and keep it")
     args = parser.parse_args()
 
@@ -92,10 +92,10 @@ def main() -> int:
     topics = [f"/corner/{c}/{r}" for c in ("l1", "r1", "l2", "r2", "l3", "r3")
               for r in ("pressure", "stroke", "valve_current", "telemetry")] + ["/imu", "/clock"]
     if args.recorder == "recording":
-        cmd = [sys.executable, "-m", "vehicle_dcc.nodes.recording", str(bag), "--topics", *topics,
+        cmd = [sys.executable, "-m", "vehicle_dcc.ros.nodes.recording", str(bag), "--topics", *topics,
                "--executor", args.executor, "--stats-file", str(stats_file)]
     else:
-        cmd = [sys.executable, "-m", "vehicle_dcc.nodes.imu_logger", "--ros-args", "-p", f"output:={bag}",
+        cmd = [sys.executable, "-m", "vehicle_dcc.ros.nodes.imu_logger", "--ros-args", "-p", f"output:={bag}",
                "-p", f"stats_file:={stats_file}", "-p", "scenario:=bench", "-p", "controller:=dcc"]
     recorder = subprocess.Popen(cmd, env=env)
     cpu_before = None
@@ -115,7 +115,7 @@ def main() -> int:
     stats = json.loads(stats_file.read_text())
     per_topic = stats["topics"] if "topics" in stats else stats
 
-    from vehicle_dcc.bag import BagReader  # noqa: PLC0415
+    from vehicle_dcc.recording import BagReader  # noqa: PLC0415
 
     reader = BagReader(bag)
     in_bag = {t: reader.topics[t].message_count if t in reader.topics else 0 for t in topics}

@@ -1,6 +1,6 @@
 """CPU per control step of one corner_controller process (dcc or servo mode), fed by a stub plant.
 
-The corner runs as its own process exactly as in a run (``python -m vehicle_dcc.nodes.corner_controller``
+The corner runs as its own process exactly as in a run (``python -m vehicle_dcc.ros.nodes.corner_controller``
 over real DDS); this process plays the plant (and, in servo mode, the central node): in lockstep it
 publishes step k's pressure and stroke samples (and the signed stroke reference tagged k) and waits
 for the corner's valve answer to step k before it sends step k + 1. The inputs are corner l1's of an
@@ -29,7 +29,7 @@ from collections import defaultdict
 from dataclasses import replace
 from pathlib import Path
 
-from vehicle_dcc.ros_env import DomainClaim, isolated_environment
+from vehicle_dcc.ros.env import DomainClaim, isolated_environment
 
 
 def _load() -> str:
@@ -40,10 +40,10 @@ def inputs(mode: str, steps: int):
     """Corner l1's sensor samples, the central node's reference for l1 tagged with each step (servo),
     and l1's current, from an in-process convex10 run of ``steps`` steps."""
     from vehicle_dcc.control import ReferenceLatency
-    from vehicle_dcc.engine import build_controllers
+    from vehicle_dcc.sim.engine import build_controllers
     from vehicle_dcc.params import load_config
-    from vehicle_dcc.plant import Plant
-    from vehicle_dcc.scenarios import load_scenario
+    from vehicle_dcc.model.plant import Plant
+    from vehicle_dcc.model.scenarios import load_scenario
 
     config = load_config()
     period = config.simulation.control_period_s
@@ -94,11 +94,11 @@ def run_once(mode: str, samples, references, currents, config, *, telemetry: boo
     from vehicle_dcc_msgs.msg import ChamberPressures, CornerTelemetry, StrokeReference, StrokeState, ValveCommand
 
     from vehicle_dcc import topics
-    from vehicle_dcc.nodes.common import CONTROL_QOS, CONTROL_READER_QOS, make_executor, period_ns, step_stamp
-    from vehicle_dcc.nodes.convert import reference_message, stamp
-    from vehicle_dcc.nodes.wire import pack_pressures, pack_stroke, read_valve
-    from vehicle_dcc.orchestrate import write_params_file
-    from vehicle_dcc.secoc import KEY_ENV, new_run_key, reference_mac
+    from vehicle_dcc.ros.nodes.common import CONTROL_QOS, CONTROL_READER_QOS, make_executor, period_ns, step_stamp
+    from vehicle_dcc.ros.nodes.convert import reference_message, stamp
+    from vehicle_dcc.ros.nodes.wire import pack_pressures, pack_stroke, read_valve
+    from vehicle_dcc.ros.launch import write_params_file
+    from vehicle_dcc.bus.secoc import KEY_ENV, new_run_key, reference_mac
 
     steps = len(samples)
     key = new_run_key()
@@ -107,7 +107,7 @@ def run_once(mode: str, samples, references, currents, config, *, telemetry: boo
         if mode == "servo":
             env[KEY_ENV] = key.hex()
         params = write_params_file(config, Path(tmp) / "params.yaml")
-        argv = [sys.executable, "-m", "vehicle_dcc.nodes.corner_controller", "--ros-args",
+        argv = [sys.executable, "-m", "vehicle_dcc.ros.nodes.corner_controller", "--ros-args",
                 "-r", "__node:=corner_controller_l1", "--params-file", str(params), "-p", "corner:=l1",
                 "-p", f"mode:={mode}", "-p", f"run_steps:={steps}", "-p", f"recorders:={1 if telemetry else 0}"]
         log = open(Path(tmp) / "corner.log", "wb")  # noqa: SIM115

@@ -25,7 +25,7 @@ def _node_loop(role: str, messages: int, depth: int) -> int:
     from rclpy.experimental import EventsExecutor  # noqa: PLC0415
     from vehicle_dcc_msgs.msg import ValveCommand  # noqa: PLC0415
 
-    from vehicle_dcc.nodes.common import CONTROL_QOS  # noqa: PLC0415
+    from vehicle_dcc.ros.nodes.common import CONTROL_QOS  # noqa: PLC0415
 
     qos = copy(CONTROL_QOS)
     qos.depth = depth
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.role:
         return _node_loop(args.role, args.messages, args.depth)
 
-    from vehicle_dcc.ros_env import DomainClaim, isolated_environment  # noqa: PLC0415
+    from vehicle_dcc.ros.env import DomainClaim, isolated_environment  # noqa: PLC0415
 
     with DomainClaim() as claim:
         env = isolated_environment(claim.domain_id)

@@ -10,9 +10,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.sim.engine import run_inproc
 from vehicle_dcc.params import load_config
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.scenarios import load_scenario
 
 
 def main() -> int:

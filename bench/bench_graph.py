@@ -22,9 +22,9 @@ from collections import defaultdict
 from dataclasses import replace
 from pathlib import Path
 
-from vehicle_dcc.orchestrate import run_ros
+from vehicle_dcc.ros.orchestrate import run_ros
 from vehicle_dcc.params import load_config
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.scenarios import load_scenario
 
 
 def _load() -> str:

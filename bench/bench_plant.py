@@ -15,8 +15,8 @@ import time
 import numpy as np
 
 from vehicle_dcc.params import load_config
-from vehicle_dcc.plant import Plant
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.plant import Plant
+from vehicle_dcc.model.scenarios import load_scenario
 
 STROKE_GAIN_A_M = 0.3
 REPEATS = 5

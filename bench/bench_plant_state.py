@@ -2,7 +2,7 @@
 
 Three ways to produce the serialized bytes of one step (a DCC run of convex10, 3 axles):
 
-- ``packed``: ``vehicle_dcc.plant_state.pack`` (struct, what plant_sim publishes);
+- ``packed``: ``vehicle_dcc.recording.plant_state.pack`` (struct, what plant_sim publishes);
 - ``object``: a vehicle_dcc_msgs/PlantState object with six CornerState children, filled field by field
   (``nodes.recording.plant_state_message``), then rclpy's ``serialize_message`` (what ``publish`` of an
   object does before the bytes reach DDS);
@@ -20,13 +20,13 @@ import time
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from vehicle_dcc import plant_state
+from vehicle_dcc.recording import plant_state
 from vehicle_dcc.control import CornerController
-from vehicle_dcc.engine import COMMAND_FIELDS
-from vehicle_dcc.nodes.recording import plant_state_message
+from vehicle_dcc.sim.engine import COMMAND_FIELDS
+from vehicle_dcc.ros.nodes.recording import plant_state_message
 from vehicle_dcc.params import load_config
-from vehicle_dcc.plant import Plant
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.plant import Plant
+from vehicle_dcc.model.scenarios import load_scenario
 
 STEPS = 500
 REPEATS = 5

@@ -6,7 +6,7 @@ Why it exists: real-time runs (``bench_graph.py --no-lockstep --rt-scheduling``)
 miss deadlines in bursts while every node of the graph is under SCHED_FIFO and nothing ordinary can
 preempt them. A wake-up later than a millisecond at priority 99, with nothing of ours running, is the
 hypervisor (or the host) not running the virtual CPU; the machine's ``steal`` time counts the same
-(``vehicle_dcc.rt_sched.stolen_s``). The stalls' ends fall on a 100 ms grid of the monotonic clock,
+(``vehicle_dcc.ros.rt_sched.stolen_s``). The stalls' ends fall on a 100 ms grid of the monotonic clock,
 which is what a CPU-bandwidth quota period of the host looks like (docs/graph.md, "Real time").
 
 Run alone: ``.venv/bin/python bench/host_stalls.py [--seconds 20] [--threshold-ms 0.5]``; it prints

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from vehicle_dcc.params import load_config
-from vehicle_dcc.plant import Plant
-from vehicle_dcc.scenarios import scenario_from_mapping
+from vehicle_dcc.model.plant import Plant
+from vehicle_dcc.model.scenarios import scenario_from_mapping
 
 
 def main() -> int:

@@ -2,7 +2,7 @@
 
 Issue 11 item 2 asks whether the NFITSMC + FDO, reduced to x1' = f + b0 u with the FDO on the stroke
 alone, has a stable, useful design on this plant. The search uses only the servo bench
-(vehicle_dcc/servo_bench.py: the standing truck, l1 tracks a sine, five corners hold 0); no road.
+(vehicle_dcc/sim/servo_bench.py: the standing truck, l1 tracks a sine, five corners hold 0); no road.
 
 Space (log-uniform unless said): b0 in [30, 150] (m/s)/A around the identified K_v ~ 60-70; the position
 loop rate w_p = sigma1 * eps^(alpha1 - 1) in [2, 80] /s at the linear-zone edge eps (so sigma1 follows),
@@ -23,7 +23,7 @@ import math
 import random
 import sys
 
-from vehicle_dcc import servo_bench
+from vehicle_dcc.sim import servo_bench
 from vehicle_dcc.params import load_config
 
 

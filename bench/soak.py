@@ -30,7 +30,7 @@ import numpy as np
 import psutil
 
 from vehicle_dcc.params import load_config
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.scenarios import load_scenario
 
 MB = 1024.0 * 1024.0
 
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="write samples and summary here")
     args = parser.parse_args(argv)
 
-    from vehicle_dcc.orchestrate import run_ros  # noqa: PLC0415
+    from vehicle_dcc.ros.orchestrate import run_ros  # noqa: PLC0415
 
     config = load_config()
     scenario = replace(load_scenario(args.scenario), duration_s=args.duration)

@@ -49,10 +49,10 @@ import time
 
 import numpy as np
 
-from vehicle_dcc.engine import run_inproc
+from vehicle_dcc.sim.engine import run_inproc
 from vehicle_dcc.params import load_config
-from vehicle_dcc.scenarios import load_scenario
-from vehicle_dcc.servo_bench import run_sine
+from vehicle_dcc.model.scenarios import load_scenario
+from vehicle_dcc.sim.servo_bench import run_sine
 
 RATE_GAIN_M_S_A = 60.0      # K_v from bench/identify_b0.py (1 mA step on the standing truck)
 PAPER_K2 = 1.6
@@ -65,7 +65,7 @@ STANDSTILL_PTP_M = 0.2e-3   # ... and end within this stroke peak-to-peak
 def track(config, amplitude_m: float, frequency_hz: float, sine_s: float = 3.0, total_s: float = 4.5):
     """(RMS error [m], saturated fraction, late stroke PTP [m], late current PTP [A]) of one grid point.
 
-    The bench is vehicle_dcc.servo_bench.run_sine: l1 tracks the sine, the other five corners hold 0."""
+    The bench is vehicle_dcc.sim.servo_bench.run_sine: l1 tracks the sine, the other five corners hold 0."""
     run = run_sine(config, amplitude_m, frequency_hz, sine_s=sine_s, total_s=total_s)
     tracking = (run.time_s >= 1.0) & (run.time_s < sine_s)
     late = run.time_s >= total_s - 0.75

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS participant profile of every vehicle_dcc run (vehicle_dcc.ros_env, docs/graph.md):
+  Fast DDS participant profile of every vehicle_dcc run (vehicle_dcc.ros.env, docs/graph.md):
   each participant re-announces itself every 0.5 s instead of Fast DDS's default 3 s.
 
   Why: the plant starts last, into a graph of corners that have finished their own initial

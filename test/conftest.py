@@ -8,7 +8,7 @@ import os
 import pytest
 from hypothesis import settings
 
-from vehicle_dcc.ros_env import CLAIMED_ENV, DomainClaim, isolated_environment
+from vehicle_dcc.ros.env import CLAIMED_ENV, DomainClaim, isolated_environment
 
 # Property tests draw the same cases on every run ("ci", the default), so a red CI run can be re-run
 # and a green one is not luck; HYPOTHESIS_PROFILE=explore searches new cases (random seed, example

@@ -2,7 +2,7 @@
 
 Why this exists: test_bad_input_properties once stopped accepted CLI commands with a 1 s SIGALRM whose
 handler raised. servo-response builds a Plant, whose first call compiles (or loads from the numba cache)
-the @njit kernels of vehicle_dcc/plant.py; the handler's exception then lands at whatever bytecode runs
+the @njit kernels of vehicle_dcc/model/plant.py; the handler's exception then lands at whatever bytecode runs
 inside numba and llvmlite, including their ownership bookkeeping between two C calls. This script
 interrupts that compile again and again in one process at random delays, with a private, empty numba
 cache (so every round compiles), and then runs the plant. Outcomes seen (docs/reliability.md):
@@ -27,8 +27,8 @@ import traceback
 import numpy as np
 
 from vehicle_dcc.params import load_config
-from vehicle_dcc.plant import Plant, _advance
-from vehicle_dcc.scenarios import scenario_from_mapping
+from vehicle_dcc.model.plant import Plant, _advance
+from vehicle_dcc.model.scenarios import scenario_from_mapping
 
 
 class Stop(Exception):

@@ -1,16 +1,16 @@
 """Print the comparison tables of docs/results.md and the README from fresh in-process runs.
 
 Run from the repository root: ``.venv/bin/python tools/results_tables.py > /tmp/tables.md``. Every
-number comes from ``vehicle-dcc compare``'s code path (vehicle_dcc.engine.run_inproc / run_ideal), 20 s
+number comes from ``vehicle-dcc compare``'s code path (vehicle_dcc.sim.engine.run_inproc / run_ideal), 20 s
 per scenario, with the built-in defaults and with the paper's literal reading
 (config/paper_simulation.yaml); the graph engine gives the same numbers bit for bit. The paper's
 numbers are its experiments (Tables 2 and 3: HPS / M-PID / DCC), quoted, not computed.
 """
 from __future__ import annotations
 
-from vehicle_dcc.engine import CONTROLLERS, run_ideal, run_inproc
+from vehicle_dcc.sim.engine import CONTROLLERS, run_ideal, run_inproc
 from vehicle_dcc.params import load_config
-from vehicle_dcc.scenarios import load_scenario
+from vehicle_dcc.model.scenarios import load_scenario
 
 SCENARIOS = ("convex7", "convex10", "unpaved30", "bump10")
 PAPER = {  # (HPS, M-PID, DCC) body vertical acceleration, experiments

@@ -19,6 +19,11 @@ Parameter file layout (as ``--params-file`` expects)::
 Node-name keys (``corner_controller:``, ``mpid_controller:`` ...) are accepted by the loader as
 well and merged in file order; the orchestrator hands every node one resolved ``/**`` file, so a
 node run by ``vehicle-dcc`` sees exactly what the in-process engine sees.
+
+Why one module: this is the project's one validating loader (one concept, one place). A parameter's
+name, unit, bounds, description and the code that checks a file against them are read together
+whenever a parameter is added or changed; the schema tables are most of the length, and the ROS
+nodes' parameter descriptors are generated from the same tables (ros/nodes/common.py).
 """
 from __future__ import annotations
 
@@ -324,7 +329,7 @@ class ProjectConfig:
 # What each node reads of the schema: the names it declares as ROS parameters, so `ros2 param list`
 # on a corner shows the corner's parameters and not the M-PID gains. Whole sections or single
 # ``section.field`` names. The lists are what the core objects each node builds actually read (in
-# every mode and inner loop); test/test_node_parameters.py traces those reads and checks the lists
+# every mode and inner loop); test/ros/test_node_parameters.py traces those reads and checks the lists
 # against them in both directions. The logger declares everything: it writes the run's whole
 # parameter set into the bag's metadata, from which `report` and `replay` rebuild the configuration.
 NODE_PARAMETERS: dict[str, tuple[str, ...]] = {

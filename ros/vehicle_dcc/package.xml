@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>vehicle_dcc</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Decentralized compliance control (DCC) of multi-axle heavy trucks with electro-hydraulic actuator suspension on a ROS 2 node graph: plant simulation, per-corner controllers, the centralized M-PID baseline, MCAP recording and bus-traffic measurement.</description>
   <maintainer email="maintainers@vehicle-dcc.org">vehicle_dcc maintainers</maintainer>
   <license>Apache-2.0</license>

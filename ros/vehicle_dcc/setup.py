@@ -15,7 +15,7 @@ WRAPPERS = [] if {"bdist_wheel", "editable_wheel"} & set(sys.argv) else [("bin",
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version="0.2.0",
     packages=find_packages(exclude=["test", "test.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -36,10 +36,10 @@ setup(
     entry_points={
         "console_scripts": [
             "vehicle-dcc = vehicle_dcc.cli:main",
-            "plant_sim = vehicle_dcc.nodes.plant_sim:main",
-            "corner_controller = vehicle_dcc.nodes.corner_controller:main",
-            "imu_logger = vehicle_dcc.nodes.imu_logger:main",
-            "mpid_controller = vehicle_dcc.nodes.mpid_controller:main",
+            "plant_sim = vehicle_dcc.ros.nodes.plant_sim:main",
+            "corner_controller = vehicle_dcc.ros.nodes.corner_controller:main",
+            "imu_logger = vehicle_dcc.ros.nodes.imu_logger:main",
+            "mpid_controller = vehicle_dcc.ros.nodes.mpid_controller:main",
         ],
     },
 )

@@ -14,8 +14,8 @@ ENGINES = ("inproc", "ros")
 
 
 def load_run_inputs(params: list[str] | None, scenario_name: str):
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
     from ..params import load_config  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
 
     config = load_config(*(params or []))
     return config, load_scenario(scenario_name)
@@ -32,10 +32,10 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 
 
 def apply_duration(scenario, duration_s: float | None, config):
-    """The scenario with --duration applied (vehicle_dcc.scenarios.with_duration), or as it is."""
+    """The scenario with --duration applied (vehicle_dcc.model.scenarios.with_duration), or as it is."""
     if duration_s is None:
         return scenario
-    from ..scenarios import with_duration  # noqa: PLC0415
+    from ..model.scenarios import with_duration  # noqa: PLC0415
 
     return with_duration(scenario, duration_s, config.simulation.control_period_s)
 
@@ -103,7 +103,7 @@ def run_one(engine: str, config, scenario, controller: str, *, record: str | Non
             faults: list[str] | None = None, progress: Progress | None = None, run_dir: str | None = None,
             timing: str = "lockstep", rt_scheduling: bool = False, cpu_affinity: dict[str, str] | None = None,
             namespace: str = "/"):
-    """One run on either engine; both return :class:`vehicle_dcc.engine.RunResult`."""
+    """One run on either engine; both return :class:`vehicle_dcc.sim.engine.RunResult`."""
     from ..topics import validate_namespace  # noqa: PLC0415
 
     namespace = validate_namespace(namespace)  # before anything starts
@@ -119,7 +119,7 @@ def run_one(engine: str, config, scenario, controller: str, *, record: str | Non
 def _run_one(engine: str, config, scenario, controller: str, *, record, faults, progress, run_dir, timing,
              rt_scheduling, cpu_affinity, namespace):
     if engine == "ros":
-        from ..orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
+        from ..ros.orchestrate import run_ros  # noqa: PLC0415 - imports rclpy-side machinery only when asked
 
         if record and Path(record).exists():
             # The logger would add this run to the old bag as its next file (what a restarted logger does
@@ -142,7 +142,7 @@ def _run_one(engine: str, config, scenario, controller: str, *, record, faults, 
                           "graph)")
     if run_dir:
         raise ConfigError(f"--run-dir {run_dir!r}: only the ros engine has run folders (node logs, files)")
-    from ..engine import run_inproc  # noqa: PLC0415
+    from ..sim.engine import run_inproc  # noqa: PLC0415
 
     result = run_inproc(config, scenario, controller, progress=progress)
     if record:

@@ -73,7 +73,7 @@ def format_info(info) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bag import bag_info, bag_runs, recover  # noqa: PLC0415
+    from ..recording import bag_info, bag_runs, recover  # noqa: PLC0415
 
     if args.action == "recover":
         reports = recover(args.path)

@@ -17,8 +17,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from ..bus.impairment import BusImpairment
 from ..errors import ConfigError
-from ..impairment import BusImpairment
 
 NAME = "bus-impairment"
 HELP = "ride metrics of DCC vs centralized control with bus delay, jitter and loss injected"
@@ -52,9 +52,9 @@ def _cases(args) -> list[BusImpairment]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..orchestrate import run_ros  # noqa: PLC0415
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
     from ..params import load_config  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
+    from ..ros.orchestrate import run_ros  # noqa: PLC0415
 
     if not (math.isfinite(args.duration) and 0.0 < args.duration <= 3600.0):
         raise ConfigError(f"--duration {args.duration!r}: must be a finite number in (0, 3600] s")

@@ -1,6 +1,6 @@
 """Measure the bus traffic of decentralized (DCC) and centralized (M-PID) control for each axle count.
 
-Both architectures run on the ROS 2 node graph (vehicle_dcc.orchestrate.run_ros) for every
+Both architectures run on the ROS 2 node graph (vehicle_dcc.ros.orchestrate.run_ros) for every
 --axles count. A traffic meter counts every message per topic (messages/s and serialized CDR
 bytes/s per simulated second, as `ros2 topic bw` counts) and classifies each topic as a
 corner-local link or the shared vehicle bus, control-critical apart from monitoring. With the
@@ -8,7 +8,7 @@ default --wire, the run lives in network namespaces of its own and Fast DDS runs
 so the kernel's interface byte counters give the real bytes on the wire, discovery and
 heartbeats included: one namespace whose loopback carries the whole graph, or with --netns one
 namespace per corner ECU plus plant, central controller and monitor, joined by veth to a
-bridge. The CAN columns are the prototype-style mapping of vehicle_dcc.can_bus (DBC in
+bridge. The CAN columns are the prototype-style mapping of vehicle_dcc.bus.can (DBC in
 config/can/vehicle_dcc.dbc): frames per control cycle and worst-case load with bit stuffing.
 """
 from __future__ import annotations
@@ -27,11 +27,12 @@ from pathlib import Path
 
 import yaml
 
-from .. import can_bus, netns
+from ..bus import can as can_bus
+from ..bus import netns
+from ..bus.traffic import counts_from_json, summarize
 from ..corners import MAX_AXLES, MIN_AXLES
 from ..errors import ConfigError, GraphError
-from ..plots import FORMATS
-from ..traffic import counts_from_json, summarize
+from ..report.plots import FORMATS
 
 NAME = "bus-traffic"
 HELP = "measure messages, bytes, wire bytes and CAN load of DCC vs centralized control per axle count"
@@ -75,8 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def scenario_with_duration(scenario_arg: str, duration_s: float, out_dir: Path) -> Path:
     """A copy of the scenario YAML with ``duration_s`` replaced (the plant node loads scenarios by path)."""
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
     from ..params import load_yaml  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
 
     if not (math.isfinite(duration_s) and 0.0 < duration_s <= 3600.0):
         raise ConfigError(f"--duration {duration_s!r}: must be in (0, 3600] s")
@@ -110,12 +111,12 @@ def host_of(kind: str, target: str) -> str:
 
 def _start_meter(axles: int, out: Path, env: dict[str, str], prefix: list[str], log: Path,
                  window: tuple[float, float]) -> subprocess.Popen:
-    from ..orchestrate import terminate_with_parent  # noqa: PLC0415
+    from ..ros.launch import terminate_with_parent  # noqa: PLC0415
 
     ready = out.with_suffix(".ready")
     ready.unlink(missing_ok=True)
     with open(log, "ab") as log_file:
-        proc = subprocess.Popen([*prefix, sys.executable, "-m", "vehicle_dcc.nodes.traffic_meter", "--output",
+        proc = subprocess.Popen([*prefix, sys.executable, "-m", "vehicle_dcc.ros.nodes.traffic_meter", "--output",
                                  str(out), "--axles", str(axles), "--ready-file", str(ready),
                                  "--window-start", repr(window[0]), "--window-end", repr(window[1])],
                                 env=env, stdout=log_file, stderr=subprocess.STDOUT, start_new_session=True,
@@ -146,10 +147,10 @@ def measure_graph(spec: dict) -> dict:
     ``spec``: axles, architecture, scenario (YAML path), timing, run_dir, wire (bool), hosts
     (namespace name per host, for --netns) .
     """
-    from ..orchestrate import run_ros  # noqa: PLC0415
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
     from ..params import load_config  # noqa: PLC0415
-    from ..ros_env import isolated_environment, pick_domain_id  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
+    from ..ros.env import isolated_environment, pick_domain_id  # noqa: PLC0415
+    from ..ros.orchestrate import run_ros  # noqa: PLC0415
 
     config = load_config(axles=spec["axles"])
     # Scenario.source reads "scenario file <path>", which run_ros hands to the plant node as the
@@ -284,7 +285,7 @@ def table(result: dict) -> str:
 
 def plot(result: dict, out_dir: Path, fmt: str = "png") -> Path:
     """Write :func:`bus_figure` as ``out_dir/bus_traffic.<fmt>`` (png, svg or pdf, as compare's figures)."""
-    from ..plots import DPI  # noqa: PLC0415
+    from ..report.plots import DPI  # noqa: PLC0415
 
     if fmt not in FORMATS:
         raise ConfigError(f"figure format {fmt!r}: one of {', '.join(FORMATS)}")

@@ -2,7 +2,7 @@
 
 Body vertical acceleration PTP and RMS (with % change against HPS), pitch and roll PTP, and the
 actuator force PTP of each front corner. A fourth column, "ideal (DCC target)", is the impedance the
-DCC emulates, realised perfectly (vehicle_dcc.engine.run_ideal: the spring K_d/(K_f unit), damper
+DCC emulates, realised perfectly (vehicle_dcc.sim.engine.run_ideal: the spring K_d/(K_f unit), damper
 B_d/(K_f unit) and force integral built into the plant, no servo); it always runs in process, also
 with --engine ros. --plots writes figures like the paper's Figures 6, 7 and 11-14 (--format png, svg
 or pdf); --json writes {"scenario", "engine", "results": {"hps", "mpid", "dcc", "ideal"}}, every entry
@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..engine import CONTROLLERS, run_ideal
 from ..errors import ConfigError
-from ..plots import FORMATS
+from ..report.plots import FORMATS
+from ..sim.engine import CONTROLLERS, run_ideal
 from ._runner import (ENGINES, Progress, add_namespace_argument, add_run_options, apply_duration, load_run_inputs,
                       output_directory, recording_gaps, run_one, text_table, write_json)
 
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     write_json(args.json, {"scenario": scenario.name, "engine": args.engine,
                            "results": {c: r.to_json() for c, r in results.items()}})
     if args.plots:
-        from ..plots import write_comparison_plots  # noqa: PLC0415
+        from ..report.plots import write_comparison_plots  # noqa: PLC0415
 
         records = {c: r.record for c, r in results.items()}
         for path in write_comparison_plots(records, output_directory(args.plots, "--plots"), scenario.name,

@@ -35,7 +35,7 @@ def seconds(text: str) -> float:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from ..fault_campaign import ARCHITECTURES, CASE_NAMES  # noqa: PLC0415
+    from ..reliability.campaign import ARCHITECTURES, CASE_NAMES  # noqa: PLC0415
 
     parser.add_argument("--scenario", default="convex10", help="built-in scenario name or YAML path (default convex10)")
     parser.add_argument("--duration", type=seconds, default=4.0,
@@ -57,9 +57,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..fault_campaign import CampaignSettings, campaign_table, run_campaign  # noqa: PLC0415
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
     from ..params import load_config  # noqa: PLC0415
-    from ..scenarios import load_scenario  # noqa: PLC0415
+    from ..reliability.campaign import CampaignSettings, campaign_table, run_campaign  # noqa: PLC0415
+    from ..ros.orchestrate import run_ros  # noqa: PLC0415 - the ROS side only when a campaign runs
 
     config = load_config(*(args.params or []))
     scenario = load_scenario(args.scenario)
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
                                 step_timeout_s=args.step_timeout, architectures=tuple(args.architectures),
                                 cases=tuple(args.cases))
     work_dir = args.work_dir or Path(tempfile.mkdtemp(prefix="vehicle_dcc_faults_"))
-    campaign = run_campaign(config, settings, work_dir,
+    campaign = run_campaign(config, settings, work_dir, run_graph=run_ros,
                             progress=lambda text: print(f"faults: {text}", file=sys.stderr, flush=True))
     campaign["work_dir"] = str(work_dir)
     table = campaign_table(campaign)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..corners import MAX_AXLES, MIN_AXLES
 from ..errors import ConfigError
-from ..modes import undamped_modes, vehicle_modes
+from ..model.modes import undamped_modes, vehicle_modes
 from ..params import load_config
 
 NAME = "modes"

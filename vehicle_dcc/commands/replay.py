@@ -23,8 +23,8 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ..bag import BagReader, bag_topic, load_run_config
 from ..errors import BagError
+from ..recording import BagReader, bag_topic, load_run_config
 
 NAME = "replay"
 HELP = "republish a bag with its original timing, or verify a corner controller against it"
@@ -58,7 +58,7 @@ def _check_args(args: argparse.Namespace) -> None:
         raise BagError(f"--delay {args.delay}: must be >= 0 seconds")
     domain = os.environ.get("ROS_DOMAIN_ID")
     if domain:
-        from ..ros_env import validate_domain_id  # noqa: PLC0415
+        from ..ros.env import validate_domain_id  # noqa: PLC0415
 
         validate_domain_id(domain)
 
@@ -89,8 +89,8 @@ def replay(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rosgraph_msgs.msg import Clock  # noqa: PLC0415
 
-    from ..nodes.common import CLOCK_QOS  # noqa: PLC0415
-    from ..nodes.recording import message_class  # noqa: PLC0415
+    from ..ros.nodes.common import CLOCK_QOS  # noqa: PLC0415
+    from ..ros.nodes.recording import message_class  # noqa: PLC0415
 
     rclpy.init(args=["replay"])
     node = rclpy.create_node("bag_replay")
@@ -178,8 +178,8 @@ def verify_controller(path: Path | str, corner: str) -> VerifyResult:
 
     from .. import topics as names  # noqa: PLC0415
     from ..control import CornerController, initial_reference  # noqa: PLC0415
-    from ..nodes.common import period_ns, sample_step  # noqa: PLC0415
-    from ..nodes.convert import measurement_from_messages, reference_from_message  # noqa: PLC0415
+    from ..ros.nodes.common import period_ns, sample_step  # noqa: PLC0415
+    from ..ros.nodes.convert import measurement_from_messages, reference_from_message  # noqa: PLC0415
     from ..signals import FAULT_REFERENCE_LOST  # noqa: PLC0415
 
     reader = BagReader(path)

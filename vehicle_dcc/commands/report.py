@@ -2,7 +2,7 @@
 
 The bag's /plant/state topic holds the plant's per-step record (log row and the commands it
 applied) and its vehicle_dcc metadata the parameters and the scenario, so the rebuilt record is the
-live run's record value for value and vehicle_dcc.metrics gives identical numbers. A PATH is a bag
+live run's record value for value and vehicle_dcc.sim.metrics gives identical numbers. A PATH is a bag
 (directory or .mcap file) or a directory of bags as `compare --record DIR` writes it (DIR/hps,
 DIR/mpid, DIR/dcc): each run is reported by itself. Several runs give the comparison figures of
 `vehicle-dcc compare --plots`, written into the --plots directory and nowhere else.
@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 
 from ..errors import BagError
-from ..plots import FORMATS
+from ..report.plots import FORMATS
 
 NAME = "report"
 HELP = "metrics and plots of a recorded run, from the bag alone"
@@ -31,8 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def report_bag(path: Path) -> tuple[dict, object]:
     """(the run's JSON as `simulate --json` writes it, with engine "bag", the rebuilt RunRecord)."""
-    from ..bag import record_from_bag, scenario_name  # noqa: PLC0415
-    from ..metrics import compute_metrics  # noqa: PLC0415
+    from ..recording import record_from_bag, scenario_name  # noqa: PLC0415
+    from ..sim.metrics import compute_metrics  # noqa: PLC0415
 
     record, config, metadata = record_from_bag(path)
     payload = {
@@ -51,7 +51,7 @@ def report_bag(path: Path) -> tuple[dict, object]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bag import bag_runs  # noqa: PLC0415
+    from ..recording import bag_runs  # noqa: PLC0415
 
     runs = [run for path in args.paths for run in bag_runs(path)]
     payloads, records = [], {}
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
             raise BagError(f"--json {args.json!r}: cannot write: {err.strerror}") from err
     print(text)
     if args.plots:
-        from ..plots import write_comparison_plots  # noqa: PLC0415
+        from ..report.plots import write_comparison_plots  # noqa: PLC0415
         from ._runner import output_directory  # noqa: PLC0415
 
         names = sorted({p["scenario"] for p in payloads if p["scenario"]})

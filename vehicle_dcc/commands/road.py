@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, RoadError
+from ..model.road import ISO_CLASSES, TRACK_MODES, IsoRandomRoad, Road
+from ..model.scenarios import load_scenario
 from ..params import load_config
-from ..road import ISO_CLASSES, TRACK_MODES, IsoRandomRoad, Road
-from ..scenarios import load_scenario
 
 NAME = "road"
 HELP = "write an ISO 8608 random road or a scenario's road as CSV (x_m,left_m,right_m)"

@@ -5,7 +5,7 @@ Corner l1 tracks 5-40 mm sines at 0.5-3 Hz while the other five corners hold 0 (
 so the position servo itself is measured). Then a 2 mm frequency sweep (0.5-20 Hz in 0.25 Hz steps)
 gives the bandwidth, a 10 s hold after the 10 mm, 1 Hz sine gives each corner's standstill stroke
 peak-to-peak, and the whole set is repeated with one extra sample of delay, the plant's bulk modulus
-x 0.7 and its flow gain x 0.7 and x 1.3. Definitions: vehicle_dcc/servo_bench.py. In process,
+x 0.7 and its flow gain x 0.7 and x 1.3. Definitions: vehicle_dcc/sim/servo_bench.py. In process,
 deterministic, about a minute.
 """
 from __future__ import annotations
@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _fmt(report: dict) -> list[str]:
-    from ..servo_bench import sine_error  # noqa: PLC0415
+    from ..sim.servo_bench import sine_error  # noqa: PLC0415
 
     return [f"{sine_error(report, 0.01, 1.0) * 1e3:.3f}", f"{sine_error(report, 0.02, 2.0) * 1e3:.3f}",
             f"{report['bandwidth_hz']:.2f}", f"{report['bandwidth_above_body_mode_hz']:.2f}",
@@ -45,7 +45,7 @@ def format_table(report: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from ..params import load_config  # noqa: PLC0415
-    from ..servo_bench import full_report  # noqa: PLC0415
+    from ..sim.servo_bench import full_report  # noqa: PLC0415
 
     config = load_config(*(args.params or []))
     if args.plots:
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(report))
     write_json(args.json, report)
     if args.plots:
-        from ..plots import servo_response_figures  # noqa: PLC0415
+        from ..report.plots import servo_response_figures  # noqa: PLC0415
 
         for path in servo_response_figures(config, report, Path(args.plots)):
             print(f"wrote {path}")

@@ -12,10 +12,10 @@ import argparse
 import json
 import sys
 
-from ..engine import CONTROLLERS
 from ..errors import ConfigError
-from ._runner import (ENGINES, add_namespace_argument, add_run_options, apply_duration, load_run_inputs,
-                      recording_gaps, run_one, write_json)
+from ..sim.engine import CONTROLLERS
+from ._runner import (ENGINES, add_namespace_argument, add_run_options, apply_duration, load_run_inputs, recording_gaps,
+                      run_one, write_json)
 
 NAME = "simulate"
 HELP = "run one scenario with one controller and print its metrics"

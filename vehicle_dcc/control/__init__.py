@@ -4,7 +4,7 @@
 :class:`MpidController` takes the IMU sample and returns every corner's stroke reference. The ROS
 nodes are thin wrappers over exactly these classes.
 """
-from .corner import CornerController
+from .cascade import CornerController
 from .mpid import MpidController, ReferenceLatency, initial_reference
 
 __all__ = ["CornerController", "MpidController", "ReferenceLatency", "initial_reference"]

@@ -15,7 +15,7 @@ so each corner is a passive spring k_eff and damper b_eff in parallel, plus a fo
 K_f = 5, K_I = 1) drives the corner's force back to its static load m_s g. With the paper's
 simulation set (K_d 3000, B_d 80, K_f 5) that is k_eff = 6e5 N/m and b_eff = 1.6e4 N s/m.
 
-The "ideal" run (vehicle_dcc.engine.run_ideal) is that law built into the plant, with no servo,
+The "ideal" run (vehicle_dcc.sim.engine.run_ideal) is that law built into the plant, with no servo,
 valve or hydraulics in between: the plant's passive corner with k_eff, b_eff in place of the HPS's,
 and the integral as a per-corner force offset. The integral is sampled like the DCC's: at control
 step k the corner's force deviation e_f[k] = F[k] - m_s g is read (F[k] includes the offset held

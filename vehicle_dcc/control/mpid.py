@@ -21,7 +21,7 @@ reference can have arrived (steps k < L) a corner applies :func:`initial_referen
 stroke at rest, which is exactly the state this controller starts from (zero set-points, prefilters
 at rest). :class:`ReferenceLatency` is that delay line, used by the in-process engine; the ROS
 graph gets the same timing from the servo corners, which answer step k with the reference tagged
-k - L (nodes/corner_controller.py).
+k - L (ros/nodes/corner_controller.py).
 """
 from __future__ import annotations
 
@@ -29,13 +29,8 @@ import math
 from collections import deque
 
 from ..params import ProjectConfig
-from ..signals import (
-    FAULT_NONFINITE_INPUT,
-    FAULT_STALE_INPUT,
-    ImuSample,
-    StrokeReferenceSample,
-    pitch_roll_from_quaternion,
-)
+from ..signals import (FAULT_NONFINITE_INPUT, FAULT_STALE_INPUT, ImuSample, StrokeReferenceSample,
+                       pitch_roll_from_quaternion)
 from .impedance import stroke_limits_m
 from .prefilter import CriticallyDampedPrefilter
 

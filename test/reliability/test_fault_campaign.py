@@ -1,0 +1,215 @@
+"""The fault campaign on a short run, and "nothing lost": a SIGKILLed logger leaves a bag readable up
+to its last finished chunk, its restart appends a new file instead of overwriting, and a plant crash
+leaves every corner's last valve command at null (sensor watchdog), not at whatever it last was."""
+import math
+import os
+import sys
+import time
+from dataclasses import replace
+
+import pytest
+from mcap.reader import breakup_chunk
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader
+
+from vehicle_dcc import topics
+from vehicle_dcc.model.scenarios import load_scenario
+from vehicle_dcc.params import load_config
+from vehicle_dcc.recording import BagReader
+from vehicle_dcc.reliability.campaign import CampaignSettings, campaign_table, run_campaign
+from vehicle_dcc.ros.env import READY_LOG_MARK
+from vehicle_dcc.ros.nodes.plant_sim import RECORD_BLOCK_STEPS
+from vehicle_dcc.ros.orchestrate import run_ros
+
+
+def messages_in_finished_chunks(path) -> int:
+    """Messages in every chunk of a (truncated) file that can be read whole, counted with mcap alone."""
+    count = 0
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    count += sum(isinstance(r, Message) for r in breakup_chunk(record))
+                elif isinstance(record, Message):
+                    count += 1
+        except Exception:  # noqa: BLE001 - the torn chunk at the end of a killed recording
+            pass
+    return count
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=3.0)
+    # The production lockstep timeout: neither case needs a short one, and a peer that was only slow
+    # (CPU starvation on a loaded 2-core CI machine) must not count as a lost corner here.
+    settings = CampaignSettings(scenario=scenario, fault_time_s=1.2, restart_after_s=0.5, step_timeout_s=5.0,
+                                architectures=("dcc",), cases=("kill_logger", "kill_plant"))
+    work = tmp_path_factory.mktemp("campaign")
+    return config, run_campaign(config, settings, work, run_graph=run_ros), work
+
+
+def case(campaign_result, name):
+    return next(c for c in campaign_result["cases"] if c["case"] == name)
+
+
+def test_killed_logger_leaves_its_finished_chunks_readable_and_the_restart_appends_a_file(campaign):
+    config, result, work = campaign
+    entry = case(result, "kill_logger")
+    assert entry["finished"] is True
+    recording = entry["recording"]
+    first, second = recording["per_file"]
+    assert (first["file"], second["file"]) == ("bag_0.mcap", "bag_1.mcap")  # appended, not overwritten
+    assert first["recovered"] and not second["recovered"]
+    truncated = work / "dcc_kill_logger" / "bag" / "bag_0.mcap.truncated"
+    assert truncated.exists()
+    # readable up to the last finished chunk: exactly the messages of the chunks mcap itself can read whole
+    assert first["messages"] == messages_in_finished_chunks(truncated) > 0
+    assert BagReader(work / "dcc_kill_logger" / "bag").message_count == recording["messages"]
+    # the first file holds every step from 0 to where its last chunk ended, no holes; that is at most
+    # a flush interval before the kill; the restarted logger picks up later steps only
+    kill_step = math.ceil(next(e for e in entry["events"] if e["kind"] == "killed")["time_s"]
+                          / config.simulation.control_period_s)
+    lo, hi = first["plant_steps"]
+    assert lo == 0 and hi < kill_step
+    # (on an idle machine the short run may end before the restarted logger has subscribed: its file
+    # then holds the run metadata and no step)
+    assert second["plant_steps"] is None or second["plant_steps"][0] > hi
+    # the orchestrator's check names what the bag lacks (the unfinished chunk of the killed logger)
+    check = recording["check"]
+    assert check["complete"] is False and check["missing"][topics.resolve(topics.PLANT_STATE)]["steps"][0] > hi
+    # a dying recorder never touches control: the plant stops waiting for it (it is part of the lockstep's
+    # flow control) and says so, no corner timed out or fell back, and the ride is the fault-free ride
+    waited = entry["longest_answer_wait_s"]
+    logger_events = [(e["kind"], e["where"]) for e in entry["events"] if e["where"] == "logger"]
+    assert ("killed", "logger") in logger_events and ("restarted", "logger") in logger_events, logger_events
+    assert {k for k, _ in logger_events} <= {"killed", "restarted", "logger_timeout", "logger_lost", "recovered"}
+    assert [e for e in entry["events"] if e["where"] != "logger"] == [], (entry["events"], waited)
+    assert {c: v["fallback_steps"] for c, v in entry["corners"].items()} == dict.fromkeys(entry["corners"], 0), waited
+    assert 0.0 < waited < result["step_timeout_s"]
+    assert entry["metrics"] == case(result, "none")["metrics"]
+
+
+def test_plant_crash_leaves_every_valve_commanded_to_null_by_the_sensor_watchdog(campaign):
+    config, result, _ = campaign
+    entry = case(result, "kill_plant")
+    assert entry["finished"] is False and "error" in entry
+    assert entry["safe_stop"] == {c: True for c in config.vehicle.geometry.ids}
+    # the plant's own run record survives its death: every whole block it had flushed before the kill
+    kill_step = round(next(e for e in entry["events"] if e["kind"] == "killed")["time_s"]
+                      / config.simulation.control_period_s)
+    flushed = (kill_step // RECORD_BLOCK_STEPS) * RECORD_BLOCK_STEPS
+    assert flushed > 0
+    # whole blocks only; the plant may be a little ahead of the /clock the orchestrator saw at the kill
+    recovered = entry["recording"]["plant_record_steps"]
+    assert recovered % RECORD_BLOCK_STEPS == 0
+    assert flushed <= recovered < round(3.0 / config.simulation.control_period_s)
+    assert all(c["watchdog_trips"] == 1 for c in entry["corners"].values())
+    # the slowest corner's watchdog fired within its timeout (0.5 s) plus scheduling slack of the kill
+    assert 0.0 < entry["fallback_engaged"]["wall_s"] < 1.5
+
+
+def test_campaign_table_puts_every_case_in_one_row(campaign):
+    _, result, _ = campaign
+    table = campaign_table(result)
+    rows = [line for line in table.splitlines() if line.startswith("| ")][1:]
+    assert [r.split("|")[1].strip() for r in rows] == ["none", "kill_logger", "kill_plant"]
+    assert "6/6 valves at null" in table
+    # in words, not abbreviations to look up: the killed plant's corners each tripped their watchdog once
+    plant_row = next(r for r in rows if r.split("|")[1].strip() == "kill_plant")
+    assert all(f"{c}: 1 watchdog trip" in plant_row for c in case(result, "kill_plant")["corners"]), plant_row
+    assert not any(word in table.replace("|", " ").split() for word in ("fb", "rej")) and "wd1" not in table
+
+
+def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on(tmp_path):
+    """SecOC freshness across a sender restart: the new M-PID process must count above what the
+    corners accepted from the killed one (time-based freshness), or every reference is a 'replay'."""
+    import json
+
+    import numpy as np
+
+    from vehicle_dcc.ros.orchestrate import run_ros
+
+    config = load_config()
+    # long enough that the restarted process (a few seconds of start-up) is back well before the end
+    result = run_ros(config, replace(load_scenario("convex10"), duration_s=10.0), "mpid", run_dir=tmp_path,
+                     faults=["kill:mpid@1.0+0.2"], step_timeout_s=1.0)
+    assert result.extra["completed"] is True
+    kinds = [f["kind"] for f in result.extra["faults"]]
+    assert "killed" in kinds and "restarted" in kinds
+    kill_step = round(1.0 / config.simulation.control_period_s)
+    for corner in config.vehicle.geometry.ids:
+        counts = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())["references"]
+        assert counts["replayed"] == 0 and counts["forged"] == 0, (corner, counts)
+        # what must never happen is a valid sender taken for a replayer
+        assert counts["accepted"] >= kill_step - 5, (corner, counts)
+        # and the restarted node gets back into control: with the corners giving up on a reference
+        # before the plant gives up on them (orchestrate: reference_timeout_s = step_timeout_s / 2), the
+        # lockstep keeps waiting for the corners and the new references arrive in time. Before that, with
+        # the plant's 1 s below the corners' 2 s, 513-628 per corner were rejected as stale (reliability.md).
+        assert counts["stale"] <= 20, (corner, counts)
+    # the corners held null while the central node was gone
+    assert np.any(np.all(result.record.signals["fallback"], axis=1))
+
+
+def test_a_logger_restarted_late_in_the_run_still_closes_a_valid_file(tmp_path):
+    """Whether or not the run ends while the restarted logger is still starting, the restart leaves a
+    finished file (the orchestrator waits for its ready line before the final SIGTERM)."""
+    from vehicle_dcc.reliability.campaign import bag_survival
+    from vehicle_dcc.ros.orchestrate import run_ros
+
+    config = load_config()
+    result = run_ros(config, replace(load_scenario("convex10"), duration_s=3.0), "dcc", record=tmp_path / "bag",
+                     run_dir=tmp_path / "run", faults=["kill:logger@1.2+0.05"])
+    kinds = [e["kind"] for e in result.extra["faults"]]
+    assert "killed" in kinds and "restarted" in kinds and "restart_unfinished" not in kinds, kinds
+    per_file = bag_survival(tmp_path / "bag", result.steps)["per_file"]
+    assert [f["file"] for f in per_file] == ["bag_0.mcap", "bag_1.mcap"]
+    assert per_file[0]["recovered"] and not per_file[1]["recovered"]  # the restart's file is whole
+
+
+class _IdleWatcher:
+    def __init__(self):
+        self.sim_time_s = 2.5
+
+    def spin(self, timeout_s):
+        time.sleep(timeout_s)
+
+
+def _restarted_process(tmp_path, body: str):
+    from vehicle_dcc.ros.launch import NodeProcess
+
+    node = NodeProcess("slow_node", "logger", "logger", [sys.executable, "-c", body], tmp_path / "slow.log")
+    node.log_path.write_text(f"{READY_LOG_MARK} (the killed process's line: must not count)\n")
+    node.restarts = 1
+    node.start(dict(os.environ))
+    return node
+
+
+def test_the_final_stop_waits_for_a_restarted_node_to_come_up(tmp_path):
+    from vehicle_dcc.ros.watch import let_restarted_nodes_come_up
+
+    node = _restarted_process(tmp_path, f"import time; time.sleep(1.5); print({READY_LOG_MARK!r}, flush=True); "
+                                        "time.sleep(60)")
+    try:
+        assert not node.ready  # the earlier process's ready line is before this start's offset
+        events = []
+        let_restarted_nodes_come_up(_IdleWatcher(), [node], events)
+        assert node.ready and node.alive and events == []
+    finally:
+        node.process.kill()
+        node.process.wait()
+
+
+def test_a_restarted_node_that_never_comes_up_is_reported_not_waited_for(tmp_path, monkeypatch):
+    from vehicle_dcc.ros import watch  # the orchestrator's graph watching (ros/watch.py)
+
+    monkeypatch.setattr(watch, "GRAPH_TIMEOUT_S", 0.5)
+    node = _restarted_process(tmp_path, "import time; time.sleep(60)")
+    try:
+        events = []
+        watch.let_restarted_nodes_come_up(_IdleWatcher(), [node], events)
+        assert [(e["kind"], e["where"]) for e in events] == [("restart_unfinished", "logger")]
+    finally:
+        node.process.kill()
+        node.process.wait()

@@ -1,0 +1,94 @@
+"""What the core objects of each node read from the configuration, traced attribute by attribute.
+
+A node declares the parameters of ``vehicle_dcc.params.NODE_PARAMETERS``; this module builds what
+each node builds from its configuration (the plant for every controller, a corner in every mode and
+inner loop, the M-PID law), runs a few steps of each, and records every ``section.field`` read on the
+way, properties (``vehicle.geometry``) resolved to the fields they read.
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+
+from vehicle_dcc.params import ALL_SECTIONS, INNER_LOOPS, load_config
+
+
+class _Section:
+    def __init__(self, name, real, reads):
+        object.__setattr__(self, "_name", name)
+        object.__setattr__(self, "_real", real)
+        object.__setattr__(self, "_reads", reads)
+
+    def __getattr__(self, attr):
+        prop = getattr(type(self._real), attr, None)
+        if isinstance(prop, property):
+            return prop.fget(self)  # the fields the property reads are traced through self
+        if attr in {f.name for f in fields(self._real)}:
+            self._reads.add(f"{self._name}.{attr}")
+        return getattr(self._real, attr)
+
+
+class TracedConfig:
+    def __init__(self, config, reads):
+        object.__setattr__(self, "_real", config)
+        object.__setattr__(self, "_reads", reads)
+
+    def __getattr__(self, attr):
+        if attr in ALL_SECTIONS:
+            return _Section(attr, getattr(self._real, attr), self._reads)
+        prop = getattr(type(self._real), attr, None)
+        if isinstance(prop, property):
+            return prop.fget(self)
+        raise AttributeError(f"the traced configuration does not offer {attr!r}")
+
+
+def _corner_reads(config, mode):
+    from vehicle_dcc.control import CornerController
+    from vehicle_dcc.signals import CornerMeasurement, StrokeReferenceSample
+
+    reads: set[str] = set()
+    law = CornerController("l1", TracedConfig(config, reads), mode)
+    for step in range(5):
+        m = CornerMeasurement(step=step, cap_pressure_pa=6.0e6 + 1e4 * step, rod_pressure_pa=2.0e6,
+                              stroke_m=0.001 * step, stroke_rate_m_s=0.01)
+        law.update(m, StrokeReferenceSample(step, 0.001, 0.0, 0.0) if mode == "servo" else None)
+    return reads
+
+
+def traced_reads() -> dict[str, set[str]]:
+    """Node name -> every dotted parameter its core objects read, in every mode the node can run."""
+    from vehicle_dcc.control import MpidController
+    from vehicle_dcc.model.plant import Plant
+    from vehicle_dcc.model.scenarios import load_scenario
+
+    base = load_config()
+    scenario = load_scenario("convex10")
+    plant: set[str] = set()
+    for suspension in ("passive", "active"):  # plant_sim runs hps as passive, dcc and mpid as active
+        p = Plant(TracedConfig(base, plant), scenario, suspension=suspension)
+        for _ in range(3):
+            p.imu_sample()
+            p.log_row()
+            p.corner_measurements()
+            p.sensor_lists()
+            p.log_vector()
+            p.advance(np.zeros(len(base.vehicle.geometry.ids)))
+    corner: set[str] = set()
+    for loop in INNER_LOOPS:
+        config = base.replace(servo={"inner_loop": loop})
+        for mode in ("dcc", "servo"):
+            corner |= _corner_reads(config, mode)
+    for damping in (0.0,):  # servo mode without the base impedance (the rigid position servo)
+        corner |= _corner_reads(base.replace(servo={"compliance_damping_n_s_m": damping}), "servo")
+    mpid: set[str] = set()
+    law = MpidController(TracedConfig(base, mpid))
+    p = Plant(base, scenario, suspension="active")
+    for _ in range(3):
+        law.update(p.imu_sample())
+        p.advance(np.zeros(len(base.vehicle.geometry.ids)))
+    mpid.add("vehicle.gravity_m_s2")  # the node itself: the IMU's specific force back to acceleration
+    # the plant and corner nodes themselves: which step's reference a servo answer applied (the CAN timing)
+    plant.add("mpid.reference_latency_steps")
+    corner.add("mpid.reference_latency_steps")
+    return {"plant_sim": plant, "corner_controller": corner, "mpid_controller": mpid}

@@ -1,0 +1,244 @@
+"""The distributed node graph for real: every node its own process over DDS, lockstep results
+bit-identical to the in-process engine, the graph as read from ROS, and faults survived."""
+import json
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vehicle_dcc import topics
+from vehicle_dcc.errors import ConfigError
+from vehicle_dcc.model.scenarios import load_scenario
+from vehicle_dcc.params import load_config
+from vehicle_dcc.ros.launch import ORCHESTRATOR_NODE
+from vehicle_dcc.ros.orchestrate import run_ros
+from vehicle_dcc.sim.engine import run_inproc
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config()
+
+
+def short(name: str, duration_s: float):
+    return replace(load_scenario(name), duration_s=duration_s)
+
+
+@pytest.mark.parametrize("controller", ["hps", "dcc", "mpid"])
+def test_lockstep_graph_gives_bit_identical_metrics_to_inproc(config, controller, tmp_path):
+    scenario = short("convex10", 1.2)
+    inproc = run_inproc(config, scenario, controller)
+    ros = run_ros(config, scenario, controller, run_dir=tmp_path)
+    assert ros.steps == inproc.steps == 300
+    assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
+    for key in ("body_accel_m_s2", "stroke_m", "current_a"):
+        np.testing.assert_array_equal(ros.record.signals[key], inproc.record.signals[key])
+    assert ros.extra["faults"] == []
+    assert ros.extra["completed"] is True
+
+
+def _assert_own_topics_only(graph: dict, corners, mode: str, namespace: str = topics.ROOT_NAMESPACE) -> None:
+    """Every corner subscribes to its own sensors (and in servo mode its own reference) and nothing else,
+    /clock included; the orchestrator follows the plant's low-rate progress, no per-step topic. The graph
+    holds fully qualified names: the topics of topics.py resolved in the run's namespace."""
+    def full(*names):
+        return {topics.resolve(n, namespace) for n in names}
+
+    for corner in corners:
+        node = graph[topics.node_name_corner(corner)]
+        own = full(topics.corner_pressure(corner), topics.corner_stroke(corner))
+        if mode == "servo":
+            own |= full(topics.corner_stroke_reference(corner))
+        assert set(node["subscriptions"]) == own, corner
+        assert set(node["publications"]) == full(topics.corner_valve_current(corner), topics.corner_telemetry(corner))
+    assert graph[ORCHESTRATOR_NODE]["subscriptions"] == sorted(full(topics.PLANT_PROGRESS))
+    assert full(topics.PLANT_PROGRESS) <= set(graph[topics.PLANT_NODE]["publications"])
+
+
+def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path)
+    graph = result.extra["graph"]
+    corners = config.vehicle.geometry.ids
+    assert set(graph) == {topics.PLANT_NODE, ORCHESTRATOR_NODE} | {topics.node_name_corner(c) for c in corners}
+    _assert_own_topics_only(graph, corners, "dcc")
+    assert set(graph[topics.PLANT_NODE]["subscriptions"]) == {topics.resolve(topics.corner_valve_current(c))
+                                                              for c in corners}
+
+
+def test_mpid_graph_has_the_central_node_and_servo_corners_on_their_own_topics(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "mpid", run_dir=tmp_path)
+    graph = result.extra["graph"]
+    corners = config.vehicle.geometry.ids
+    assert graph[topics.MPID_NODE]["subscriptions"] == [topics.resolve(topics.IMU)]  # time from the IMU stamps
+    assert set(graph[topics.MPID_NODE]["publications"]) == {topics.resolve(topics.corner_stroke_reference(c))
+                                                            for c in corners}
+    _assert_own_topics_only(graph, corners, "servo")
+
+
+def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffected(config, tmp_path):
+    scenario = short("convex10", 3.0)
+    result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=2.5)
+    assert result.extra["completed"] is True and result.steps == 750
+    kinds = [(f["kind"], f["where"]) for f in result.extra["faults"]]
+    assert ("killed", "l1") in kinds
+    assert any(k in (("corner_lost", "l1"), ("timeout", "l1")) for k in kinds)
+    lost = next(f for f in result.extra["faults"] if f["where"] == "l1" and f["kind"] in ("corner_lost", "timeout"))
+    l1 = config.vehicle.geometry.ids.index("l1")
+    after = int(lost["step"]) + 1
+    assert np.all(result.record.signals["current_a"][after:, l1] == 0.0)
+    assert np.all(result.record.signals["fallback"][after:, l1])
+    others = [i for i in range(6) if i != l1]
+    assert not np.any(result.record.signals["fallback"][:, others])
+    assert np.all(np.isfinite(result.record.signals["stroke_m"]))
+
+
+def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(config, tmp_path):
+    # the plant waits longer than the corners wait for their references, so the corners answer first
+    result = run_ros(config, short("convex10", 2.0), "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"],
+                     step_timeout_s=4.0)
+    assert result.extra["completed"] is True
+    assert ("killed", "mpid") in [(f["kind"], f["where"]) for f in result.extra["faults"]]
+    # every corner lost its references and held its valve at null, reporting the fault
+    late = result.record.signals["faults"][-50:]
+    assert np.all(late & 4)  # FAULT_REFERENCE_LOST on every corner
+    assert np.all(result.record.signals["current_a"][-50:] == 0.0)
+
+
+@pytest.mark.parametrize("kind", ["nan", "inf", "stale"])
+def test_bad_sensor_values_never_reach_a_valve(config, tmp_path, kind):
+    result = run_ros(config, short("convex10", 1.5), "dcc", run_dir=tmp_path, faults=[f"{kind}:r2@0.5"])
+    currents = result.record.signals["current_a"]
+    assert np.all(np.isfinite(currents))
+    r2 = config.vehicle.geometry.ids.index("r2")
+    onset = int(0.5 / config.simulation.control_period_s) + 1
+    assert np.all(result.record.signals["fallback"][onset:, r2])
+    assert np.all(currents[onset:, r2] == 0.0)
+
+
+def test_bad_fault_spec_is_rejected_before_anything_starts(config, tmp_path):
+    with pytest.raises(ConfigError, match="kill:x9@1"):
+        run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:x9@1"])
+    assert not (tmp_path / "logs").exists()
+
+
+def test_a_bad_observer_count_is_rejected_before_anything_starts(config, tmp_path):
+    with pytest.raises(ConfigError, match=r"observers = -1: a whole number >= 0"):
+        run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, observers=-1)
+    assert not (tmp_path / "logs").exists()
+
+
+def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, tmp_path):
+    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:l1@30"])
+    assert result.extra["completed"] is True
+    assert [(f["kind"], f["where"]) for f in result.extra["faults"]] == [("fault_skipped", "l1")]
+    assert not np.any(result.record.signals["fallback"])
+
+
+def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.corner_controller", "--ros-args",
+                           "-p", "corner:=z9"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "corner = 'z9'" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def _orchestrator_running_a_long_run(tmp_path) -> subprocess.Popen:
+    """A separate orchestrator process whose 600 s DCC run has started its plant."""
+    script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
+              "from vehicle_dcc.model.scenarios import load_scenario; from vehicle_dcc.ros.orchestrate import run_ros;"
+              f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
+        time.sleep(0.2)
+    assert (tmp_path / "logs" / "plant_sim.log").exists()
+    time.sleep(2.0)
+    return proc
+
+
+def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
+    proc = _orchestrator_running_a_long_run(tmp_path)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+    assert leftovers == []
+
+
+def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(config, tmp_path):
+    bag = tmp_path / "bag"
+    live = run_ros(config, short("convex10", 1.0), "dcc", record=bag, run_dir=tmp_path / "run")
+    stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
+    assert all(s["received"] == s["written"] + s["repeats"] and s["failed"] == 0 for s in stats.values())
+    assert live.extra["recording"]["complete"] is True, live.extra["recording"]["summary"]
+    assert stats[topics.resolve(topics.PLANT_STATE)]["written"] == live.steps
+    report_json = tmp_path / "report.json"
+    cli = [sys.executable, "-m", "vehicle_dcc.cli"]
+    subprocess.run([*cli, "report", str(bag), "--json", str(report_json)], check=True, capture_output=True,
+                   timeout=120)
+    reported = json.loads(report_json.read_text())["metrics"]
+    assert json.dumps(reported, sort_keys=True) == json.dumps(live.metrics, sort_keys=True)
+    verify = subprocess.run([*cli, "replay", str(bag), "--verify-controller", "r3"], capture_output=True,
+                            text=True, timeout=120)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+    assert f"{live.steps} bit-identical, 0 mismatched" in verify.stdout
+
+
+def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(config, tmp_path):
+    from vehicle_dcc.bus.impairment import BusImpairment
+
+    scenario = short("convex10", 1.5)
+    impaired = BusImpairment(delay_cycles=3, jitter_cycles=1, loss_prob=0.2, seed=4)
+    for controller, expect_same in (("dcc", True), ("mpid", False)):
+        ideal = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_ideal")
+        bad_bus = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_bad", impairment=impaired)
+        same = json.dumps(ideal.metrics, sort_keys=True) == json.dumps(bad_bus.metrics, sort_keys=True)
+        assert same is expect_same, controller
+        assert np.all(np.isfinite(bad_bus.record.signals["current_a"]))
+
+
+@pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
+def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, how):
+    proc = _orchestrator_running_a_long_run(tmp_path)
+    proc.send_signal(how)
+    proc.wait(timeout=60)
+    deadline = time.monotonic() + 30  # SIGKILL: the kernel kills the nodes (PR_SET_PDEATHSIG)
+    leftovers = ["?"]
+    while time.monotonic() < deadline and leftovers:
+        leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+        time.sleep(0.5)
+    assert leftovers == []
+
+
+def test_the_demo_command_records_plots_and_compares_on_the_graph(config, tmp_path):
+    """`make demo`'s command on a short convex10: one finished bag directory per controller, plots, the
+    JSON and the table."""
+    import json
+
+    from vehicle_dcc.recording import BagReader
+    from vehicle_dcc.ros.launch import write_scenario_file
+
+    scenario_file = write_scenario_file(short("convex10", 0.6), tmp_path / "convex10_short.yaml")
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "compare", "--engine", "ros",
+                           "--scenario", str(scenario_file),
+                           "--record", str(out / "bags"), "--plots", str(out / "plots"),
+                           "--json", str(out / "compare.json")],
+                          capture_output=True, text=True, timeout=600, cwd=Path(__file__).resolve().parents[2])
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    doc = json.loads((out / "compare.json").read_text())
+    # the three graph runs, and the ideal impedance the DCC emulates (always in process)
+    assert set(doc["results"]) == {"hps", "mpid", "dcc", "ideal"}, doc.keys()
+    assert doc["results"]["ideal"]["engine"] == "inproc"
+    # one rosbag2 directory per controller (test_compare_record.py checks them with other readers)
+    assert sorted(p.name for p in (out / "bags").iterdir()) == ["dcc", "hps", "ideal.npz", "mpid"]
+    for controller in ("hps", "mpid", "dcc"):
+        bag = out / "bags" / controller
+        assert (bag / "metadata.yaml").is_file()
+        assert BagReader(bag).message_count > 0
+    assert list((out / "plots").glob("*.png"))
+    assert "body accel PTP [m/s^2]" in proc.stdout  # the printed table

@@ -1,0 +1,121 @@
+"""Real-time scheduling option (vehicle_dcc.ros.rt_sched): SCHED_FIFO per node kind, applied once the graph
+is up, reported per node, a refusal named (never silent), and a lockstep run that stays bit-identical."""
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vehicle_dcc import topics
+from vehicle_dcc.errors import ConfigError
+from vehicle_dcc.model.scenarios import load_scenario
+from vehicle_dcc.params import load_config
+from vehicle_dcc.ros import rt_sched
+from vehicle_dcc.ros.orchestrate import run_ros
+from vehicle_dcc.sim.engine import run_inproc
+
+# setpriv without CAP_SYS_NICE in the bounding set: the process (root here) is refused SCHED_FIFO.
+NO_SYS_NICE = ["setpriv", "--bounding-set=-sys_nice"]
+
+
+def _fifo_allowed() -> bool:
+    probe = subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
+                            "os.sched_param(1))"], capture_output=True)
+    return probe.returncode == 0
+
+
+def test_affinity_and_priority_are_checked_with_clear_errors():
+    assert rt_sched.parse_affinity("") == ()
+    assert rt_sched.parse_affinity("1,0") == (0, 1)
+    assert rt_sched.parse_affinity("0-1") == (0, 1)
+    for bad in ("x", "1-0", "-1", "0,,1"):
+        with pytest.raises(ConfigError, match="cpu_affinity"):
+            rt_sched.parse_affinity(bad)
+    for bad in (-1, 100, 1.5, True):
+        with pytest.raises(ConfigError, match="rt_priority"):
+            rt_sched.check_priority(bad)
+    # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later
+    assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["mpid"] > 0
+
+
+def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():
+    code = ("import json, threading, os; from vehicle_dcc.ros import rt_sched\n"
+            "t = threading.Thread(target=lambda: __import__('time').sleep(2)); t.start()\n"
+            "r = rt_sched.apply(1, (0,)); r['policies'] = [os.sched_getscheduler(int(x)) for x in "
+            "os.listdir('/proc/self/task')]; print(json.dumps(r))")
+    refused = json.loads(subprocess.run([*NO_SYS_NICE, sys.executable, "-c", code], capture_output=True, text=True,
+                                        check=True).stdout)
+    assert refused["applied"] is False and refused["error"].startswith("EPERM")
+    assert os.SCHED_FIFO not in refused["policies"]
+    if not _fifo_allowed():
+        return  # the refusal above is what this machine can show; the grant is shown where it is allowed
+    granted = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                        check=True).stdout)
+    assert granted["applied"] is True and granted["threads"] >= 2
+    assert set(granted["policies"]) == {os.SCHED_FIFO}
+
+
+def test_lockstep_run_under_rt_scheduling_is_bit_identical_and_reports_each_node(tmp_path):
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.5)
+    inproc = run_inproc(config, scenario, "dcc")
+    ros = run_ros(config, scenario, "dcc", run_dir=tmp_path, rt_scheduling=True)
+    np.testing.assert_array_equal(ros.record.signals["current_a"], inproc.record.signals["current_a"])
+    assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
+    nodes = ros.extra["scheduling"]["nodes"]
+    expected = {topics.PLANT_NODE, *(topics.node_name_corner(c) for c in config.vehicle.geometry.ids)}
+    assert set(nodes) == expected
+    assert {n: r["priority"] for n, r in nodes.items()} == {
+        n: rt_sched.PRIORITIES["plant" if n == topics.PLANT_NODE else "corner"] for n in expected}
+    if _fifo_allowed():
+        assert ros.extra["scheduling"]["refused"] is False
+        assert all(r["applied"] for r in nodes.values())
+
+
+def test_refused_rt_scheduling_is_reported_by_every_node_not_silently(tmp_path):
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.3)
+    ros = run_ros(config, scenario, "dcc", run_dir=tmp_path, rt_scheduling=True,
+                  process_prefix=lambda kind, target: NO_SYS_NICE)
+    sched = ros.extra["scheduling"]
+    assert sched["refused"] is True
+    assert len(sched["nodes"]) == 1 + len(config.vehicle.geometry.ids)
+    assert all(not r["applied"] and r["error"].startswith("EPERM") for r in sched["nodes"].values())
+    assert "refused in 7 of 7 processes" in sched["summary"] and "EPERM" in sched["summary"]
+    assert ros.extra["completed"] is True  # the run itself goes on with ordinary scheduling
+
+
+def test_cli_rejects_an_unknown_node_kind_for_affinity():
+    out = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "simulate", "--engine", "ros", "--controller",
+                          "dcc", "--scenario", "convex10", "--cpu-affinity", "logger=0"], capture_output=True,
+                         text=True)
+    assert out.returncode == 2
+    assert "'logger'" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("controller", ["dcc", "mpid"])
+def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_path, controller):
+    """The step-0 handshake: the plant starts its 4 ms clock only after every controller answered step 0,
+    and a controller takes its scheduling just before its first answer (the M-PID node before its first
+    references, which a servo corner's first answer waits for). So every node, the M-PID node included,
+    was under its scheduling before the first timed step, however slow the start-up on this machine."""
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.4)
+    ros = run_ros(config, scenario, controller, run_dir=tmp_path, timing="realtime", rt_scheduling=True)
+    rt = ros.extra["realtime"]
+    nodes = ros.extra["scheduling"]["nodes"]
+    expected = {topics.PLANT_NODE, *(topics.node_name_corner(c) for c in config.vehicle.geometry.ids)}
+    if controller == "mpid":
+        expected.add(topics.MPID_NODE)
+    assert set(nodes) == expected
+    assert rt["clock_start_monotonic_s"] > 0.0
+    for name, report in nodes.items():
+        assert report["applied_monotonic_s"] < rt["clock_start_monotonic_s"], name
+    assert 0 not in rt["missed_steps"]  # step 0 is the handshake: no deadline of its own
+    assert len(rt["missed_steps"]) == rt["deadline_misses"]
+    assert rt["stolen_s"] is None or rt["stolen_s"] >= 0.0
+    if _fifo_allowed():
+        assert all(r["applied"] for r in nodes.values())

@@ -1,0 +1,238 @@
+"""One corner's cascade controller: the unit that runs in each corner's servo module.
+
+Mode "dcc" (paper Fig. 4): the corner's own pressures give its actuator force F = P1 A1 - P2 A2, a
+first-order low-pass (``dcc.force_filter_rad_s``) smooths it, the generalized impedance rule (eq. 20)
+turns the force error into a compliant stroke set-point x_d *and its rate* x_d' (the rule's own ODE),
+and the stroke servo tracks them with the valve current. Mode "servo": the same servo tracks a stroke
+reference sent by the central M-PID, offset onto a base impedance (``servo.compliance_*``, the HPS's
+spring-damper on the corner's own force; damping 0 = a rigid position servo), so the baselines differ
+only in architecture and in what the corner is asked to be.
+
+The stroke servo is ``servo.inner_loop``:
+- ``flow_linearized`` (recommended; control/servo.py): velocity feed-forward through the flow law,
+  P feedback, dynamic pressure feedback;
+- ``nfitsmc``: the paper's FDO-based NFITSMC (eqs. 10, 15-17) on the acceleration-type model. x_d
+  then passes through the critically damped prefilter (``dcc.reference_filter_rad_s``) for the x_d''
+  the law needs, as the first implementation did; with ``dcc.force_filter_rad_s: 0`` and
+  ``servo.compliance_damping_n_s_m: 0`` this is that implementation, number for number;
+- ``nfitsmc_velocity``: the law reduced to the velocity-type model x1' = f + b0 u, the FDO run on the
+  stroke alone (control/smc.py).
+Why the 2nd-order prefilter is gone from the DCC path (docs/controllers.md): it sits inside the
+force -> x_d -> stroke -> force loop and multiplies the realised impedance by (s + w)^2 / w^2, which makes
+the actuator stiff above ~5 Hz whatever the servo does.
+
+Inputs are one corner's :class:`CornerMeasurement` (and, in servo mode, its
+:class:`StrokeReferenceSample`); nothing from other corners. The stroke rate x2 is the measured
+``stroke_rate_m_s`` the plant publishes (a displacement sensor with a rate output, or a
+differentiator in the sensor front end), not differenced here (``nfitsmc_velocity`` uses none).
+
+Safe output: non-finite or implausible input (outside generous multiples of the physical ranges,
+see the PLAUSIBLE constants), a measurement whose step does not increase, a missing (servo) or
+non-finite/implausible reference all give current 0 A (valve at null, which hydraulically locks the
+actuator), ``fallback=True`` and the matching FAULT_* bits, for that step only. On the next good
+measurement the loop resumes with its filters and integrals re-initialized from that sample (bumpless).
+"""
+from __future__ import annotations
+
+import math
+
+from ..corners import corner_index
+from ..errors import ConfigError
+from ..params import ProjectConfig
+from ..signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
+                       MODE_DCC, MODE_SERVO, CornerCommand, CornerMeasurement, StrokeReferenceSample)
+from .impedance import GeneralizedImpedanceRule, stroke_limits_m
+from .observer import FiniteTimeDisturbanceObserver
+from .prefilter import CriticallyDampedPrefilter, FirstOrderLowPass
+from .servo import FlowLinearizedServo
+from .smc import TerminalSlidingModeLaw, VelocityTerminalSlidingModeLaw
+
+MODES = {"dcc": MODE_DCC, "servo": MODE_SERVO}
+
+_isfinite = math.isfinite
+
+# Plausibility bounds of a corner's sensors. A value outside (NaN and inf included) is treated like a
+# non-finite one: valve at null, FAULT_NONFINITE_INPUT. Without them a few absurd but finite samples
+# (e.g. a stroke rate of 1e308 m/s from a corrupted frame) wind the observer up to ~1e100 and hold the
+# valve saturated for ever after. Generous multiples of the physical ranges, so no real sample is lost:
+PRESSURE_PLAUSIBLE_SUPPLY_MULTIPLE = 4.0   # |P| <= 4 Ps (the plant keeps P in [0.1 MPa, Ps])
+STROKE_PLAUSIBLE_RANGE_MULTIPLE = 4.0      # |stroke| <= 4 x the larger end stop
+STROKE_RATE_PLAUSIBLE_M_S = 20.0           # the valve's no-load rate at rated current is ~0.6 m/s
+REFERENCE_ACCELERATION_PLAUSIBLE_M_S2 = 1.0e4
+
+
+class CornerController:
+    """Cascade compliance (dcc) or stroke servo (servo) controller of one corner."""
+
+    def __init__(self, corner: str, config: ProjectConfig, mode: str = "dcc") -> None:
+        if mode not in MODES:
+            raise ConfigError(f"mode = {mode!r}: a corner controller runs in one of {', '.join(MODES)}")
+        corner_index(corner, config.axles)  # rejects an id this vehicle lacks
+        self.corner = corner
+        self.mode = mode
+        self._mode_code = MODES[mode]
+        self._dcc = mode == "dcc"
+        dcc, actuator = config.dcc, config.actuator
+        self._cap_area = actuator.cap_area_m2
+        self._rod_area = actuator.rod_area_m2
+        self._force_target = dcc.force_target_n
+        self._stroke_low, self._stroke_high = stroke_limits_m(config)
+        self._pressure_bound = PRESSURE_PLAUSIBLE_SUPPLY_MULTIPLE * actuator.supply_pressure_pa
+        self._stroke_bound = STROKE_PLAUSIBLE_RANGE_MULTIPLE * max(abs(actuator.stroke_min_m),
+                                                                     abs(actuator.stroke_max_m))
+        period = config.simulation.control_period_s
+        servo = config.servo
+        self.inner_loop = servo.inner_loop
+        self.force_filter = FirstOrderLowPass(dcc.force_filter_rad_s, period)
+        if self._dcc:
+            self.impedance = GeneralizedImpedanceRule(config)
+        elif servo.compliance_damping_n_s_m > 0.0:
+            # The base spring-damper in SI: K_f = 1, no force integral (the HPS has none).
+            self.impedance = GeneralizedImpedanceRule.from_gains(
+                servo.compliance_stiffness_n_m, servo.compliance_damping_n_s_m, 1.0, 0.0, 1.0, period,
+                self._stroke_low - self._stroke_high, self._stroke_high - self._stroke_low)
+        else:
+            self.impedance = None
+        self.prefilter = CriticallyDampedPrefilter(dcc.reference_filter_rad_s, period)
+        self.observer = FiniteTimeDisturbanceObserver(dcc.observer_gains, dcc.observer_lipschitz, dcc.smc_b0,
+                                                      period)
+        self.servo = FlowLinearizedServo(config) if self.inner_loop == "flow_linearized" else None
+        if self.inner_loop == "nfitsmc":
+            self.sliding_mode = TerminalSlidingModeLaw(config)
+        elif self.inner_loop == "nfitsmc_velocity":
+            self.sliding_mode = VelocityTerminalSlidingModeLaw(config)
+        else:
+            self.sliding_mode = None
+        self._last_step: int | None = None
+        self._resume = True  # (re)initialize observer and sliding integral on the next good sample
+        # The last step's command, as attributes (the names of CornerCommand / engine.COMMAND_FIELDS), so
+        # the in-process engine can record them without building a CornerCommand. On a fallback the
+        # telemetry keeps the last good values (0.0 before the first good sample).
+        self.step = -1
+        self.current_a = 0.0
+        self.saturated = False
+        self.fallback = False
+        self.faults = 0
+        self.actuator_force_n = 0.0
+        self.force_error_n = 0.0
+        self.stroke_reference_m = 0.0
+        self.stroke_reference_rate_m_s = 0.0
+        self.sliding_variable = 0.0
+        self.disturbance_estimate = 0.0
+
+    def set_impedance_gains(self, dcc) -> None:
+        """A DCC corner takes ``dcc``'s (DccParams) impedance gains from its next step on (a run-time
+        parameter change); the rule's state carries over. Only the DCC runs the ``dcc`` impedance."""
+        if not self._dcc:
+            raise ConfigError(f"corner {self.corner} runs in {self.mode} mode: the dcc impedance gains are not its own")
+        self.impedance.set_gains(dcc.stiffness, dcc.damping, dcc.force_gain, dcc.force_integral_gain)
+
+    def update(self, m: CornerMeasurement, reference: StrokeReferenceSample | None = None) -> CornerCommand:
+        """One control step: this corner's measurement (and servo reference) -> its valve command."""
+        self.update_values(m.step, m.cap_pressure_pa, m.rod_pressure_pa, m.stroke_m, m.stroke_rate_m_s, reference)
+        return CornerCommand(self.step, self.current_a, self.saturated, self.fallback, self._mode_code,
+                             self.actuator_force_n, self.force_error_n, self.stroke_reference_m,
+                             self.stroke_reference_rate_m_s, self.sliding_variable, self.disturbance_estimate,
+                             self.faults)
+
+    def _hold_at_null(self, faults: int) -> float:
+        """Valve to null and report ``faults``; the observer and the sliding integral restart on the next
+        good sample, and telemetry repeats the last good values (never NaN)."""
+        self._resume = True
+        self.current_a = 0.0
+        self.saturated = False
+        self.fallback = True
+        self.faults = faults
+        return 0.0
+
+    def update_values(self, step: int, cap_pressure_pa: float, rod_pressure_pa: float, stroke_m: float,
+                      stroke_rate_m_s: float, reference: StrokeReferenceSample | None = None) -> float:
+        """:meth:`update` on plain numbers: returns the valve current [A]; the rest of the command is left
+        in the attributes (``saturated``, ``fallback``, ``faults``, telemetry). One code path for both."""
+        faults = 0
+        if self._last_step is not None and step <= self._last_step:
+            faults |= FAULT_STALE_INPUT
+        else:
+            self._last_step = step
+        p1, p2, x1, x2 = cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s
+        # Chained comparisons are False for NaN, so these also reject NaN and inf.
+        pb, xb, vb = self._pressure_bound, self._stroke_bound, STROKE_RATE_PLAUSIBLE_M_S
+        if not (-pb <= p1 <= pb and -pb <= p2 <= pb and -xb <= x1 <= xb and -vb <= x2 <= vb):
+            faults |= FAULT_NONFINITE_INPUT
+        if not self._dcc:
+            if reference is None:
+                faults |= FAULT_REFERENCE_LOST
+            elif not (-xb <= reference.stroke_m <= xb and -vb <= reference.stroke_rate_m_s <= vb
+                      and -REFERENCE_ACCELERATION_PLAUSIBLE_M_S2 <= reference.stroke_acceleration_m_s2
+                      <= REFERENCE_ACCELERATION_PLAUSIBLE_M_S2):
+                faults |= FAULT_REFERENCE_REJECTED
+        self.step = step
+        if faults:
+            return self._hold_at_null(faults)
+
+        force = p1 * self._cap_area - p2 * self._rod_area
+        loop = self.inner_loop
+        if self._resume:
+            self.force_filter.reset(force)
+        force_error = self.force_filter.update(force) - self._force_target  # e_f of eq. 20
+        impedance = self.impedance
+        if self._dcc:
+            xd = impedance.update(force_error)
+            if loop == "nfitsmc":
+                xd, xd_rate, xd_acc = self.prefilter.update(xd)
+            else:
+                xd_rate, xd_acc = impedance.rate, 0.0
+        else:
+            xd = reference.stroke_m
+            xd_rate = reference.stroke_rate_m_s
+            xd_acc = reference.stroke_acceleration_m_s2
+            if impedance is not None:
+                xd += impedance.update(force_error)
+                xd_rate += impedance.rate
+            if xd < self._stroke_low:
+                xd, xd_rate, xd_acc = self._stroke_low, 0.0, 0.0
+            elif xd > self._stroke_high:
+                xd, xd_rate, xd_acc = self._stroke_high, 0.0, 0.0
+
+        if loop == "flow_linearized":
+            servo = self.servo
+            if self._resume:
+                servo.reset(force)
+                self._resume = False
+            current = servo.update(xd, xd_rate, x1, x2, force)
+            saturated = servo.saturated
+            sliding, disturbance = 0.0, 0.0
+        else:
+            observer = self.observer
+            smc = self.sliding_mode
+            measured = x2 if loop == "nfitsmc" else x1  # the velocity-type FDO observes the stroke itself
+            error = x1 - xd
+            error_rate = x2 - xd_rate
+            if self._resume:
+                observer.reset(measured)
+                smc.reset(error_rate if loop == "nfitsmc" else error)
+                self._resume = False
+            disturbance = observer.z1
+            if loop == "nfitsmc":
+                current = smc.update(error, error_rate, xd_acc, disturbance)
+            else:
+                current = smc.update(error, xd_rate, disturbance)
+            saturated = smc.saturated
+            sliding = smc.sliding_variable
+        if not _isfinite(current):
+            # Absurd but finite input (e.g. a stroke rate near 1e308 m/s) can overflow the law: hold the
+            # valve at null like for a non-finite input.
+            return self._hold_at_null(FAULT_NONFINITE_INPUT)
+        if loop != "flow_linearized":
+            self.observer.update(measured, current)
+        self.current_a = current
+        self.saturated = saturated
+        self.fallback = False
+        self.faults = 0
+        self.actuator_force_n = force
+        self.force_error_n = force_error
+        self.stroke_reference_m = xd
+        self.stroke_reference_rate_m_s = xd_rate
+        self.sliding_variable = sliding
+        self.disturbance_estimate = disturbance
+        return current

@@ -1,0 +1,688 @@
+"""The simulated truck: body, wheels, tires, electro-hydraulic actuators (or the passive suspension).
+
+This module owns the plant's equations and their integration; it imports no ROS. ``Plant`` is the
+one object the in-process engine and the ROS ``plant_sim`` node both step.
+
+Model (paper Section 2, reading.md §1; docs/physics.md has every equation and interpretation):
+
+* Sprung body with heave Z, pitch theta (nose-up positive) and roll phi (left-side-up positive),
+  written in the paper's deviation-from-static form (eq. 1) for any axle count N (2N corners)::
+
+      M Z''      = sum_i dF_i
+      Iy theta'' = sum_i x_i dF_i          dF_i = F_i - m_si g   (suspension force deviation)
+      Ix phi''   = sum_i y_i dF_i
+
+  Using deviations for all three equations is what the paper does; it also hides that equal
+  55 kN corner loads do not balance the 3-axle truck's pitch moment about its stated CG.
+* Corner i: stroke dz_i = Z + x_i theta + y_i phi - z_ui (extension positive, 0 at rest), and an
+  unsprung mass m_u z_ui'' = F_tire,i - (m_s + m_u) g - dF_i. The tire is a spring-damper that
+  cannot pull: with the spring force S = (m_s + m_u) g + k_t (q_i - z_ui), F_tire = 0 while S <= 0
+  (wheel off the road) and max(0, S + b_t (q_i' - z_ui')) in contact.
+* Active corner: EHA eqs. (2)-(3): chamber volumes V01 + A1 dz and V02 - A2 dz, bulk modulus,
+  leakage Ct (P1 - P2), critically-centred valve with the sign function and xv = kv u lumped into
+  the flow gain (current u in A, saturated at the rated current); F = P1 A1 - P2 A2. Pressures stay
+  in [min_pressure, Ps]: their rates are zeroed at a bound they would cross, and the state is
+  clamped after every sub-step (cavitation floor below, relief at supply above).
+* Passive corner (HPS): F = m_s g - k_s dz - b_s dz'.
+* Ideal corner (the impedance the DCC emulates, vehicle_dcc.control.ideal): a passive corner with
+  the emulated spring k_eff = K_d/(K_f unit) and damper b_eff = B_d/(K_f unit) instead of the HPS's,
+  plus a per-corner force offset [N] held over the control period (the DCC's force integral):
+  F = m_s g - k_eff dz - b_eff dz' + offset_i. The offsets travel in the currents argument, are not
+  saturated, and only this mode reads them.
+* Both: stroke end stops, a stiff spring-damper beyond stroke_min/max that only pushes.
+* Road: wheel i sees the road at x = v t + (x_i - x_front) (vehicle_dcc.model.road conventions).
+
+Integration: fixed-step classical RK4, ``SimulationParams.substeps`` sub-steps per control period,
+zero-order-hold currents; deterministic (no adaptive steps, no randomness).
+
+Why numba: the model is ~30 states with per-corner branches (valve sign, tire lift-off, end stops,
+pressure bounds). Vectorised numpy costs ~113 us per RK4 step at this size (per-call overhead of
+small arrays), a numba ``@njit`` kernel ~0.3 us (../shared/notes/performance.md); with 10-40
+sub-steps per 4 ms period only the compiled kernel runs hundreds of times faster than real time.
+``cache=True`` keeps the compiled kernel on disk, so only the first import compiles (~seconds).
+
+Why one module: the compiled kernel and the :class:`Plant` wrapper share the packed layouts (the
+``PRM_*``, ``GEO_*``, ``AUX_*`` and ``ST_*`` indices). Every index the wrapper fills is one the kernel
+reads in the same step, so a change to a layout changes both halves at once; kept in one file, the
+contract between them is visible in one place.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..params import ActuatorParams, ProjectConfig
+from ..signals import CornerMeasurement, ImuSample, quaternion_from_pitch_roll
+from .road import Road
+from .scenarios import Scenario
+
+SUSPENSIONS = ("active", "passive", "ideal")
+
+# --- Named indices into the kernel's parameter vector --------------------------------------------
+PRM_BODY_MASS = 0
+PRM_PITCH_INERTIA = 1
+PRM_ROLL_INERTIA = 2
+PRM_UNSPRUNG_MASS = 3
+PRM_TIRE_STIFFNESS = 4
+PRM_TIRE_DAMPING = 5
+PRM_CORNER_STATIC_FORCE = 6     # m_s g: suspension force at rest
+PRM_TIRE_STATIC_FORCE = 7       # (m_s + m_u) g: tire force at rest
+PRM_CAP_AREA = 8
+PRM_ROD_AREA = 9
+PRM_SUPPLY_PRESSURE = 10
+PRM_RETURN_PRESSURE = 11
+PRM_CAP_VOLUME = 12
+PRM_ROD_VOLUME = 13
+PRM_BULK_MODULUS = 14
+PRM_LEAKAGE = 15
+PRM_FLOW_GAIN = 16
+PRM_STROKE_MIN = 17
+PRM_STROKE_MAX = 18
+PRM_STOP_STIFFNESS = 19
+PRM_STOP_DAMPING = 20
+PRM_MIN_PRESSURE = 21
+PRM_SPRING_STIFFNESS = 22
+PRM_SPRING_DAMPING = 23
+PRM_SPEED = 24
+PRM_ACTIVE = 25                 # 1.0 electro-hydraulic actuators, 0.0 passive spring-damper
+PRM_ROAD_X0 = 26
+PRM_ROAD_DX = 27
+PRM_FORCE_OFFSET = 28           # 1.0 ideal: the passive force plus currents[i] read as a force offset [N]
+PRM_COUNT = 29
+
+# --- Rows of the per-corner geometry array -------------------------------------------------------
+GEO_X = 0          # x_i [m] forward of the CG
+GEO_Y = 1          # y_i [m] left of the centre line
+GEO_ROAD_OFFSET = 2  # x_i - x_front [m]: where the wheel is on the road at t = 0
+GEO_TRACK = 3      # 0 left track, 1 right track
+GEO_COUNT = 4
+
+# --- Rows of the per-corner auxiliary output -----------------------------------------------------
+AUX_SUSPENSION_DEVIATION = 0   # dF_i [N]
+AUX_ACTUATOR_FORCE = 1         # P1 A1 - P2 A2, or the passive spring-damper force, total [N]
+AUX_END_STOP_FORCE = 2         # [N], + pushes the body up
+AUX_TIRE_FORCE = 3             # total, >= 0 [N]
+AUX_ROAD_HEIGHT = 4            # q_i [m]
+AUX_ROAD_RATE = 5              # q_i' [m/s]
+AUX_STROKE = 6                 # dz_i [m]
+AUX_STROKE_RATE = 7            # dz_i' [m/s]
+AUX_COUNT = 8
+
+# --- State layout: body block, then one block of length n (corners) per corner variable -----------
+ST_HEAVE = 0
+ST_PITCH = 1
+ST_ROLL = 2
+ST_HEAVE_RATE = 3
+ST_PITCH_RATE = 4
+ST_ROLL_RATE = 5
+ST_BODY_COUNT = 6
+BLOCK_WHEEL = 0        # z_u [m] from static equilibrium
+BLOCK_WHEEL_RATE = 1   # z_u' [m/s]
+BLOCK_CAP_PRESSURE = 2   # P1 [Pa]
+BLOCK_ROD_PRESSURE = 3   # P2 [Pa]
+BLOCK_COUNT = 4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _block(block: int, n: int) -> int:
+    """Offset of the corner block ``block`` in the state vector of a vehicle with ``n`` corners."""
+    return ST_BODY_COUNT + block * n
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Slices of the state vector for a vehicle with ``corners`` corners (for readers of the state)."""
+
+    corners: int
+
+    @property
+    def size(self) -> int:
+        return ST_BODY_COUNT + BLOCK_COUNT * self.corners
+
+    def block(self, block: int) -> slice:
+        start = ST_BODY_COUNT + block * self.corners
+        return slice(start, start + self.corners)
+
+    @property
+    def wheel(self) -> slice:
+        return self.block(BLOCK_WHEEL)
+
+    @property
+    def wheel_rate(self) -> slice:
+        return self.block(BLOCK_WHEEL_RATE)
+
+    @property
+    def cap_pressure(self) -> slice:
+        return self.block(BLOCK_CAP_PRESSURE)
+
+    @property
+    def rod_pressure(self) -> slice:
+        return self.block(BLOCK_ROD_PRESSURE)
+
+
+@njit(cache=True, error_model="numpy")
+def _road_input(t, road_x, track, tables, ramps, x0, dx, speed):
+    """Height and height rate of one track at road position ``road_x`` and time ``t``."""
+    points = tables.shape[2]
+    inv_dx = 1.0 / dx
+    u = (road_x - x0) * inv_dx
+    i = int(math.floor(u))
+    inside = True
+    if i < 0:
+        i, frac, inside = 0, 0.0, False
+    elif i > points - 2:
+        i, frac, inside = points - 2, 1.0, False
+    else:
+        frac = u - i
+    height = 0.0
+    rate = 0.0
+    for layer in range(tables.shape[0]):
+        h0 = tables[layer, track, i]
+        h1 = tables[layer, track, i + 1]
+        h = h0 + frac * (h1 - h0)
+        slope = (h1 - h0) * inv_dx if inside else 0.0
+        start = ramps[layer, 0]
+        duration = ramps[layer, 1]
+        if duration <= 0.0:
+            weight = 1.0 if t >= start else 0.0
+            weight_rate = 0.0
+        else:
+            tau = min(max((t - start) / duration, 0.0), 1.0)
+            weight = tau * tau * (3.0 - 2.0 * tau)
+            weight_rate = 6.0 * tau * (1.0 - tau) / duration
+        height += weight * h
+        rate += weight * speed * slope + weight_rate * h
+    return height, rate
+
+
+@njit(cache=True, error_model="numpy")
+def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
+    """Time derivative of the state (eqs. 1-3) into ``out``; per-corner forces into ``aux``."""
+    n = geo.shape[1]
+    heave = state[ST_HEAVE]
+    pitch = state[ST_PITCH]
+    roll = state[ST_ROLL]
+    heave_rate = state[ST_HEAVE_RATE]
+    pitch_rate = state[ST_PITCH_RATE]
+    roll_rate = state[ST_ROLL_RATE]
+    wheel0 = _block(BLOCK_WHEEL, n)
+    wheel_rate0 = _block(BLOCK_WHEEL_RATE, n)
+    cap0 = _block(BLOCK_CAP_PRESSURE, n)
+    rod0 = _block(BLOCK_ROD_PRESSURE, n)
+    active = prm[PRM_ACTIVE] > 0.5
+    offsets = prm[PRM_FORCE_OFFSET] > 0.5
+    a1 = prm[PRM_CAP_AREA]
+    a2 = prm[PRM_ROD_AREA]
+    ps = prm[PRM_SUPPLY_PRESSURE]
+    pr = prm[PRM_RETURN_PRESSURE]
+    pmin = prm[PRM_MIN_PRESSURE]
+    # Parameters read once into locals: the output arrays could alias prm, so LLVM would reload them.
+    flow_gain = prm[PRM_FLOW_GAIN]
+    bulk = prm[PRM_BULK_MODULUS]
+    v01 = prm[PRM_CAP_VOLUME]
+    v02 = prm[PRM_ROD_VOLUME]
+    leakage = prm[PRM_LEAKAGE]
+    stroke_min = prm[PRM_STROKE_MIN]
+    stroke_max = prm[PRM_STROKE_MAX]
+    stop_k = prm[PRM_STOP_STIFFNESS]
+    stop_b = prm[PRM_STOP_DAMPING]
+    static_force = prm[PRM_CORNER_STATIC_FORCE]
+    tire_static = prm[PRM_TIRE_STATIC_FORCE]
+    tire_k = prm[PRM_TIRE_STIFFNESS]
+    tire_b = prm[PRM_TIRE_DAMPING]
+    spring_k = prm[PRM_SPRING_STIFFNESS]
+    spring_b = prm[PRM_SPRING_DAMPING]
+    inv_unsprung = 1.0 / prm[PRM_UNSPRUNG_MASS]
+    speed = prm[PRM_SPEED]
+    road_x0 = prm[PRM_ROAD_X0]
+    road_dx = prm[PRM_ROAD_DX]
+    force_sum = 0.0
+    pitch_moment = 0.0
+    roll_moment = 0.0
+    for i in range(n):
+        x_i = geo[GEO_X, i]
+        y_i = geo[GEO_Y, i]
+        wheel = state[wheel0 + i]
+        wheel_rate = state[wheel_rate0 + i]
+        stroke = heave + x_i * pitch + y_i * roll - wheel
+        stroke_rate = heave_rate + x_i * pitch_rate + y_i * roll_rate - wheel_rate
+        # End stops: a stiff spring-damper beyond the stroke limits that pushes but never pulls.
+        stop = 0.0
+        over = stroke - stroke_max
+        under = stroke_min - stroke
+        if over > 0.0:
+            stop = min(0.0, -stop_k * over - stop_b * stroke_rate)
+        elif under > 0.0:
+            stop = max(0.0, stop_k * under - stop_b * stroke_rate)
+        if active:
+            p1 = state[cap0 + i]
+            p2 = state[rod0 + i]
+            force = p1 * a1 - p2 * a2                     # F_u = P1 A1 - P2 A2
+            u = currents[i]
+            # eq. (3): critically-centred valve, xv = kv u lumped into the flow gain.
+            if u >= 0.0:
+                q1 = flow_gain * u * math.sqrt(max(ps - p1, 0.0))
+                q2 = flow_gain * u * math.sqrt(max(p2 - pr, 0.0))
+            else:
+                q1 = flow_gain * u * math.sqrt(max(p1 - pr, 0.0))
+                q2 = flow_gain * u * math.sqrt(max(ps - p2, 0.0))
+            leak = leakage * (p1 - p2)
+            # eq. (2); the volumes are kept positive even deep in an end stop.
+            v1 = max(v01 + a1 * stroke, 1e-3 * v01)
+            v2 = max(v02 - a2 * stroke, 1e-3 * v02)
+            dp1 = bulk / v1 * (q1 - a1 * stroke_rate - leak)
+            dp2 = bulk / v2 * (-q2 + a2 * stroke_rate + leak)
+            # Pressures cannot leave [min_pressure, Ps]: no rate that would cross a bound.
+            if (p1 <= pmin and dp1 < 0.0) or (p1 >= ps and dp1 > 0.0):
+                dp1 = 0.0
+            if (p2 <= pmin and dp2 < 0.0) or (p2 >= ps and dp2 > 0.0):
+                dp2 = 0.0
+            out[cap0 + i] = dp1
+            out[rod0 + i] = dp2
+        else:
+            force = static_force - spring_k * stroke - spring_b * stroke_rate
+            if offsets:
+                force += currents[i]                      # ideal: the held force-integral offset [N]
+            out[cap0 + i] = 0.0
+            out[rod0 + i] = 0.0
+        deviation = force + stop - static_force   # dF_i = F_ui - m_si g (eq. 1)
+        q, q_rate = _road_input(t, speed * t + geo[GEO_ROAD_OFFSET, i], int(geo[GEO_TRACK, i]),
+                                tables, ramps, road_x0, road_dx, speed)
+        # Tire: a spring-damper in contact only while its spring is compressed, and never pulling:
+        # zero force once the wheel leaves the road (no damper force before touch-down either).
+        tire_spring = tire_static + tire_k * (q - wheel)
+        tire = max(tire_spring + tire_b * (q_rate - wheel_rate), 0.0) if tire_spring > 0.0 else 0.0
+        out[wheel0 + i] = wheel_rate
+        out[wheel_rate0 + i] = (tire - tire_static - deviation) * inv_unsprung
+        force_sum += deviation
+        pitch_moment += x_i * deviation
+        roll_moment += y_i * deviation
+        aux[AUX_SUSPENSION_DEVIATION, i] = deviation
+        aux[AUX_ACTUATOR_FORCE, i] = force
+        aux[AUX_END_STOP_FORCE, i] = stop
+        aux[AUX_TIRE_FORCE, i] = tire
+        aux[AUX_ROAD_HEIGHT, i] = q
+        aux[AUX_ROAD_RATE, i] = q_rate
+        aux[AUX_STROKE, i] = stroke
+        aux[AUX_STROKE_RATE, i] = stroke_rate
+    out[ST_HEAVE] = heave_rate
+    out[ST_PITCH] = pitch_rate
+    out[ST_ROLL] = roll_rate
+    out[ST_HEAVE_RATE] = force_sum / prm[PRM_BODY_MASS]          # eq. (1), heave
+    out[ST_PITCH_RATE] = pitch_moment / prm[PRM_PITCH_INERTIA]   # eq. (1), pitch
+    out[ST_ROLL_RATE] = roll_moment / prm[PRM_ROLL_INERTIA]      # eq. (1), roll
+
+
+@njit(cache=True, error_model="numpy")
+def _clamp_pressures(state, prm, n):
+    cap0 = _block(BLOCK_CAP_PRESSURE, n)
+    lo = prm[PRM_MIN_PRESSURE]
+    hi = prm[PRM_SUPPLY_PRESSURE]
+    for j in range(cap0, cap0 + 2 * n):
+        state[j] = min(max(state[j], lo), hi)
+
+
+@njit(cache=True, error_model="numpy")
+def _advance(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, substeps, end_rates, aux):
+    """One control period: saturate ``commanded`` into ``currents`` (zero in passive mode, unsaturated
+    force offsets [N] in ideal mode), then
+    ``substeps`` RK4 steps of size ``h`` from ``t0`` holding them (ZOH), in place; finally the rates
+    and auxiliaries at the new state. Returns False, touching nothing, if a command is not finite."""
+    n = geo.shape[1]
+    for i in range(n):
+        if not math.isfinite(commanded[i]):
+            return False
+    active = prm[PRM_ACTIVE] > 0.5
+    offsets = prm[PRM_FORCE_OFFSET] > 0.5
+    for i in range(n):
+        if offsets:
+            currents[i] = commanded[i]
+        else:
+            currents[i] = min(max(commanded[i], -rated), rated) if active else 0.0
+    size = state.size
+    k1 = np.empty(size)
+    k2 = np.empty(size)
+    k3 = np.empty(size)
+    k4 = np.empty(size)
+    trial = np.empty(size)
+    for step in range(substeps):
+        t = t0 + step * h
+        _rates(t, state, currents, prm, geo, tables, ramps, k1, aux)
+        for j in range(size):
+            trial[j] = state[j] + 0.5 * h * k1[j]
+        _rates(t + 0.5 * h, trial, currents, prm, geo, tables, ramps, k2, aux)
+        for j in range(size):
+            trial[j] = state[j] + 0.5 * h * k2[j]
+        _rates(t + 0.5 * h, trial, currents, prm, geo, tables, ramps, k3, aux)
+        for j in range(size):
+            trial[j] = state[j] + h * k3[j]
+        _rates(t + h, trial, currents, prm, geo, tables, ramps, k4, aux)
+        for j in range(size):
+            state[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if active:
+            _clamp_pressures(state, prm, n)
+    _rates(t0 + substeps * h, state, currents, prm, geo, tables, ramps, end_rates, aux)
+    return True
+
+
+# --- The per-step signal row: every logged signal and the sensor readings of step k, in one vector ---
+# Scalars first, then one block of n (corners) per array signal. ``log_row``, ``corner_measurements``,
+# ``sensor_lists`` and the recorder's fast path all read the same vector, so the numbers an engine logs
+# and the numbers the controllers see cannot drift apart between the in-process and ROS engines.
+LOG_SCALARS = ("time_s", "heave_m", "pitch_rad", "roll_rad", "body_accel_m_s2", "pitch_accel_rad_s2",
+               "roll_accel_rad_s2")
+LOG_ARRAYS = ("actuator_force_n", "end_stop_force_n", "tire_force_n", "stroke_m", "cap_pressure_pa",
+              "rod_pressure_pa", "road_m", "wheel_m")
+SENSOR_ONLY_ARRAYS = ("stroke_rate_m_s",)   # in the row (the stroke sensor's rate output), not logged
+ROW_ARRAY_INDEX = {name: i for i, name in enumerate(LOG_ARRAYS + SENSOR_ONLY_ARRAYS)}
+
+
+def row_layout(corners: int) -> tuple[tuple[str, int, int], ...]:
+    """(key, offset, width) of every logged signal in the row vector; width 0 marks a scalar."""
+    layout = [(key, i, 0) for i, key in enumerate(LOG_SCALARS)]
+    start = len(LOG_SCALARS)
+    layout += [(key, start + j * corners, corners) for j, key in enumerate(LOG_ARRAYS)]
+    return tuple(layout)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_row(row, time_s, state, rates, aux, n, active, passive_cap_offset, passive_area_sum, pressure_total):
+    """Write step k's signal row (layout: LOG_SCALARS, LOG_ARRAYS, SENSOR_ONLY_ARRAYS) into ``row``."""
+    row[0] = time_s
+    row[1] = state[ST_HEAVE]
+    row[2] = state[ST_PITCH]
+    row[3] = state[ST_ROLL]
+    row[4] = rates[ST_HEAVE_RATE]
+    row[5] = rates[ST_PITCH_RATE]
+    row[6] = rates[ST_ROLL_RATE]
+    base = 7
+    cap0 = _block(BLOCK_CAP_PRESSURE, n)
+    rod0 = _block(BLOCK_ROD_PRESSURE, n)
+    wheel0 = _block(BLOCK_WHEEL, n)
+    for i in range(n):
+        force = aux[AUX_ACTUATOR_FORCE, i]
+        row[base + i] = force
+        row[base + n + i] = aux[AUX_END_STOP_FORCE, i]
+        row[base + 2 * n + i] = aux[AUX_TIRE_FORCE, i]
+        row[base + 3 * n + i] = aux[AUX_STROKE, i]
+        if active:
+            p1 = state[cap0 + i]
+            p2 = state[rod0 + i]
+        else:
+            # Passive: the pressures a null-balanced actuator would show for the spring-damper's force,
+            # so P1 A1 - P2 A2 reads the suspension force as on the prototype (docs/physics.md).
+            p1 = (force + passive_cap_offset) / passive_area_sum
+            p2 = pressure_total - p1
+        row[base + 4 * n + i] = p1
+        row[base + 5 * n + i] = p2
+        row[base + 6 * n + i] = aux[AUX_ROAD_HEIGHT, i]
+        row[base + 7 * n + i] = state[wheel0 + i]
+        row[base + 8 * n + i] = aux[AUX_STROKE_RATE, i]
+
+
+def static_pressures(actuator: ActuatorParams, force_n: float) -> tuple[float, float]:
+    """Chamber pressures (P1, P2) holding ``force_n`` with the valve at null (reading.md §2.3).
+
+    A critically-centred, symmetric valve at rest passes equal flow through both metering edges, so
+    sqrt(Ps - P1) = sqrt(P2 - Pr), i.e. P1 + P2 = Ps + Pr; with P1 A1 - P2 A2 = F this gives
+    P1 = (F + (Ps + Pr) A2) / (A1 + A2). Raises ValueError if that leaves [min_pressure, Ps].
+    """
+    a1, a2 = actuator.cap_area_m2, actuator.rod_area_m2
+    total = actuator.supply_pressure_pa + actuator.return_pressure_pa
+    p1 = (force_n + total * a2) / (a1 + a2)
+    p2 = total - p1
+    lo, hi = actuator.min_pressure_pa, actuator.supply_pressure_pa
+    if not (lo <= p1 <= hi and lo <= p2 <= hi):
+        raise ValueError(f"static force {force_n} N needs P1 = {p1:.4g} Pa, P2 = {p2:.4g} Pa, outside "
+                         f"[{lo}, {hi}] Pa")
+    return p1, p2
+
+
+class Plant:
+    """The truck on a scenario's road, stepped one control period at a time.
+
+    ``suspension`` is ``"active"`` (electro-hydraulic actuators driven by valve currents),
+    ``"passive"`` (the HPS spring-damper; ``advance`` ignores the currents) or ``"ideal"`` (the
+    impedance the DCC emulates: the spring-damper k_eff, b_eff of
+    :func:`vehicle_dcc.control.ideal.emulated_impedance` instead of the HPS's, and ``advance`` takes
+    per-corner force offsets [N] in place of currents; see vehicle_dcc.sim.engine.run_ideal).
+    """
+
+    def __init__(self, config: ProjectConfig, scenario: Scenario, *, suspension: str):
+        if suspension not in SUSPENSIONS:
+            raise ValueError(f"suspension = {suspension!r}: must be one of {', '.join(SUSPENSIONS)}")
+        self.config = config
+        self.scenario = scenario
+        self.suspension = suspension
+        vehicle, actuator = config.vehicle, config.actuator
+        self.geometry = vehicle.geometry
+        n = self.geometry.count
+        self.corners = n
+        self.layout = StateLayout(n)
+        self.control_period_s = config.simulation.control_period_s
+        self.substeps = config.simulation.substeps
+        self.total_steps = int(round(scenario.duration_s / self.control_period_s))
+        x_front = float(self.geometry.x_m[0])
+        road_offset = self.geometry.x_m - x_front
+        margin = 2.0
+        self.road = Road(scenario.road, x_start_m=float(road_offset.min()) - margin,
+                         x_end_m=scenario.speed_m_s * scenario.duration_s + margin)
+        tables, ramps, x0, dx = self.road.kernel_tables()
+        self._tables = np.ascontiguousarray(tables, dtype=np.float64)
+        self._ramps = np.ascontiguousarray(ramps, dtype=np.float64)
+        geo = np.zeros((GEO_COUNT, n))
+        geo[GEO_X] = self.geometry.x_m
+        geo[GEO_Y] = self.geometry.y_m
+        geo[GEO_ROAD_OFFSET] = road_offset
+        geo[GEO_TRACK] = [0.0 if cid.startswith("l") else 1.0 for cid in self.geometry.ids]
+        self._geo = geo
+        static_force = vehicle.corner_static_force_n
+        prm = np.zeros(PRM_COUNT)
+        prm[PRM_BODY_MASS] = vehicle.body_mass_kg
+        prm[PRM_PITCH_INERTIA] = vehicle.pitch_inertia_kg_m2
+        prm[PRM_ROLL_INERTIA] = vehicle.roll_inertia_kg_m2
+        prm[PRM_UNSPRUNG_MASS] = vehicle.unsprung_mass_kg
+        prm[PRM_TIRE_STIFFNESS] = vehicle.tire_stiffness_n_m
+        prm[PRM_TIRE_DAMPING] = vehicle.tire_damping_n_s_m
+        prm[PRM_CORNER_STATIC_FORCE] = static_force
+        prm[PRM_TIRE_STATIC_FORCE] = (vehicle.corner_static_mass_kg + vehicle.unsprung_mass_kg) * vehicle.gravity_m_s2
+        prm[PRM_CAP_AREA] = actuator.cap_area_m2
+        prm[PRM_ROD_AREA] = actuator.rod_area_m2
+        prm[PRM_SUPPLY_PRESSURE] = actuator.supply_pressure_pa
+        prm[PRM_RETURN_PRESSURE] = actuator.return_pressure_pa
+        prm[PRM_CAP_VOLUME] = actuator.cap_volume_m3
+        prm[PRM_ROD_VOLUME] = actuator.rod_volume_m3
+        prm[PRM_BULK_MODULUS] = actuator.bulk_modulus_pa
+        prm[PRM_LEAKAGE] = actuator.leakage_m3_s_pa
+        prm[PRM_FLOW_GAIN] = actuator.flow_gain_m3_s_a_sqrt_pa
+        prm[PRM_STROKE_MIN] = actuator.stroke_min_m
+        prm[PRM_STROKE_MAX] = actuator.stroke_max_m
+        prm[PRM_STOP_STIFFNESS] = actuator.end_stop_stiffness_n_m
+        prm[PRM_STOP_DAMPING] = actuator.end_stop_damping_n_s_m
+        prm[PRM_MIN_PRESSURE] = actuator.min_pressure_pa
+        if suspension == "ideal":
+            from ..control.ideal import emulated_impedance  # noqa: PLC0415
+
+            spring_k, spring_b, _ = emulated_impedance(config)
+        else:
+            spring_k, spring_b = config.passive.spring_stiffness_n_m, config.passive.damping_n_s_m
+        prm[PRM_SPRING_STIFFNESS] = spring_k
+        prm[PRM_SPRING_DAMPING] = spring_b
+        prm[PRM_SPEED] = scenario.speed_m_s
+        prm[PRM_ACTIVE] = 1.0 if suspension == "active" else 0.0
+        prm[PRM_FORCE_OFFSET] = 1.0 if suspension == "ideal" else 0.0
+        prm[PRM_ROAD_X0] = x0
+        prm[PRM_ROAD_DX] = dx
+        self._prm = prm
+        self.static_cap_pressure_pa, self.static_rod_pressure_pa = static_pressures(actuator, static_force)
+        self.state = np.zeros(self.layout.size)
+        self.state[self.layout.cap_pressure] = self.static_cap_pressure_pa
+        self.state[self.layout.rod_pressure] = self.static_rod_pressure_pa
+        self.rated_current_a = actuator.rated_current_a
+        self.currents_a = np.zeros(n)          # last applied (saturated) currents
+        delay = config.simulation.command_delay_samples
+        self._delay_line = deque(np.zeros(n) for _ in range(delay)) if delay else None
+        self.step = 0
+        self._aux = np.zeros((AUX_COUNT, n))
+        self._rates_buf = np.zeros(self.layout.size)
+        self._aux_step = -1
+        self.row_layout = row_layout(n)
+        self._log_width = len(LOG_SCALARS) + len(LOG_ARRAYS) * n
+        self._row = np.zeros(self._log_width + len(SENSOR_ONLY_ARRAYS) * n)
+        self._row_step = -1
+        self._row_list: list[float] = []
+        pressure_total = actuator.supply_pressure_pa + actuator.return_pressure_pa
+        self._passive_pressure = (pressure_total * actuator.rod_area_m2, actuator.cap_area_m2 + actuator.rod_area_m2,
+                                  pressure_total)
+        # Load (or compile) the numba kernels now, not inside an engine's timed step loop: one period on
+        # scratch copies, which leaves this plant's state untouched.
+        _advance(self.state.copy(), np.zeros(n), self.rated_current_a, np.zeros(n), self._prm, self._geo,
+                 self._tables, self._ramps, 0.0, self.integration_step_s, 1, np.zeros(self.layout.size),
+                 np.zeros((AUX_COUNT, n)))
+        self._signal_row()
+        self._aux_step = self._row_step = -1   # evaluate afresh on first use (a caller may set the state)
+
+    # --- time ---------------------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return self.step * self.control_period_s
+
+    @property
+    def finished(self) -> bool:
+        return self.step >= self.total_steps
+
+    @property
+    def integration_step_s(self) -> float:
+        return self.control_period_s / self.substeps
+
+    # --- stepping -----------------------------------------------------------------------------------
+    def advance(self, currents_a: np.ndarray) -> None:
+        """Hold ``currents_a`` [A] (canonical corner order) over one control period; step k -> k+1.
+
+        Currents saturate at +/- the rated current. In passive mode the currents are ignored; in ideal
+        mode they are the corners' force offsets [N], applied unsaturated.
+        Non-finite currents are a caller bug (controllers must hold a safe output) and raise.
+        """
+        currents = np.asarray(currents_a, dtype=np.float64)
+        if currents.shape != (self.corners,):
+            raise ValueError(f"currents_a has shape {currents.shape}: expected ({self.corners},), one per corner")
+        if self._delay_line is not None:
+            # simulation.command_delay_samples: this command reaches the valves that many periods later.
+            self._delay_line.append(currents.copy())
+            currents = self._delay_line.popleft()
+        ok = _advance(self.state, currents, self.rated_current_a, self.currents_a, self._prm, self._geo,
+                      self._tables, self._ramps, self.time_s, self.integration_step_s, self.substeps,
+                      self._rates_buf, self._aux)
+        if not ok:
+            bad = [cid for cid, c in zip(self.geometry.ids, currents) if not math.isfinite(c)]
+            raise ValueError(f"currents_a is not finite at corner(s) {', '.join(bad)}")
+        self.step += 1
+        self._aux_step = self.step
+
+    def _evaluate(self) -> tuple[np.ndarray, np.ndarray]:
+        """State rates and per-corner auxiliaries at step k (cached per step)."""
+        if self._aux_step != self.step:
+            _rates(self.time_s, self.state, self.currents_a, self._prm, self._geo, self._tables, self._ramps,
+                   self._rates_buf, self._aux)
+            self._aux_step = self.step
+        return self._rates_buf, self._aux
+
+    def rates(self) -> np.ndarray:
+        """A copy of the state derivative at step k with the last applied currents."""
+        self._aux_step = -1
+        return self._evaluate()[0].copy()
+
+    # --- signals ------------------------------------------------------------------------------------
+    def _signal_row(self) -> np.ndarray:
+        """Step k's signal row (cached per step; see LOG_SCALARS / LOG_ARRAYS / SENSOR_ONLY_ARRAYS)."""
+        if self._row_step != self.step or self._aux_step != self.step:
+            rates, aux = self._evaluate()
+            offset, area_sum, total = self._passive_pressure
+            _fill_row(self._row, self.time_s, self.state, rates, aux, self.corners, self.suspension == "active",
+                      offset, area_sum, total)
+            self._row_list = self._row.tolist()
+            self._row_step = self.step
+        return self._row
+
+    def _array_list(self, name: str) -> list[float]:
+        self._signal_row()
+        start = len(LOG_SCALARS) + ROW_ARRAY_INDEX[name] * self.corners
+        return self._row_list[start:start + self.corners]
+
+    def sensor_lists(self) -> tuple[list[float], list[float], list[float], list[float]]:
+        """What the corners' sensors read at step k as four lists in canonical corner order:
+        (cap pressure [Pa], rod pressure [Pa], stroke [m], stroke rate [m/s]). The values of
+        :meth:`corner_measurements`, without building objects (the in-process engine's fast path)."""
+        self._signal_row()
+        values, n = self._row_list, self.corners
+        cap = len(LOG_SCALARS) + ROW_ARRAY_INDEX["cap_pressure_pa"] * n
+        rod = len(LOG_SCALARS) + ROW_ARRAY_INDEX["rod_pressure_pa"] * n
+        stroke = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_m"] * n
+        rate = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_rate_m_s"] * n
+        return values[cap:cap + n], values[rod:rod + n], values[stroke:stroke + n], values[rate:rate + n]
+
+    def corner_measurements(self) -> list[CornerMeasurement]:
+        """What each corner's pressure and stroke sensors read at step k (canonical order)."""
+        step = self.step
+        return [CornerMeasurement(step=step, cap_pressure_pa=cap, rod_pressure_pa=rod, stroke_m=stroke,
+                                  stroke_rate_m_s=rate)
+                for cap, rod, stroke, rate in zip(*self.sensor_lists())]
+
+    def imu_sample(self) -> ImuSample:
+        """The body IMU at the CG (REP 103 body axes), at step k.
+
+        Orientation from pitch (nose-up) and roll (left-up) via quaternion_from_pitch_roll. Angular
+        velocity is the body rate of the rotation R = R_y(-pitch) R_x(roll):
+        (roll', -pitch' cos(roll), pitch' sin(roll)). Linear acceleration excludes gravity: the CG's
+        world acceleration (0, 0, Z'') rotated into body axes.
+        """
+        rates, _ = self._evaluate()
+        pitch = float(self.state[ST_PITCH])
+        roll = float(self.state[ST_ROLL])
+        pitch_rate = float(self.state[ST_PITCH_RATE])
+        roll_rate = float(self.state[ST_ROLL_RATE])
+        heave_accel = float(rates[ST_HEAVE_RATE])
+        ry = -pitch   # REP 103 rotation about +y (nose down positive)
+        omega = (roll_rate, -pitch_rate * math.cos(roll), pitch_rate * math.sin(roll))
+        # a_body = R^T a_world, R = R_y(ry) R_x(roll), a_world = (0, 0, a).
+        cy_, sy_ = math.cos(ry), math.sin(ry)
+        cr, sr = math.cos(roll), math.sin(roll)
+        ax = -sy_ * heave_accel
+        ay = cy_ * sr * heave_accel
+        az = cy_ * cr * heave_accel
+        return ImuSample(step=self.step, orientation_xyzw=quaternion_from_pitch_roll(pitch, roll),
+                         angular_velocity_rad_s=omega, linear_acceleration_m_s2=(ax, ay, az))
+
+    def log_vector(self) -> np.ndarray:
+        """The logged signals of step k as one vector laid out by ``row_layout`` (a view: copy to keep)."""
+        return self._signal_row()[:self._log_width]
+
+    def log_row(self) -> dict[str, float | np.ndarray]:
+        """Signals at step k for the metrics (SI; arrays in canonical corner order)."""
+        row = self._signal_row()
+        values = self._row_list
+        return {key: (values[offset] if width == 0 else row[offset:offset + width].copy())
+                for key, offset, width in self.row_layout}
+
+    def equilibrium_residual(self) -> float:
+        """Largest |state rate| at the current state with zero current, scaled to comparable units.
+
+        At construction on flat road this is the static-equilibrium check: body and wheel
+        accelerations [m/s^2, rad/s^2] and pressure rates divided by the supply pressure [1/s].
+        """
+        saved = self.currents_a
+        self.currents_a = np.zeros(self.corners)
+        rates = self.rates()
+        self.currents_a = saved
+        self._aux_step = -1
+        scaled = rates.copy()
+        scaled[self.layout.cap_pressure] /= self.config.actuator.supply_pressure_pa
+        scaled[self.layout.rod_pressure] /= self.config.actuator.supply_pressure_pa
+        return float(np.max(np.abs(scaled)))
+
+
+__all__ = ["LOG_ARRAYS", "LOG_SCALARS", "Plant", "StateLayout", "SUSPENSIONS", "row_layout", "static_pressures"]

@@ -1,0 +1,89 @@
+"""Fault injection specifications (``--inject-fault``): parsing, validation and the sensor faults.
+
+A spec is ``KIND:TARGET@TIME`` with TIME in simulated seconds:
+
+- ``kill:l1@2.0``      SIGKILL corner l1's controller process at t = 2.0 s (``restart`` restarts it
+                       after ``+D`` seconds of wall time: ``kill:l1@2.0+1.0``)
+- ``kill:mpid@2.0``    the central M-PID node; ``kill:logger@2.0`` the recorder; ``kill:plant@2.0``
+- ``nan:l1@2.0``       from t on, corner l1's cap pressure is published as NaN
+- ``inf:l1@2.0``       ... as +inf
+- ``stale:l1@2.0``     from t on, l1's sensors freeze: same values, same (old) time stamp
+- ``drop:l1@2.0``      from t on, l1's sensors are not published at all
+- ``delay:l1@2.0``     the answer of corner l1's controller to the first sample at or after t is held
+                       back (``+D`` seconds of wall time, default twice the plant's lockstep timeout):
+                       one message late past the timeout, then the controller catches up.
+                       ``delay:mpid@2.0`` holds back the central node's references instead.
+
+Kill faults are carried out by the orchestrator, sensor faults by the plant, delay faults by the
+delayed node itself, so both engines' cores stay free of process management.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+from ..corners import corner_ids
+from ..errors import ConfigError
+
+PROCESS_KINDS = ("kill",)
+SENSOR_KINDS = ("nan", "inf", "stale", "drop")
+DELAY_KINDS = ("delay",)
+PROCESS_TARGETS = ("mpid", "logger", "plant")
+DELAY_TARGETS = ("mpid",)
+_SPEC = re.compile(r"^(?P<kind>[a-z]+):(?P<target>[a-z0-9_]+)@(?P<time>[^+]+)(?:\+(?P<restart>.+))?$")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    kind: str
+    target: str
+    time_s: float
+    restart_after_s: float | None = None
+    delay_s: float | None = None  # delay faults: how long the answer is held back (None: the default)
+
+    @property
+    def is_sensor_fault(self) -> bool:
+        return self.kind in SENSOR_KINDS
+
+    def __str__(self) -> str:
+        text = f"{self.kind}:{self.target}@{self.time_s:g}"
+        extra = self.restart_after_s if self.restart_after_s is not None else self.delay_s
+        return text if extra is None else f"{text}+{extra:g}"
+
+
+def parse_fault(spec: str, axles: int) -> FaultSpec:
+    """Parse one ``KIND:TARGET@TIME[+RESTART]``; any bad part is named in the error."""
+    match = _SPEC.match(spec.strip()) if isinstance(spec, str) else None
+    if match is None:
+        raise ConfigError(f"--inject-fault {spec!r}: expected KIND:TARGET@TIME, e.g. kill:l1@2.0 or nan:r2@1.5")
+    kind, target = match["kind"], match["target"]
+    kinds = PROCESS_KINDS + SENSOR_KINDS + DELAY_KINDS
+    if kind not in kinds:
+        raise ConfigError(f"--inject-fault {spec!r}: kind {kind!r} is not one of {', '.join(kinds)}")
+    corners = corner_ids(axles)
+    allowed = corners + PROCESS_TARGETS if kind == "kill" else corners + DELAY_TARGETS if kind == "delay" else corners
+    if target not in allowed:
+        raise ConfigError(f"--inject-fault {spec!r}: target {target!r} is not one of {', '.join(allowed)}")
+    time_s = _number(match["time"], spec, "time")
+    what = "delay" if kind == "delay" else "restart delay"
+    extra = _number(match["restart"], spec, what) if match["restart"] is not None else None
+    if extra is not None and kind not in ("kill", "delay"):
+        raise ConfigError(f"--inject-fault {spec!r}: only kill (+RESTART) and delay (+DELAY) faults take a +D")
+    if kind == "delay":
+        return FaultSpec(kind, target, time_s, delay_s=extra)
+    return FaultSpec(kind, target, time_s, extra)
+
+
+def _number(text: str, spec: str, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ConfigError(f"--inject-fault {spec!r}: {what} {text!r} is not a number of seconds") from None
+    if not math.isfinite(value) or value < 0.0:
+        raise ConfigError(f"--inject-fault {spec!r}: {what} {text!r} must be a finite time >= 0 s")
+    return value
+
+
+def parse_faults(specs: list[str] | tuple[str, ...], axles: int) -> tuple[FaultSpec, ...]:
+    return tuple(parse_fault(s, axles) for s in specs)

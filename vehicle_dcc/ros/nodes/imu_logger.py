@@ -1,0 +1,188 @@
+"""imu_logger: the PC104 monitor stand-in. It records the IMU, every corner topic, the clock and
+the telemetry into an MCAP bag (rosbag2 layout) from raw subscriptions, as rosbag2 records.
+
+The bag's run metadata (the scenario's name and whole YAML, controller, every parameter, project
+version) lets
+``vehicle-dcc report`` and ``replay --verify-controller`` rebuild the run from the bag alone.
+SIGTERM and Ctrl-C finish the file; a restarted logger starts a new ``<name>_<i>.mcap`` in the
+same bag directory instead of overwriting.
+
+It is part of the lockstep's flow control: it reads the step of every message it writes from the
+bytes (vehicle_dcc.recording.completeness) and publishes on ``/imu_logger/written`` the newest step written
+per step topic (``recording.step_topics``), at most every ``WRITTEN_REPORT_PERIOD_S``. The plant
+does not run more than a few steps ahead of it, so a slow logger slows the run instead of losing
+messages. Lockstep re-sends (the same fields as the message before; CDR padding may differ) are not
+written twice.
+
+Run alone:  imu_logger --ros-args -p output:=out/bag -p scenario:=convex10 -p controller:=dcc
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Int64MultiArray
+
+from ... import topics
+from ...errors import ConfigError, VehicleDccError
+from ...recording import BagWriter, TopicSelection, run_metadata
+from ...recording.completeness import message_step, same_message
+from .common import declare, declare_project_parameters, period_ns, run_node
+from .recording import RawTopicRecorder, default_record_topics, message_class, pack_written, step_topics
+
+DEFAULT_MAX_BAG_DURATION_S = 600.0
+RECEIVE_TIMES = ("node", "clock")
+WRITTEN_REPORT_PERIOD_S = 0.005
+WRITTEN_REPEAT_S = 0.1  # the report also goes out this often unchanged: a first one sent before the plant matched
+# The report is a state (only the newest counts), so one sample of history is enough.
+WRITTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+
+def scenario_description(scenario: str) -> tuple[str, str]:
+    """(name, whole YAML) of the run's scenario, for the bag; a label that names no scenario is kept as is.
+
+    The orchestrator hands the logger the scenario file it wrote for the plant (a temporary path): the
+    bag stores the scenario's own name and its full text instead, so it describes the run by itself and
+    no temporary path ends up in reports or figure titles. A label that is no scenario (a bench
+    recording's "bench") is stored as the name, with no YAML.
+    """
+    from ...model.scenarios import load_scenario, scenario_yaml  # noqa: PLC0415
+
+    if not scenario:
+        return "", ""
+    try:
+        loaded = load_scenario(scenario)
+    except VehicleDccError:
+        return scenario, ""
+    return loaded.name, scenario_yaml(loaded)
+
+
+class ImuLoggerNode(Node):
+    def __init__(self) -> None:
+        super().__init__(topics.LOGGER_NODE)
+        self.config = declare_project_parameters(self, "imu_logger")
+        output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
+        scenario = declare(self, "scenario", "", "scenario of the run (built-in name or YAML path); its name and "
+                           "whole YAML go into the bag's metadata")
+        controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
+        regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
+        receive_time = declare(self, "receive_time", "node",
+                               "what stamps a message's receive time (the bag's log time): 'node' (the node "
+                               "clock) or 'clock' (the simulated time of the newest recorded clock message, what "
+                               "use_sim_time gives, without its second /clock subscription)")
+        if receive_time not in RECEIVE_TIMES:
+            raise ConfigError(f"receive_time = {receive_time!r}: must be one of {', '.join(RECEIVE_TIMES)}")
+        self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
+        # As ros2 bag record --max-bag-duration / --max-bag-size: a long run goes into several files, which
+        # also bounds the MCAP writer's memory (it indexes every chunk until its file is finished).
+        max_duration_s = declare(self, "max_bag_duration_s", DEFAULT_MAX_BAG_DURATION_S,
+                                 "start the bag's next file after this many seconds of receive time [s] (0: never); "
+                                 "a bag directory only")
+        max_size = declare(self, "max_bag_size_bytes", 0,
+                           "start the bag's next file once the open one reaches this size [bytes] (0: no limit); "
+                           "a bag directory only")
+        if Path(output).suffix == ".mcap" and max_duration_s == DEFAULT_MAX_BAG_DURATION_S and max_size == 0:
+            max_duration_s = 0.0  # one file was asked for: the default split applies to bag directories
+        if not output:
+            raise ConfigError("output = '': give the bag directory to record into (-p output:=PATH)")
+        selection = TopicSelection(regex=regex) if regex else TopicSelection()
+        clock_topic = self.resolve_topic_name(topics.CLOCK) if receive_time == "clock" else None
+        if clock_topic is not None and not selection.selects(clock_topic):
+            raise ConfigError(f"receive_time = 'clock' needs {clock_topic} recorded, and topic_regex = {regex!r} "
+                              "leaves it out")
+        name, text = scenario_description(scenario)
+        # the namespace says where the run's topics are in the bag (bag.bag_topic)
+        extra = {"namespace": self.get_namespace(), **({"scenario_yaml": text} if text else {})}
+        metadata = run_metadata(scenario=name, controller=controller, parameters=self.config.to_nested(), extra=extra)
+        self.writer = BagWriter(Path(output), run_metadata=metadata, selection=selection,
+                                max_file_duration_s=max_duration_s, max_file_bytes=max_size)
+        record_types = default_record_topics(self.config.axles)
+        self._period_ns = period_ns(self.config)
+        # keyed by the fully qualified names the recorder writes (the node's namespace resolved)
+        self._step_index = {self.resolve_topic_name(t): i for i, t in enumerate(step_topics(self.config.axles))}
+        self._step_types = {self.resolve_topic_name(t): record_types[t] for t in step_topics(self.config.axles)}
+        self._newest = [-1] * len(self._step_index)
+        self._report_due = False
+        self._last_report = 0.0
+        self._warm_up()
+        self.written_pub = self.create_publisher(Int64MultiArray, topics.LOGGER_WRITTEN, WRITTEN_QOS)
+        self.recorder = RawTopicRecorder(self, self.writer, type_names=record_types, skip_repeats=True,
+                                         on_written=self._on_written, is_repeat=self._is_repeat,
+                                         step_of=self._step_of, clock_topic=clock_topic)
+        self.create_timer(WRITTEN_REPORT_PERIOD_S, self._report_written, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
+                               f"{self.writer.file_path}")
+
+    def _warm_up(self) -> None:
+        """Do the one-time work of the first message of every recorded type now, before the logger joins
+        the run: the type support loads, a serialize/deserialize round trip, the step and field readers.
+        A logger starved of CPU (lowest priority beside busy loops) otherwise pays it while the lockstep
+        waits for its first report, long enough to look dead."""
+        from rclpy.serialization import serialize_message  # noqa: PLC0415
+
+        for type_name in sorted(set(default_record_topics(self.config.axles).values())):
+            cls = message_class(type_name)
+            data = serialize_message(cls())
+            copy = deserialize_message(data, cls)
+            same_message(copy, cls())
+            if type_name in self._step_types.values():
+                try:
+                    message_step(type_name, data, self._period_ns)
+                except VehicleDccError:
+                    pass  # an empty message may carry no step; the reader's code is loaded all the same
+
+    def _step_of(self, topic: str, data: bytes) -> int | None:
+        """The control step of a message on a step topic (None: not a step topic, or unreadable)."""
+        type_name = self._step_types.get(topic)
+        if type_name is None:
+            return None
+        try:
+            return message_step(type_name, data, self._period_ns)
+        except VehicleDccError as err:
+            self.get_logger().error(f"{topic}: {err}", throttle_duration_sec=1.0)
+            return None
+
+    def _on_written(self, topic: str, data: bytes, step: int | None) -> None:
+        if step is None:
+            return
+        i = self._step_index[topic]
+        if step > self._newest[i]:
+            self._newest[i] = step
+            self._report_due = True
+
+    def _is_repeat(self, topic: str, data: bytes, last: bytes) -> bool:
+        """A message of the same step as the last one written (the recorder asks only then), with the same
+        fields: a re-send whose CDR padding bytes differ. Deserialized only in that rare case."""
+        type_name = self._step_types.get(topic)
+        if type_name is None:
+            return False
+        cls = message_class(type_name)
+        return same_message(deserialize_message(data, cls), deserialize_message(last, cls))
+
+    def _report_written(self) -> None:
+        now = time.monotonic()
+        if self._report_due or now - self._last_report >= WRITTEN_REPEAT_S:
+            self._report_due = False
+            self._last_report = now
+            self.written_pub.publish(pack_written(self._newest))  # packed bytes (recording.pack_written)
+
+    def close(self) -> None:
+        stats = self.recorder.stats()
+        self.recorder.close()
+        if self.stats_path:
+            Path(self.stats_path).write_text(json.dumps(stats, indent=2))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ImuLoggerNode, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

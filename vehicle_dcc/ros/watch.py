@@ -1,0 +1,177 @@
+"""Watching a running graph: which nodes and topics are up, and what to do when a node is lost.
+
+The orchestrator's own node (:class:`GraphWatcher`) reads the ROS graph (never sleeps in place of it), follows
+the plant's low-rate progress topic, and waits for restarted nodes to come back; after a plant crash it
+keeps the controllers up until each has shown its safe output.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from .. import topics
+from ..errors import GraphError
+from .launch import ORCHESTRATOR_NODE, NodeProcess
+
+# After a plant crash the controllers stay up at least this long, and until each corner's stats file shows
+# its sensor watchdog fired (written after its null command went out), so their safe output is observable.
+PLANT_LOSS_WATCH_S = 2.0
+GRAPH_TIMEOUT_S = 120.0
+
+GRAPH_READ_WINDOW_S = 10.0  # wall time the orchestrator keeps reading an incomplete graph
+
+
+@dataclass
+class GraphWatcher:
+    """The orchestrator's own ROS node: follows the plant's low-rate progress and reads the graph."""
+
+    domain_id: int
+    namespace: str = topics.ROOT_NAMESPACE  # the run's: the watcher lives there too and reads only its nodes
+    sim_time_s: float = 0.0
+    progress_messages: int = 0
+    context: object = None
+    node: object = None
+    executor: object = None
+    graph: dict = field(default_factory=dict)
+
+    def __enter__(self) -> "GraphWatcher":
+        import rclpy  # noqa: PLC0415
+        from rclpy.context import Context  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+        from .nodes.common import CLOCK_QOS  # noqa: PLC0415
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=self.domain_id)
+        self.node = rclpy.create_node(ORCHESTRATOR_NODE, context=self.context, namespace=self.namespace,
+                                      enable_rosout=False, start_parameter_services=False)
+        self.node.create_subscription(Clock, topics.PLANT_PROGRESS, self._on_progress, CLOCK_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy  # noqa: PLC0415
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def _on_progress(self, msg) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.progress_messages += 1
+
+    def spin(self, timeout_s: float) -> None:
+        """Wait up to ``timeout_s`` for work, then run whatever else is ready."""
+        self.executor.spin_once(timeout_sec=timeout_s)
+        for _ in range(100):
+            before = self.progress_messages
+            self.executor.spin_once(timeout_sec=0.0)
+            if self.progress_messages == before:
+                break
+
+    def node_names(self) -> set[str]:
+        return {name for name, ns in self.node.get_node_names_and_namespaces() if ns == self.namespace}
+
+    def subscriptions_of(self, name: str) -> list[str]:
+        try:
+            return sorted(t for t, _ in self.node.get_subscriber_names_and_types_by_node(name, self.namespace))
+        except Exception:  # noqa: BLE001 - the node left the graph between the two calls
+            return []
+
+    def publications_of(self, name: str) -> list[str]:
+        try:
+            return sorted(t for t, _ in self.node.get_publisher_names_and_types_by_node(name, self.namespace))
+        except Exception:  # noqa: BLE001
+            return []
+
+    def read_graph(self, names: Sequence[str]) -> dict:
+        hidden = {"/rosout", "/parameter_events"}
+        graph = {}
+        for name in names:
+            graph[name] = {"subscriptions": [t for t in self.subscriptions_of(name) if t not in hidden],
+                           "publications": [t for t in self.publications_of(name) if t not in hidden]}
+        return graph
+
+
+def merge_graphs(old: dict, new: dict) -> dict:
+    """Per node, the union of the endpoints two reads of the graph showed."""
+    merged = {}
+    for name in {**old, **new}:
+        a, b = old.get(name, {}), new.get(name, {})
+        merged[name] = {kind: sorted(set(a.get(kind, ())) | set(b.get(kind, ())))
+                        for kind in ("subscriptions", "publications")}
+    return merged
+
+
+def graph_shows(graph: dict, nodes: Sequence[NodeProcess]) -> bool:
+    """Every node of the run is in ``graph`` with its expected subscriptions and publications."""
+    return all(set(n.expected_subscriptions) <= set(graph[n.name]["subscriptions"])
+               and set(n.expected_publications) <= set(graph[n.name]["publications"]) for n in nodes)
+
+
+def watch_plant_loss(watcher: GraphWatcher, nodes: Sequence[NodeProcess], run_path: Path, *, killed_at: float) -> None:
+    """After the plant was killed: keep the graph up until every live corner's sensor watchdog has
+    commanded null since ``killed_at`` (time.monotonic, one clock for every process), at least
+    PLANT_LOSS_WATCH_S and at most GRAPH_TIMEOUT_S. On a loaded machine a watchdog can take well over
+    its 0.5 s; stopping at a fixed time could end a corner before its null command went out."""
+    corners = [n for n in nodes if n.kind == "corner"]
+    earliest = killed_at + PLANT_LOSS_WATCH_S
+    deadline = killed_at + GRAPH_TIMEOUT_S
+    while True:
+        watcher.spin(0.05)
+        now = time.monotonic()
+        if now >= deadline:
+            return
+        if now < earliest:
+            continue
+        pending = []
+        for n in corners:
+            if not n.alive:
+                continue
+            try:
+                trips = json.loads((run_path / f"corner_stats_{n.target}.json").read_text())["watchdog_trip_monotonic_s"]
+            except (OSError, ValueError, KeyError):
+                trips = []
+            if not any(t >= killed_at for t in trips):
+                pending.append(n)
+        if not pending:
+            return
+
+
+def let_restarted_nodes_come_up(watcher: GraphWatcher, nodes: Sequence[NodeProcess], events: list[dict]) -> None:
+    """Before the final SIGTERM: wait until every restarted node that is still starting is built.
+
+    A run that ends while a restarted node is still importing would kill it before it has
+    anything to finish (a restarted logger would leave no bag file at all). Bounded by
+    GRAPH_TIMEOUT_S; a node that does not come up in that time is reported, not waited for.
+    """
+    starting = [n for n in nodes if n.restarts > 0 and n.alive and not n.ready]
+    deadline = time.monotonic() + GRAPH_TIMEOUT_S
+    while starting and time.monotonic() < deadline:
+        watcher.spin(0.05)
+        starting = [n for n in starting if n.alive and not n.ready]
+    for n in starting:
+        events.append({"kind": "restart_unfinished", "where": n.target, "time_s": watcher.sim_time_s,
+                       "detail": f"{n.name} was still starting {GRAPH_TIMEOUT_S} s after the run ended"})
+
+
+def wait_for_nodes(watcher: GraphWatcher, nodes: Sequence[NodeProcess]) -> None:
+    """Block until every node is in the graph with its expected subscriptions, or fail naming it."""
+    deadline = time.monotonic() + GRAPH_TIMEOUT_S
+    waiting = list(nodes)
+    while waiting:
+        for n in list(waiting):
+            if not n.alive:
+                raise GraphError(f"{n.name} exited with code {n.process.returncode} during start-up; its log "
+                                 f"({n.log_path}) ends:\n{n.log_tail()}")
+            if n.name in watcher.node_names() and set(n.expected_subscriptions) <= set(watcher.subscriptions_of(n.name)):
+                waiting.remove(n)
+        if time.monotonic() > deadline:
+            raise GraphError(f"the graph did not complete within {GRAPH_TIMEOUT_S} s: still waiting for "
+                             f"{', '.join(n.name for n in waiting)}")
+        watcher.spin(0.05)
