@@ -37,6 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # A shell cannot pass a NUL byte, but a script calling main() can, and Python refuses such a path
+    # with ValueError deep inside whichever command opens it: one check here covers every command.
+    nul = next((a for a in (sys.argv[1:] if argv is None else argv) if "\x00" in str(a)), None)
+    if nul is not None:
+        print(f"vehicle-dcc: error: argument {nul!r} holds a NUL byte, which no path or value may", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):

@@ -586,6 +586,8 @@ def _read_yaml(path: Path) -> Any:
         text = Path(path).read_text()
     except OSError as err:
         raise ConfigError(f"cannot read parameter file {path}: {err.strerror}") from err
+    except ValueError as err:  # a path with a NUL byte: the OS is never asked
+        raise ConfigError(f"cannot read parameter file {str(path)!r}: {err}") from err
     return load_yaml(text, where=f"parameter file {path}")
 
 

@@ -194,3 +194,5 @@ def write_json(path: str | None, payload: dict[str, Any]) -> None:
         Path(path).write_text(json.dumps(payload, indent=2, sort_keys=False) + "\n")
     except OSError as err:
         raise ConfigError(f"--json {path!r}: cannot write: {err.strerror}") from err
+    except ValueError as err:  # a NUL byte in the path
+        raise ConfigError(f"--json {path!r}: cannot write: {err}") from err

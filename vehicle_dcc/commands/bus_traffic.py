@@ -193,7 +193,10 @@ def measure_graph(spec: dict) -> dict:
 
 
 def _worker(spec_path: str) -> int:
-    spec = json.loads(Path(spec_path).read_text())
+    try:
+        spec = json.loads(Path(spec_path).read_text())
+    except (OSError, ValueError) as err:  # an internal flag, but still no traceback for a bad one
+        raise ConfigError(f"--worker {spec_path!r}: not a worker spec file ({err})") from err
     out = measure_graph(spec)
     Path(spec["output"]).write_text(json.dumps(out))
     return 0

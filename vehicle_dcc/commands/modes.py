@@ -62,4 +62,6 @@ def run(args: argparse.Namespace) -> int:
             Path(args.json).write_text(json.dumps(payload, indent=2) + "\n")
         except OSError as err:
             raise ConfigError(f"--json {args.json}: cannot write it ({err.strerror})") from err
+        except ValueError as err:  # a NUL byte in the path
+            raise ConfigError(f"--json {args.json!r}: cannot write it ({err})") from err
     return 0
