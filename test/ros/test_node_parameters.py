@@ -78,20 +78,34 @@ class Client:
             assert time.monotonic() < deadline, "the node's parameter services did not appear"
             self.executor.spin_once(timeout_sec=0.1)
 
-    def call(self, future, timeout_s: float = 30.0):
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout_s)
-        assert future.done(), "no answer from the parameter service"
-        return future.result()
+    def call(self, send, timeout_s: float = 30.0, resend_s: float = 2.0):
+        """Send a request (``send()`` returns its future) and wait for the answer.
+
+        A service shows as ready once its request reader matched our request writer, which can be
+        before its response writer matched our response reader; a response sent in that window is
+        lost (the known DDS race of ROS 2 services: ros2/rmw_cyclonedds#74, ros2/rclcpp#1152). A fresh
+        clone's suite lost one so on a quiet machine. Every request here is idempotent (list, get,
+        describe, and set to the same value), so a request with no answer after ``resend_s`` is sent
+        again, until ``timeout_s``.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            future = send()
+            self.executor.spin_until_future_complete(
+                future, timeout_sec=max(0.0, min(resend_s, deadline - time.monotonic())))
+            if future.done():
+                return future.result()
+            assert time.monotonic() < deadline, "no answer from the parameter service"
 
     def get(self, name: str):
         from rclpy.parameter import parameter_value_to_python
 
-        return parameter_value_to_python(self.call(self.params.get_parameters([name])).values[0])
+        return parameter_value_to_python(self.call(lambda: self.params.get_parameters([name])).values[0])
 
     def set(self, name: str, value):
         from rclpy.parameter import Parameter
 
-        return self.call(self.params.set_parameters([Parameter(name, value=value)])).results[0]
+        return self.call(lambda: self.params.set_parameters([Parameter(name, value=value)])).results[0]
 
     def close(self) -> None:
         import rclpy
@@ -115,7 +129,7 @@ def corner():
 
 def test_a_corner_lists_only_its_own_parameters(corner):
     _, client = corner
-    names = set(client.call(client.params.list_parameters()).result.names)
+    names = set(client.call(client.params.list_parameters).result.names)
     project = {n for n in names if "." in n}
     assert project == set(node_parameter_names("corner_controller"))
     assert "mpid.kp_pitch" not in names and "passive.damping_n_s_m" not in names
@@ -127,7 +141,7 @@ def test_descriptors_carry_the_loaders_description_range_and_writability(corner)
     specs = parameter_specs()
     names = ["dcc.stiffness", "dcc.damping", "actuator.supply_pressure_pa", "simulation.control_period_s",
              "servo.inner_loop", "corner"]
-    described = {d.name: d for d in client.call(client.params.describe_parameters(names)).descriptors}
+    described = {d.name: d for d in client.call(lambda: client.params.describe_parameters(names)).descriptors}
     for name in names[:-1]:
         spec, d = specs[name], described[name]
         assert d.description.startswith(spec.description)
@@ -152,7 +166,7 @@ def test_a_bad_value_is_refused_with_the_reason_and_the_value_stays(corner, valu
     assert not result.successful
     assert reason in result.reason
     assert client.get("dcc.stiffness") == before
-    (d,) = client.call(client.params.describe_parameters(["dcc.stiffness"])).descriptors
+    (d,) = client.call(lambda: client.params.describe_parameters(["dcc.stiffness"])).descriptors
     assert d.type == 3  # still PARAMETER_DOUBLE, the type of the value it kept
 
 
@@ -249,7 +263,7 @@ def test_every_node_starts_with_the_whole_parameter_file_and_declares_its_own_pa
     client = Client("/" + target[module])
     try:
         client.wait_for_node(proc)
-        names = set(client.call(client.params.list_parameters()).result.names)
+        names = set(client.call(client.params.list_parameters).result.names)
         assert {n for n in names if "." in n} == set(node_parameter_names(role))
         assert client.get(name) == value
     finally:
