@@ -79,14 +79,14 @@ def reference_mac(key: bytes, corner: str, reference: StrokeReferenceSample, fre
 
 
 class ReferenceSigner:
-    """:func:`reference_mac` of one corner's references, for a sender that signs one every step.
+    """:func:`reference_mac` of one corner's references, for whoever signs or checks one every step.
 
     The HMAC state after the key and the fixed prefix (domain, corner) is computed once and copied per
     message, which gives the same digest as hashing the whole message afresh (HMAC is a hash over the
     concatenation), at about half the cost: the key's two pad blocks are not hashed again each time."""
 
     def __init__(self, key: bytes, corner: str) -> None:
-        self._prefix = hmac.new(key, _DOMAIN + corner.encode() + b"\0", hashlib.sha256)
+        self._prefix = hmac.new(key, _mac_prefix(corner), hashlib.sha256)
 
     def mac(self, step: int, stroke_m: float, stroke_rate_m_s: float, stroke_acceleration_m_s2: float,
             freshness: int) -> bytes:
@@ -107,7 +107,7 @@ class ReferenceVerifier:
     counts: dict[str, int] = field(default_factory=lambda: {ACCEPTED: 0, FORGED: 0, REPLAYED: 0, STALE: 0})
 
     def __post_init__(self) -> None:
-        self._prefix = _mac_prefix(self.corner)
+        self._signer = ReferenceSigner(self.key, self.corner)  # the sender's keyed state: one MAC path
 
     def check(self, reference: StrokeReferenceSample, freshness: int, mac: bytes, measurement_step: int) -> str:
         """ACCEPTED, or why not. A rejected message leaves the freshness state untouched."""
@@ -118,7 +118,7 @@ class ReferenceVerifier:
                      measurement_step: int) -> str:
         """:meth:`check` on the reference's plain fields (a corner reads them from the raw sample)."""
         if len(mac) != MAC_BYTES or not hmac.compare_digest(
-                _mac(self.key, self._prefix, step, stroke, rate, acceleration, freshness), bytes(mac)):
+                self._signer.mac(step, stroke, rate, acceleration, freshness), bytes(mac)):
             verdict = FORGED
         elif freshness <= self.last_freshness:
             verdict = REPLAYED
