@@ -80,13 +80,20 @@ def pack_telemetry(step: int, stamp: tuple[int, int], frame_id: str, *, mode: in
                                    sliding_variable, disturbance_estimate, current, bool(saturated), int(faults)))
 
 
+def _frame_layout(frame_id: str, body: str):
+    """(pack, frame id length, frame id bytes) of one precompiled :class:`struct.Struct` for the
+    encapsulation, a Header with this ``frame_id`` and its 8-alignment padding, then ``body`` (struct
+    codes, little endian): the per-sender packers below work the frame id out once, not per message."""
+    name = frame_id.encode() + b"\x00"
+    pad = -(_STAMP.size + _U32.size + len(name)) % 8
+    return struct.Struct(f"<4s{_STAMP.format[1:]}I{len(name)}s{pad}x{body}").pack, len(name), name
+
+
 def valve_packer(frame_id: str):
     """:func:`pack_valve` for one ``frame_id`` as one precompiled :class:`struct.Struct`: a function
     ``(step, sec, nanosec, current, saturated, fallback, faults) -> bytes`` giving the same bytes, without
     encoding the frame id and joining four pieces per call (a corner packs one every step)."""
-    name = frame_id.encode() + b"\x00"
-    layout = struct.Struct(f"<4siII{len(name)}s{-(12 + len(name)) % 8}xQd??H")
-    pack, length = layout.pack, len(name)
+    pack, length, name = _frame_layout(frame_id, _VALVE.format[1:])
 
     def packed(step: int, sec: int, nanosec: int, current: float, saturated: bool, fallback: bool,
                faults: int) -> bytes:
@@ -98,9 +105,7 @@ def telemetry_packer(frame_id: str):
     """:func:`pack_telemetry` for one ``frame_id``, as :func:`valve_packer`: a function ``(step, sec, nanosec,
     mode, actuator_force, force_error, stroke_reference, stroke_reference_rate, sliding_variable,
     disturbance_estimate, current, saturated, faults) -> bytes``."""
-    name = frame_id.encode() + b"\x00"
-    layout = struct.Struct(f"<4siII{len(name)}s{-(12 + len(name)) % 8}xQB7x7d?xH")
-    pack, length = layout.pack, len(name)
+    pack, length, name = _frame_layout(frame_id, _TELEMETRY_HEAD.format[1:] + _TELEMETRY_TAIL.format[1:])
 
     def packed(step: int, sec: int, nanosec: int, mode: int, actuator_force: float, force_error: float,
                stroke_reference: float, stroke_reference_rate: float, sliding_variable: float,
@@ -116,13 +121,10 @@ def step_2f_packer(frame_id: str):
     the bytes of :func:`pack_pressures` / :func:`pack_stroke` with this ``frame_id``, from one precompiled
     :class:`struct.Struct` (the plant's per-step path: 12 messages a step at 3 axles, and the frame id,
     its length and its padding never change, so they are worked out once here, not per message)."""
-    name = frame_id.encode() + b"\x00"
-    pad = -(_STAMP.size + _U32.size + len(name)) % 8
-    whole = struct.Struct(f"<4s{_STAMP.format[1:]}I{len(name)}s{pad}x{_STEP_2F.format[1:]}")
-    pack = whole.pack
+    pack, length, name = _frame_layout(frame_id, _STEP_2F.format[1:])
 
     def packer(step: int, sec: int, nanosec: int, a: float, b: float) -> bytes:
-        return pack(_ENCAPSULATION, sec, nanosec, len(name), name, step, a, b)
+        return pack(_ENCAPSULATION, sec, nanosec, length, name, step, a, b)
 
     return packer
 
@@ -226,15 +228,13 @@ _REFERENCE_BODY = struct.Struct("<Q3dQI")   # step, stroke, rate, acceleration, 
 def reference_packer(frame_id: str):
     """``pack(step, sec, nanosec, stroke, stroke_rate, stroke_acceleration, freshness, mac)`` of one corner's
     vehicle_dcc_msgs/StrokeReference (``mac``: bytes, the ``uint8[]`` field; empty when authentication is
-    off). Header and frame id are worked out once, as in :func:`step_2f_packer`."""
-    head = struct.Struct(f"<4s{_STAMP.format[1:]}I")
-    name = frame_id.encode() + b"\x00"
-    tail = name + b"\x00" * (-(_STAMP.size + _U32.size + len(name)) % 8)
-    pack_head, pack_body = head.pack, _REFERENCE_BODY.pack
+    off). Header and frame id are worked out once, as in :func:`step_2f_packer`; the MAC follows the
+    fixed part."""
+    pack, length, name = _frame_layout(frame_id, _REFERENCE_BODY.format[1:])
 
     def packer(step: int, sec: int, nanosec: int, stroke: float, rate: float, acceleration: float,
                freshness: int, mac: bytes) -> bytes:
-        return b"".join((pack_head(_ENCAPSULATION, sec, nanosec, len(name)), tail,
-                         pack_body(step, stroke, rate, acceleration, freshness, len(mac)), mac))
+        return pack(_ENCAPSULATION, sec, nanosec, length, name, step, stroke, rate, acceleration, freshness,
+                    len(mac)) + mac
 
     return packer
