@@ -14,6 +14,9 @@ does not run more than a few steps ahead of it, so a slow logger slows the run i
 messages. Lockstep re-sends (the same fields as the message before; CDR padding may differ) are not
 written twice.
 
+It runs no executor: a wait-set loop (:meth:`ImuLoggerNode.spin`) wakes once per control step, on the
+plant's ``/plant/state``, and takes every reader's waiting samples at once.
+
 Run alone:  imu_logger --ros-args -p output:=out/bag -p scenario:=convex10 -p controller:=dcc
 """
 from __future__ import annotations
@@ -23,7 +26,6 @@ import sys
 import time
 from pathlib import Path
 
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -35,11 +37,16 @@ from ...recording import BagWriter, TopicSelection, run_metadata
 from ...recording.completeness import message_step, same_message
 from .common import declare, declare_project_parameters, period_ns, run_node
 from .recording import RawTopicRecorder, default_record_topics, message_class, pack_written, step_topics
+from .waitset import WaitSetLoop
 
 DEFAULT_MAX_BAG_DURATION_S = 600.0
 RECEIVE_TIMES = ("node", "clock")
 WRITTEN_REPORT_PERIOD_S = 0.005
 WRITTEN_REPEAT_S = 0.1  # the report also goes out this often unchanged: a first one sent before the plant matched
+# The longest the logger waits for the next /plant/state before it takes whatever else has come [s]: the
+# messages of a step that arrive after its /plant/state (the corners' answers) wait at most this long when
+# the plant stops sending (it waits for the logger, or the run is over).
+PACE_TIMEOUT_S = WRITTEN_REPORT_PERIOD_S
 # The report is a state (only the newest counts), so one sample of history is enough.
 WRITTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -116,7 +123,6 @@ class ImuLoggerNode(Node):
         self.recorder = RawTopicRecorder(self, self.writer, type_names=record_types, skip_repeats=True,
                                          on_written=self._on_written, is_repeat=self._is_repeat,
                                          step_of=self._step_of, clock_topic=clock_topic)
-        self.create_timer(WRITTEN_REPORT_PERIOD_S, self._report_written, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.recorder.subscribed_topics)} topics into "
                                f"{self.writer.file_path}")
 
@@ -166,12 +172,42 @@ class ImuLoggerNode(Node):
         cls = message_class(type_name)
         return same_message(deserialize_message(data, cls), deserialize_message(last, cls))
 
-    def _report_written(self) -> None:
-        now = time.monotonic()
-        if self._report_due or now - self._last_report >= WRITTEN_REPEAT_S:
+    def _report_written(self, now: float) -> float:
+        """Send the report if it changed and the last one is WRITTEN_REPORT_PERIOD_S old, or unchanged
+        every WRITTEN_REPEAT_S; returns how long from ``now`` until the next one may be due [s]."""
+        since = now - self._last_report
+        if (self._report_due and since >= WRITTEN_REPORT_PERIOD_S) or since >= WRITTEN_REPEAT_S:
             self._report_due = False
             self._last_report = now
             self.written_pub.publish(pack_written(self._newest))  # packed bytes (recording.pack_written)
+            since = 0.0
+        return (WRITTEN_REPORT_PERIOD_S if self._report_due else WRITTEN_REPEAT_S) - since
+
+    def spin(self) -> None:
+        """Record until shutdown on a :class:`~vehicle_dcc.ros.nodes.waitset.WaitSetLoop` (what ``main``
+        runs): wake once per control step, on the plant's ``/plant/state`` (the last message the plant
+        sends for a step), take every sample waiting in every recorded reader, then send the report if it
+        is due. Without ``/plant/state`` among the recorded topics, or when it does not come for
+        PACE_TIMEOUT_S (a plant that waits, the run's end), the wake-up is any sample or that timeout.
+
+        Why not an executor: a recorded step brings 27 samples, and rclpy's EventsExecutor dispatches them
+        one by one (py-spy of a recorded 30 s DCC run: its spin_once and the ``rclpy.ok()`` around it were
+        54 % of the logger's Python thread, the recording itself 22 %). Why not a wait on every reader: a
+        wait costs 25-45 µs of CPU however little is ready (rmw_wait, measured on 1 and 30 readers), and
+        the samples of a step arrive in a dozen bursts; an empty take costs 0.4 µs. docs/recording.md
+        "What the logger pays per message"."""
+        loop = WaitSetLoop(self)
+        recorder = self.recorder
+        pace = recorder.subscription(self.resolve_topic_name(topics.PLANT_STATE))
+        waited = (pace,) if pace is not None else recorder.subscriptions  # the latter: a live list
+        wait = loop.wait
+        take_all = recorder.take_all
+        monotonic = time.monotonic
+        timeout_s = 0.0
+        while not loop.stopped:
+            wait(waited, max(0, int(min(timeout_s, PACE_TIMEOUT_S) * 1e9)))
+            take_all()
+            timeout_s = self._report_written(monotonic())
 
     def close(self) -> None:
         stats = self.recorder.stats()
@@ -181,7 +217,7 @@ class ImuLoggerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(ImuLoggerNode, args=args)
+    return run_node(ImuLoggerNode, args=args, loop=lambda node, _: node.spin(), executor_factory=None)
 
 
 if __name__ == "__main__":

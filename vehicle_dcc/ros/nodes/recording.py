@@ -264,6 +264,9 @@ class RawTopicRecorder:
         self.written: dict[str, int] = {}
         self.failed: dict[str, int] = {}
         self._subscriptions: dict[str, object] = {}
+        # per subscription handle pointer: (take, message class, callback); what take_all drains
+        self._takers: dict[int, tuple] = {}
+        self._subscription_list: list = []
         self._declared: set[str] = set()
         self._discover = discover
         for topic in self.wanted:
@@ -347,8 +350,38 @@ class RawTopicRecorder:
             def callback(data: bytes) -> None:
                 store(data, None, self.received[topic])
 
-        self._subscriptions[topic], found = subscribe_raw(self.node, topic, type_name, callback, self.depth)
+        subscription, found = subscribe_raw(self.node, topic, type_name, callback, self.depth)
+        self._subscriptions[topic] = subscription
+        self._subscription_list.append(subscription)
         offers.extend(found)
+        handle = subscription.handle
+        self._takers[handle.pointer] = (handle.take_message, subscription.msg_type, callback)
+
+    @property
+    def subscriptions(self) -> list:
+        """The recorder's subscriptions, a list that grows as topics are subscribed (a wait-set loop waits
+        on them, then calls :meth:`take_all`)."""
+        return self._subscription_list
+
+    def subscription(self, topic: str):
+        """The subscription to the fully qualified ``topic``, or None if it is not recorded."""
+        return self._subscriptions.get(topic)
+
+    def take_all(self) -> None:
+        """Take and record every sample waiting in every subscription, each reader until it is empty:
+        one wake-up of a wait-set loop records everything that has arrived since the last one.
+
+        The same per-message path as under an executor (the subscription's callback), without the
+        executor's dispatch per message; an empty reader costs one take (0.4 µs). Each sample comes with
+        its message info, so ``message_info`` gives publish times here too."""
+        with_info = self.message_info
+        for take, cls, callback in self._takers.values():
+            if with_info:
+                while (taken := take(cls, True)) is not None:
+                    callback(*taken)
+            else:
+                while (taken := take(cls, True)) is not None:
+                    callback(taken[0])
 
     def publisher_counts(self) -> dict[str, int]:
         return {t: self.node.count_publishers(t) for t in self._subscriptions}
@@ -362,6 +395,8 @@ class RawTopicRecorder:
 
     def close(self) -> None:
         """Stop receiving (destroy the subscriptions) and finish the bag."""
+        self._takers.clear()
+        self._subscription_list.clear()
         for sub in self._subscriptions.values():
             self.node.destroy_subscription(sub)
         self.writer.close()

@@ -55,16 +55,20 @@ class WaitSetLoop:
         self._timers = list(node.timers)
         self._services = list(node.services)
         self._waitables = list(node.waitables)
-        extra = NumberOfEntities()
-        for waitable in self._waitables:
-            extra += waitable.get_num_entities()
-        self._wait_set = _rclpy.WaitSet(
-            len(list(node.subscriptions)) + extra.num_subscriptions, 2 + extra.num_guard_conditions,
-            len(self._timers) + extra.num_timers, extra.num_clients, len(self._services) + extra.num_services,
-            extra.num_events, context.handle)
+        self._build_wait_set(len(list(node.subscriptions)))
         self._next_housekeeping = 0.0
         if not context.ok():
             self.stopped = True
+
+    def _build_wait_set(self, subscriptions: int) -> None:
+        extra = NumberOfEntities()
+        for waitable in self._waitables:
+            extra += waitable.get_num_entities()
+        self._subscription_capacity = subscriptions
+        self._wait_set = _rclpy.WaitSet(
+            subscriptions + extra.num_subscriptions, 2 + extra.num_guard_conditions,
+            len(self._timers) + extra.num_timers, extra.num_clients, len(self._services) + extra.num_services,
+            extra.num_events, self.node.context.handle)
 
     def _on_shutdown(self) -> None:
         self.stopped = True
@@ -76,6 +80,8 @@ class WaitSetLoop:
 
         Returns the ``handle.pointer`` of each of ``subscriptions`` with a sample (the caller takes it).
         """
+        if len(subscriptions) > self._subscription_capacity:  # the node subscribed to more since
+            self._build_wait_set(len(list(self.node.subscriptions)))
         ws = self._wait_set
         ws.clear_entities()
         for sub in subscriptions:
