@@ -44,7 +44,7 @@ def isolated_environment(domain_id: int, base: dict[str, str] | None = None, *,
         env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range above replaces it
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env["PYTHONUNBUFFERED"] = "1"
-    profile = discovery_profile()
+    profile = fastdds_profile()
     if profile is not None:
         env.setdefault(PROFILES_ENV, str(profile))
     return env
@@ -53,13 +53,14 @@ def isolated_environment(domain_id: int, base: dict[str, str] | None = None, *,
 PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.x (Jazzy) reads its XML profiles from here
 
 
-def discovery_profile():
-    """config/fastdds_discovery.xml (participants re-announce every 0.5 s, so a late plant finds the
-    graph at once; see the file), or None where the config directory has none."""
+def fastdds_profile():
+    """config/fastdds_profile.xml (participants re-announce every 0.5 s, so a late plant finds the graph
+    at once; reliable writers wake Fast DDS's event thread once per 50 ms, not per sample; see the file),
+    or None where the config directory has none."""
     from ..params import default_config_dir  # noqa: PLC0415
 
     try:
-        path = default_config_dir() / "fastdds_discovery.xml"
+        path = default_config_dir() / "fastdds_profile.xml"
     except ConfigError:  # no config directory: run with Fast DDS's own defaults
         return None
     return path if path.is_file() else None

@@ -39,7 +39,7 @@ from ..params import ProjectConfig
 from ..reliability.faults import parse_faults
 from ..sim.engine import RunRecord, RunResult, check_controller, recover_record
 from . import rt_sched
-from .env import PROFILES_ENV, DomainClaim, discovery_profile, isolated_environment
+from .env import PROFILES_ENV, DomainClaim, fastdds_profile, isolated_environment
 from .launch import (ORCHESTRATOR_NODE, CpuMeter, NodeProcess, Terminated, bus_params, plan_nodes, stop_nodes,
                      write_scenario_file)
 from .watch import (GRAPH_READ_WINDOW_S, GraphWatcher, graph_shows, let_restarted_nodes_come_up, merge_graphs,
@@ -157,13 +157,13 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     # The run's SecOC key reaches only the processes that sign or verify references.
     control_env = dict(env, **{KEY_ENV: new_run_key().hex()}) if authenticate else env
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    # The orchestrator's own participant re-announces like the nodes' (ros_env.discovery_profile): the plant
+    # The orchestrator's own participant re-announces like the nodes' (ros_env.fastdds_profile): the plant
     # waits for it on /plant/progress. Fast DDS reads the variable when this process's first participant
     # is made, so in a process that made one before (a test session) this comes too late, and only the
     # nodes have the profile.
     # Only our own profile: a process_env profile (a wire measurement's) is for that run's nodes alone.
-    if PROFILES_ENV not in os.environ and discovery_profile() is not None:
-        os.environ[PROFILES_ENV] = str(discovery_profile())
+    if PROFILES_ENV not in os.environ and fastdds_profile() is not None:
+        os.environ[PROFILES_ENV] = str(fastdds_profile())
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
