@@ -2,6 +2,7 @@
 serialization of std_msgs/Int64MultiArray, both ways, and the recorder's per-message bookkeeping."""
 import subprocess
 import sys
+import time
 
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -55,3 +56,86 @@ def test_a_bad_receive_time_is_one_line_naming_it(tmp_path, params, words):
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert words in proc.stderr and "Traceback" not in proc.stderr + proc.stdout
+
+
+LOGGER_PUBLISHER = """
+import sys, time, rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from vehicle_dcc_msgs.msg import ChamberPressures, PlantState
+count, with_state = int(sys.argv[1]), sys.argv[2] == "1"
+rclpy.init()
+node = rclpy.create_node("test_publisher")
+qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
+pressure = node.create_publisher(ChamberPressures, "/corner/l1/pressure", qos)
+state = node.create_publisher(PlantState, "/plant/state", qos)
+pubs = [pressure] + ([state] if with_state else [])
+deadline = time.monotonic() + 30
+while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
+    time.sleep(0.02)
+time.sleep(0.3)  # the logger's readers must have matched our writers too
+for k in range(count):
+    stamp = divmod(k * 4_000_000, 1_000_000_000)
+    msg = ChamberPressures(step=k, cap_pressure=1.0e6 + k, rod_pressure=2.0e6 - k)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    pressure.publish(msg)
+    if with_state and k % 3 != 2:  # some steps without their /plant/state: the rest comes by the timeout
+        s = PlantState(step=k)
+        s.header.stamp.sec, s.header.stamp.nanosec = stamp
+        state.publish(s)
+    time.sleep(0.002)
+time.sleep(1.0)  # reliable delivery of the tail before the writers go away
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+@pytest.mark.parametrize("paced", [True, False], ids=["waits-on-plant-state", "waits-on-every-reader"])
+def test_the_logger_loop_records_every_message_and_reports_it(tmp_path, paced):
+    """The logger's wait-set loop (ImuLoggerNode.spin) over real DDS: paced by /plant/state (some steps lack
+    theirs, so the rest must come by the loop's timeout) or, with /plant/state not recorded, waiting on
+    every reader; either way every message is written, the report names the newest step, SIGTERM finishes."""
+    import json
+    import signal
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from vehicle_dcc.recording import BagReader
+
+    count = 120
+    bag, stats = tmp_path / "bag", tmp_path / "stats.json"
+    argv = [sys.executable, "-m", "vehicle_dcc.ros.nodes.imu_logger", "--ros-args", "-p", f"output:={bag}",
+            "-p", f"stats_file:={stats}", "-p", "receive_time:=node"]
+    if not paced:
+        argv += ["-p", "topic_regex:=/corner/l1/pressure"]
+    logger = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    topics = step_topics(3)
+    pressure_index = topics.index("corner/l1/pressure")
+    reports: list[list[int]] = []
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("report_reader", context=context)
+    node.create_subscription(Int64MultiArray, "/imu_logger/written", lambda d: reports.append(read_written(d)),
+                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        publisher = subprocess.Popen([sys.executable, "-c", LOGGER_PUBLISHER, str(count), "1" if paced else "0"])
+        deadline = time.monotonic() + 90
+        while not (reports and reports[-1][pressure_index] == count - 1):
+            assert time.monotonic() < deadline, f"the report never reached step {count - 1}: {reports[-1:]}"
+            executor.spin_once(timeout_sec=0.05)
+        assert publisher.wait(timeout=60) == 0
+    finally:
+        logger.send_signal(signal.SIGTERM)
+        out, _ = logger.communicate(timeout=60)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert logger.returncode == 0, out
+    counts = json.loads(stats.read_text())
+    assert counts["/corner/l1/pressure"] == {"received": count, "written": count, "failed": 0, "repeats": 0}
+    if paced:
+        assert counts["/plant/state"]["written"] == count - count // 3
+    reader = BagReader(bag)
+    assert reader.topics["/corner/l1/pressure"].message_count == count

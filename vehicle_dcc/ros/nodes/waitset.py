@@ -1,4 +1,5 @@
-"""A wait-set loop for one node, for a node whose control path sets the pace (a corner controller).
+"""A wait-set loop for one node, for a node whose data path sets the pace (a corner controller; the
+logger, which wakes once per step on /plant/state and empties every reader).
 
 rclpy's executors wake once per ready entity and hand every message to a callback; the node then
 cannot say which reader it is waiting for, nor take what else is ready on the same wake-up.
@@ -21,7 +22,9 @@ Everything else of the node keeps working as under an executor:
   executor's spin does.
 
 Subscriptions the node does not name are never waited on; their samples stay in the reader's history
-(KEEP_LAST) until the node takes them. Clients are not served: a node with one is refused.
+(KEEP_LAST) until the node takes them. A node that subscribes to more topics after the loop was made
+(the recorder's discovery) gets a larger wait set on the next wait that names more readers than it
+holds. Clients are not served: a node with one is refused.
 """
 from __future__ import annotations
 
