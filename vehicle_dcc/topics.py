@@ -26,6 +26,9 @@ BUS_STATISTICS = "bus_statistics"
 PLANT_STATE = "plant/state"
 # Low-rate progress of the plant (rosgraph_msgs/Clock, a few per wall second): what the orchestrator follows.
 PLANT_PROGRESS = "plant/progress"
+# The orchestrator's word to a plant holding before a kill fault's step (std_msgs/Int64, latched): every
+# process fault up to this step has been carried out (docs/reliability.md, "Where a kill lands").
+FAULTS_CARRIED_OUT = "faults/carried_out"
 # The logger's flow-control report (std_msgs/Int64MultiArray): per step topic, the newest step written.
 LOGGER_WRITTEN = "imu_logger/written"
 # Names of the same topics in bags recorded before the names became relative (and the IMU imu/data):
@@ -140,7 +143,7 @@ def link_class(topic: str, architecture: str, namespace: str = ROOT_NAMESPACE) -
         return "bus_monitoring"  # not this truck's: nothing of its control
     if name in (IMU, LEGACY_NAMES[IMU].lstrip("/")) and architecture == "centralized":
         return "bus_control"
-    if name in (PLANT_STATE, PLANT_PROGRESS, LOGGER_WRITTEN, CLOCK):
+    if name in (PLANT_STATE, PLANT_PROGRESS, LOGGER_WRITTEN, CLOCK, FAULTS_CARRIED_OUT):
         return "infrastructure"
     if name.startswith("corner/"):
         role = name.rsplit("/", 1)[-1]

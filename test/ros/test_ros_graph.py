@@ -15,6 +15,7 @@ from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import load_config
+from vehicle_dcc.reliability.faults import fault_step
 from vehicle_dcc.ros.launch import ORCHESTRATOR_NODE
 from vehicle_dcc.ros.orchestrate import run_ros
 from vehicle_dcc.sim.engine import run_inproc
@@ -80,33 +81,74 @@ def test_mpid_graph_has_the_central_node_and_servo_corners_on_their_own_topics(c
     _assert_own_topics_only(graph, corners, "servo")
 
 
+def _killed(result, where: str) -> dict:
+    return next(f for f in result.extra["faults"] if f["kind"] == "killed" and f["where"] == where)
+
+
 def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffected(config, tmp_path):
     scenario = short("convex10", 3.0)
     result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=2.5)
     assert result.extra["completed"] is True and result.steps == 750
-    kinds = [(f["kind"], f["where"]) for f in result.extra["faults"]]
-    assert ("killed", "l1") in kinds
-    assert any(k in (("corner_lost", "l1"), ("timeout", "l1")) for k in kinds)
-    lost = next(f for f in result.extra["faults"] if f["where"] == "l1" and f["kind"] in ("corner_lost", "timeout"))
+    # the plant held before step K until the kill was carried out: l1 answered K - 1 and never saw K
+    kill_step = fault_step(1.0, config.simulation.control_period_s)
+    assert kill_step == 250
+    killed = _killed(result, "l1")
+    assert (killed["step"], killed["held"], killed["time_s"]) == (kill_step, True, 1.0)
+    assert [h["step"] for h in result.extra["lockstep"]["fault_holds"]] == [kill_step]
+    lost = [f for f in result.extra["faults"] if f["where"] == "l1" and f["kind"] in ("corner_lost", "timeout")]
+    assert [f["step"] for f in lost] == [kill_step]
     l1 = config.vehicle.geometry.ids.index("l1")
-    after = int(lost["step"]) + 1
-    assert np.all(result.record.signals["current_a"][after:, l1] == 0.0)
-    assert np.all(result.record.signals["fallback"][after:, l1])
+    signals = result.record.signals
+    assert np.all(signals["current_a"][kill_step:, l1] == 0.0)
+    assert np.all(signals["fallback"][kill_step:, l1])
+    # up to the kill the run is the fault-free run, bit for bit
+    inproc = run_inproc(config, scenario, "dcc").record.signals
+    for key in ("current_a", "stroke_m", "body_accel_m_s2"):
+        np.testing.assert_array_equal(signals[key][:kill_step], inproc[key][:kill_step])
     others = [i for i in range(6) if i != l1]
-    assert not np.any(result.record.signals["fallback"][:, others])
-    assert np.all(np.isfinite(result.record.signals["stroke_m"]))
+    assert not np.any(signals["fallback"][:, others])
+    assert np.all(np.isfinite(signals["stroke_m"]))
+    # a fault run's plant listens for the orchestrator's word; the corners' graph is unchanged
+    assert topics.resolve(topics.FAULTS_CARRIED_OUT) in result.extra["graph"][topics.PLANT_NODE]["subscriptions"]
+    assert topics.resolve(topics.FAULTS_CARRIED_OUT) in result.extra["graph"][ORCHESTRATOR_NODE]["publications"]
 
 
 def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(config, tmp_path):
     # the plant waits longer than the corners wait for their references, so the corners answer first
-    result = run_ros(config, short("convex10", 2.0), "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"],
-                     step_timeout_s=4.0)
+    scenario = short("convex10", 2.0)
+    result = run_ros(config, scenario, "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"], step_timeout_s=4.0)
     assert result.extra["completed"] is True
-    assert ("killed", "mpid") in [(f["kind"], f["where"]) for f in result.extra["faults"]]
-    # every corner lost its references and held its valve at null, reporting the fault
-    late = result.record.signals["faults"][-50:]
-    assert np.all(late & 4)  # FAULT_REFERENCE_LOST on every corner
-    assert np.all(result.record.signals["current_a"][-50:] == 0.0)
+    kill_step = fault_step(0.8, config.simulation.control_period_s)
+    assert kill_step == 200
+    killed = _killed(result, "mpid")
+    # landed on its step, after the node had sent the references of step K - 1 (its detail says if not)
+    assert (killed["step"], killed["held"], killed["detail"]) == (kill_step, True, "kill:mpid@0.8: SIGKILL "
+                                                                  f"{topics.MPID_NODE}")
+    # The corners apply the references of step k - L at step k (the CAN timing): the last ones the killed
+    # node sent (step K - 1) reach step K - 1 + L; from the step after, every corner lost its references
+    # and held its valve at null, reporting the fault.
+    lost_from = kill_step - 1 + config.mpid.reference_latency_steps + 1
+    lost = (result.record.signals["faults"] & 4) != 0  # FAULT_REFERENCE_LOST
+    assert not np.any(lost[:lost_from])
+    assert np.all(lost[lost_from:])
+    assert np.all(result.record.signals["current_a"][lost_from:] == 0.0)
+    inproc = run_inproc(config, scenario, "mpid").record.signals
+    for key in ("current_a", "stroke_m", "body_accel_m_s2"):
+        np.testing.assert_array_equal(result.record.signals[key][:lost_from], inproc[key][:lost_from])
+    # the orchestrator watched the last corner's references for that (a fault run's graph only)
+    watched = topics.resolve(topics.corner_stroke_reference(config.vehicle.geometry.ids[-1]))
+    assert result.extra["graph"][ORCHESTRATOR_NODE]["subscriptions"] == sorted([topics.resolve(topics.PLANT_PROGRESS),
+                                                                                 watched])
+
+
+def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_which(config, tmp_path):
+    result = run_ros(config, short("convex10", 1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"],
+                     timing="realtime")
+    killed = _killed(result, "l1")
+    # nothing holds in real time: the plant was at this step or later, and it steps on
+    assert killed["held"] is False and killed["step"] >= fault_step(0.4, config.simulation.control_period_s)
+    assert killed["step"] == round(killed["time_s"] / config.simulation.control_period_s)
+    assert topics.resolve(topics.FAULTS_CARRIED_OUT) not in result.extra["graph"][topics.PLANT_NODE]["subscriptions"]
 
 
 @pytest.mark.parametrize("kind", ["nan", "inf", "stale"])
@@ -136,7 +178,28 @@ def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, tmp_path):
     result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:l1@30"])
     assert result.extra["completed"] is True
     assert [(f["kind"], f["where"]) for f in result.extra["faults"]] == [("fault_skipped", "l1")]
+    # the plant was told to hold before step 7500, which it never reached: it held nowhere
+    assert result.extra["lockstep"]["fault_holds"] == []
     assert not np.any(result.record.signals["fallback"])
+
+
+@pytest.mark.parametrize("value, reason", [("[0]", "expected a list of whole step numbers >= 1"),
+                                           ("'[3, x]'", "expected a list of whole step numbers >= 1")])
+def test_the_plant_rejects_bad_hold_steps_by_name(value, reason):
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
+                           "-p", f"hold_at_steps:={value}"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "hold_at_steps = " in proc.stderr and reason in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_the_plant_refuses_to_hold_in_real_time():
+    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
+                           "-p", "hold_at_steps:=[5]", "-p", "timing:=realtime"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "hold_at_steps = [5]: only a lockstep plant can hold (timing = 'realtime')" in proc.stderr
+    assert "Traceback" not in proc.stderr
 
 
 def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():

@@ -5,6 +5,6 @@
   the graph through the ``run_graph`` callable it is given (commands.faults passes ``ros.run_ros``),
   so this package stays below ``ros``.
 """
-from .faults import FaultSpec, parse_fault, parse_faults
+from .faults import FaultSpec, fault_step, parse_fault, parse_faults
 
-__all__ = ["FaultSpec", "parse_fault", "parse_faults"]
+__all__ = ["FaultSpec", "fault_step", "parse_fault", "parse_faults"]

@@ -182,16 +182,18 @@ def run_case(config, settings: CampaignSettings, architecture: str, case: FaultC
     corners = config.vehicle.geometry.ids
     events = result.extra["faults"] if result is not None else (_read_json(run_dir / "events.json") or [])
     out["finished"] = bool(result is not None and result.extra["completed"])
-    out["events"] = [{k: e[k] for k in ("kind", "where", "time_s") if k in e} for e in events]
+    out["events"] = [{k: e[k] for k in ("kind", "where", "time_s", "step") if k in e} for e in events]
     out["steps"] = result.steps if result is not None else None
     if result is not None and result.extra.get("lockstep"):
         out["longest_answer_wait_s"] = result.extra["lockstep"]["longest_answer_wait_s"]
     stats = {c: _read_json(run_dir / f"corner_stats_{c}.json") or {} for c in corners}
 
-    # When the fault took effect: a kill when the orchestrator carried it out, any other at its time.
+    # When the fault took effect: a kill on the step it landed on (in lockstep its own step: the plant held
+    # there for it, ros/nodes/holds.py), any other at its time.
     killed = next((e for e in events if e["kind"] == "killed"), None)
     onset_s = killed["time_s"] if killed else settings.fault_time_s if spec else None
-    onset_step = int(math.ceil(onset_s / period - 1e-9)) if onset_s is not None else None
+    onset_step = killed["step"] if killed and "step" in killed else \
+        int(math.ceil(onset_s / period - 1e-9)) if onset_s is not None else None
 
     per_corner: dict[str, dict[str, Any]] = {}
     engaged_step = None

@@ -3,7 +3,7 @@
 A spec is ``KIND:TARGET@TIME`` with TIME in simulated seconds:
 
 - ``kill:l1@2.0``      SIGKILL corner l1's controller process at t = 2.0 s (``restart`` restarts it
-                       after ``+D`` seconds of wall time: ``kill:l1@2.0+1.0``)
+                       after ``+D`` seconds of wall time, while the plant runs on: ``kill:l1@2.0+1.0``)
 - ``kill:mpid@2.0``    the central M-PID node; ``kill:logger@2.0`` the recorder; ``kill:plant@2.0``
 - ``nan:l1@2.0``       from t on, corner l1's cap pressure is published as NaN
 - ``inf:l1@2.0``       ... as +inf
@@ -16,6 +16,13 @@ A spec is ``KIND:TARGET@TIME`` with TIME in simulated seconds:
 
 Kill faults are carried out by the orchestrator, sensor faults by the plant, delay faults by the
 delayed node itself, so both engines' cores stay free of process management.
+
+The step a kill lands on (:func:`fault_step`): K = max(1, ceil(TIME / period)), the first step whose
+time is at or after TIME, and never step 0 (the start handshake, which every controller must answer).
+In lockstep the plant holds before it sends step K's samples until the orchestrator has carried the
+kill out, so the killed node answered step K - 1 and never sees step K: the same step on every
+machine and at any load (docs/reliability.md, "Where a kill lands"). In real time nothing can hold;
+the kill lands when the orchestrator sees the time, and its event names the step it saw.
 """
 from __future__ import annotations
 
@@ -83,6 +90,13 @@ def _number(text: str, spec: str, what: str) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise ConfigError(f"--inject-fault {spec!r}: {what} {text!r} must be a finite time >= 0 s")
     return value
+
+
+def fault_step(time_s: float, period_s: float) -> int:
+    """The step a process fault at ``time_s`` lands on: before the samples of the first step whose time
+    is at or after it, and not before step 1. The 1e-9 absorbs the binary rounding of TIME / period
+    (0.8 / 0.004 is 200.00000000000003): a time given on a step lands on that step."""
+    return max(1, int(math.ceil(time_s / period_s - 1e-9)))
 
 
 def parse_faults(specs: list[str] | tuple[str, ...], axles: int) -> tuple[FaultSpec, ...]:

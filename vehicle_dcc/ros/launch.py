@@ -134,9 +134,12 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                delay_faults: Sequence[FaultSpec] = (), run_steps: int = 0,
                bus_params: Sequence[str] = (), observers: int = 0, rt_scheduling: bool = False,
                cpu_affinity: Mapping[str, str] | None = None,
-               namespace: str = topics.ROOT_NAMESPACE) -> list[NodeProcess]:
+               namespace: str = topics.ROOT_NAMESPACE, hold_steps: Sequence[int] = ()) -> list[NodeProcess]:
     """The processes of one run, in start order (the plant last), every one in ``namespace``.
 
+    ``hold_steps``: lockstep steps before whose samples the plant waits for the orchestrator to carry out
+    the run's kill faults (vehicle_dcc.ros.nodes.holds); the plant then also subscribes to
+    ``topics.FAULTS_CARRIED_OUT``.
     The expected endpoints are fully qualified, as the graph shows them."""
     from . import rt_sched  # noqa: PLC0415
 
@@ -209,6 +212,10 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                             use_sim_time=False),  # time comes from the IMU stamps
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=full(topics.IMU)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
+    holds = sorted({int(k) for k in hold_steps})
+    plant_subs = [topics.corner_valve_current(c) for c in corners] if controller != "hps" else []
+    if holds:
+        plant_subs.append(topics.FAULTS_CARRIED_OUT)
     nodes.append(NodeProcess(
         topics.PLANT_NODE, "plant", "plant",
         argv("plant_sim", topics.PLANT_NODE, params, f"scenario:={scenario_arg}", f"controller:={controller}",
@@ -216,9 +223,10 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                    f"result_path:={(run_dir / 'result').resolve()}", f"faults:={fault_list}",
                    f"logger_attached:={'true' if record else 'false'}", f"observers:={int(observers)}",
                    "progress_subscribers:=1", *sched("plant", topics.PLANT_NODE),
+                   *([f"hold_at_steps:=[{', '.join(str(k) for k in holds)}]"] if holds else []),
                    use_sim_time=False),  # progress_subscribers: the orchestrator
         logs / f"{topics.PLANT_NODE}.log",
-        expected_subscriptions=full(*(topics.corner_valve_current(c) for c in corners)) if controller != "hps" else (),
+        expected_subscriptions=full(*plant_subs),
         expected_publications=full(topics.PLANT_PROGRESS)))
     return nodes
 

@@ -36,14 +36,14 @@ from .. import topics
 from ..bus.secoc import KEY_ENV, new_run_key
 from ..errors import ConfigError, GraphError
 from ..params import ProjectConfig
-from ..reliability.faults import parse_faults
+from ..reliability.faults import fault_step, parse_faults
 from ..sim.engine import RunRecord, RunResult, check_controller, recover_record
 from . import rt_sched
 from .env import PROFILES_ENV, DomainClaim, discovery_profile, isolated_environment
 from .launch import (ORCHESTRATOR_NODE, CpuMeter, NodeProcess, Terminated, bus_params, plan_nodes, stop_nodes,
                      write_scenario_file)
 from .watch import (GRAPH_READ_WINDOW_S, GraphWatcher, graph_shows, let_restarted_nodes_come_up, merge_graphs,
-                    wait_for_nodes, watch_plant_loss)
+                    wait_for_central_answer, wait_for_nodes, watch_plant_loss)
 
 
 def load_record(path: Path) -> RunRecord:
@@ -165,6 +165,19 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     if PROFILES_ENV not in os.environ and discovery_profile() is not None:
         os.environ[PROFILES_ENV] = str(discovery_profile())
     scenario_arg = str(write_scenario_file(scenario, run_path / "scenario.yaml").resolve())
+    # Each kill lands before the samples of its step (reliability.faults.fault_step). In lockstep the plant
+    # holds there until this loop has carried it out and said so (ros/nodes/holds.py), so it lands on that
+    # step at any load; in real time the clock cannot stop, and it lands when this loop sees the step.
+    period_s = config.simulation.control_period_s
+    period_ns = round(period_s * 1e9)
+    kill_faults = sorted(((fault_step(s.time_s, period_s), s) for s in specs if s.kind == "kill"), key=lambda f: f[0])
+    lockstep = timing == "lockstep"
+    hold_steps = sorted({k for k, _ in kill_faults}) if lockstep else []
+    # A kill of the central node waits, in its hold, until the node has answered the IMU sample of the step
+    # before: it computes off the plant's critical path, so whether those references were out when the plant
+    # stopped is a race of the load; the corners apply them at the kill's step (the CAN timing).
+    watched_reference = topics.corner_stroke_reference(config.vehicle.geometry.ids[-1]) \
+        if lockstep and any(s.target == "mpid" for _, s in kill_faults) else None
     nodes = plan_nodes(config, scenario_arg, controller, run_path, record=str(record) if record else None,
                        timing=timing, step_timeout_s=step_timeout_s,
                        sensor_faults=[s for s in specs if s.is_sensor_fault],
@@ -172,11 +185,10 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        # as Plant counts them: the corners' watchdogs stay quiet after the last step
                        run_steps=int(round(scenario.duration_s / config.simulation.control_period_s)),
                        bus_params=bus_params(impairment), observers=observers, rt_scheduling=rt_scheduling,
-                       cpu_affinity=cpu_affinity, namespace=namespace)
+                       cpu_affinity=cpu_affinity, namespace=namespace, hold_steps=hold_steps)
     if process_prefix is not None:
         for n in nodes:
             n.argv = [*process_prefix(n.kind, n.target), *n.argv]
-    kill_faults = sorted((s for s in specs if s.kind == "kill"), key=lambda s: s.time_s)
     by_target = {n.target: n for n in nodes}
     plant = by_target["plant"]
     events: list[dict] = []
@@ -186,7 +198,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     plant_started_at = plant_exited_at = None
     stolen_at_start = stolen_at_end = None
     try:
-        with GraphWatcher(domain_id, namespace) as watcher:
+        with GraphWatcher(domain_id, namespace, holds=bool(hold_steps), reference_topic=watched_reference) as watcher:
             for n in nodes[:-1]:
                 n.start(control_env if n.kind in ("corner", "mpid") else env)
             wait_for_nodes(watcher, nodes[:-1])
@@ -214,20 +226,33 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     graph_read_since = graph_read_since or now
                     # a node that never shows all it should (killed early) is not read for all the run
                     graph_due = not graph_shows(graph, nodes) and now - graph_read_since < GRAPH_READ_WINDOW_S
-                while kill_faults and sim_t >= kill_faults[0].time_s:
-                    spec = kill_faults.pop(0)
+                step_seen = watcher.sim_time_ns // period_ns
+                carried_out = False
+                while kill_faults and step_seen >= kill_faults[0][0]:
+                    _, spec = kill_faults.pop(0)
+                    carried_out = True
                     victim = by_target[spec.target] if spec.target in by_target else None
                     if victim is None or not victim.alive:
-                        events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t,
+                        events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t, "step": step_seen,
                                        "detail": f"{spec}: no such live process in this run"})
                         continue
+                    detail = f"{spec}: SIGKILL {victim.name}"
+                    if watched_reference is not None and spec.target == "mpid" and \
+                            not wait_for_central_answer(watcher, step_seen - 1, step_timeout_s, victim):
+                        detail += (f" (its references of step {step_seen - 1} were not seen within "
+                                   f"{step_timeout_s:g} s)")
                     os.killpg(victim.process.pid, signal.SIGKILL)
                     victim.process.wait()
                     victim.killed_by_fault = True
-                    events.append({"kind": "killed", "where": spec.target, "time_s": sim_t,
-                                   "detail": f"{spec}: SIGKILL {victim.name}", "wall_monotonic_s": time.monotonic()})
+                    # held: the plant held before this step (lockstep), so the victim answered step - 1 and never
+                    # saw step; not held (real time): the plant was at this step or later when the kill landed
+                    events.append({"kind": "killed", "where": spec.target, "time_s": sim_t, "step": step_seen,
+                                   "held": lockstep, "detail": detail, "wall_monotonic_s": time.monotonic()})
                     if spec.restart_after_s is not None:
-                        pending_restarts.append((now + spec.restart_after_s, victim))
+                        # wall seconds while the plant runs on (docs/reliability.md, "Where a kill lands")
+                        pending_restarts.append((time.monotonic() + spec.restart_after_s, victim))
+                if carried_out and lockstep:
+                    watcher.say_carried_out(step_seen)
                 for due, victim in list(pending_restarts):
                     if now >= due:
                         pending_restarts.remove((due, victim))
@@ -235,6 +260,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                         victim.killed_by_fault = False
                         victim.start(control_env if victim.kind in ("corner", "mpid") else env)
                         events.append({"kind": "restarted", "where": victim.target, "time_s": watcher.sim_time_s,
+                                       "step": watcher.sim_time_ns // period_ns,
                                        "detail": f"{victim.name} started again", "wall_monotonic_s": time.monotonic()})
                 for n in nodes[:-1]:
                     if n.process is not None and not n.alive and not n.killed_by_fault and \
@@ -255,8 +281,9 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
             plant_exited_at = time.monotonic()
             stolen_at_end = rt_sched.stolen_s()
             end_t = watcher.sim_time_s
-            for spec in kill_faults:  # the plant finished before the orchestrator saw their time
+            for _, spec in kill_faults:  # the plant finished before the orchestrator saw their time
                 events.append({"kind": "fault_skipped", "where": spec.target, "time_s": end_t,
+                               "step": watcher.sim_time_ns // period_ns,
                                "detail": f"{spec}: the run ended (last progress seen {end_t:.3f} s) before its time"})
             for _, victim in pending_restarts:
                 events.append({"kind": "restart_skipped", "where": victim.target, "time_s": end_t,

@@ -31,7 +31,17 @@ class GraphWatcher:
     domain_id: int
     namespace: str = topics.ROOT_NAMESPACE  # the run's: the watcher lives there too and reads only its nodes
     sim_time_s: float = 0.0
+    sim_time_ns: int = 0  # the same, exact: a step's stamp is a whole number of periods in ns
     progress_messages: int = 0
+    # Kill faults in lockstep: the plant holds before their steps until told on FAULTS_CARRIED_OUT
+    # (ros/nodes/holds.py). Only then does this node have that writer: a run without kills shows the
+    # graph it always had.
+    holds: bool = False
+    # Kill of the central node in lockstep: one corner's reference topic (the last the node sends each step),
+    # so the kill can wait until the node answered the IMU sample of the step before it (orchestrate.py).
+    reference_topic: str | None = None
+    reference_step: int = -1  # the newest step tag seen on reference_topic
+    _carried_out: object = None
     context: object = None
     node: object = None
     executor: object = None
@@ -41,15 +51,31 @@ class GraphWatcher:
         import rclpy  # noqa: PLC0415
         from rclpy.context import Context  # noqa: PLC0415
         from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.qos import HistoryPolicy, QoSProfile  # noqa: PLC0415
         from rosgraph_msgs.msg import Clock  # noqa: PLC0415
 
-        from .nodes.common import CLOCK_QOS  # noqa: PLC0415
+        from .nodes.common import CLOCK_QOS, CONTROL_READER_QOS  # noqa: PLC0415
 
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.node = rclpy.create_node(ORCHESTRATOR_NODE, context=self.context, namespace=self.namespace,
                                       enable_rosout=False, start_parameter_services=False)
         self.node.create_subscription(Clock, topics.PLANT_PROGRESS, self._on_progress, CLOCK_QOS)
+        if self.holds:
+            from std_msgs.msg import Int64  # noqa: PLC0415
+
+            from .nodes.holds import HOLD_QOS  # noqa: PLC0415
+
+            self._carried_out = self.node.create_publisher(Int64, topics.FAULTS_CARRIED_OUT, HOLD_QOS)
+        if self.reference_topic is not None:
+            from vehicle_dcc_msgs.msg import StrokeReference  # noqa: PLC0415
+
+            # raw and best effort, like a corner's reader, but only the newest sample is kept: only the newest
+            # step tag matters, and a queue of 200 would be a backlog of a step each to read through
+            newest_only = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                     reliability=CONTROL_READER_QOS.reliability, durability=CONTROL_READER_QOS.durability)
+            self.node.create_subscription(StrokeReference, self.reference_topic, self._on_reference, newest_only,
+                                          raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         return self
@@ -63,7 +89,25 @@ class GraphWatcher:
 
     def _on_progress(self, msg) -> None:
         self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.sim_time_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         self.progress_messages += 1
+
+    def _on_reference(self, data: bytes) -> None:
+        import struct  # noqa: PLC0415 - only a run that watches references needs these
+
+        from .nodes.wire import read_reference_values  # noqa: PLC0415
+
+        try:
+            step = read_reference_values(data)[0]
+        except (ValueError, IndexError, struct.error):  # a bad sample is the corners' verifier's to judge
+            return
+        self.reference_step = max(self.reference_step, step)
+
+    def say_carried_out(self, step: int) -> None:
+        """Tell a holding plant that every process fault up to ``step`` is carried out."""
+        from std_msgs.msg import Int64  # noqa: PLC0415
+
+        self._carried_out.publish(Int64(data=int(step)))
 
     def spin(self, timeout_s: float) -> None:
         """Wait up to ``timeout_s`` for work, then run whatever else is ready."""
@@ -112,6 +156,18 @@ def graph_shows(graph: dict, nodes: Sequence[NodeProcess]) -> bool:
     """Every node of the run is in ``graph`` with its expected subscriptions and publications."""
     return all(set(n.expected_subscriptions) <= set(graph[n.name]["subscriptions"])
                and set(n.expected_publications) <= set(graph[n.name]["publications"]) for n in nodes)
+
+
+def wait_for_central_answer(watcher: GraphWatcher, step: int, timeout_s: float, node: NodeProcess) -> bool:
+    """Before a central node is killed in a lockstep hold: wait until it has sent its references of ``step``
+    (the step before the hold's), seen on ``watcher.reference_topic``. True once seen; False after
+    ``timeout_s`` or once the node is gone (a node held up by a delay fault: the kill then goes ahead)."""
+    deadline = time.monotonic() + timeout_s
+    while watcher.reference_step < step:
+        if time.monotonic() > deadline or not node.alive:
+            return False
+        watcher.spin(0.01)
+    return True
 
 
 def watch_plant_loss(watcher: GraphWatcher, nodes: Sequence[NodeProcess], run_path: Path, *, killed_at: float) -> None:

@@ -61,6 +61,7 @@ from ...sim.engine import RunRecorder, check_controller
 from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
+from .holds import FaultHolds, declare_hold_steps
 from .recording import read_written, step_topics
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve_answer, step_2f_packer
 
@@ -169,6 +170,8 @@ class PlantSimNode(Node):
         for name in ("step_timeout_s", "startup_timeout_s", "logger_timeout_s"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
+        # Lockstep: the steps before whose samples the orchestrator carries out a kill (nodes.holds).
+        self.holds = FaultHolds(self, declare_hold_steps(self, self.timing), timeout_s=self.startup_timeout_s)
         self.scenario = load_scenario(scenario_name)
         suspension = "passive" if self.controller == "hps" else "active"
         self.plant = Plant(self.config, self.scenario, suspension=suspension)
@@ -406,7 +409,7 @@ class PlantSimNode(Node):
             state_matched = self.state_pub is None or self.state_pub.get_subscription_count() >= 1
             logger_matched = self.logger_sub is None or self.logger_sub.get_publisher_count() >= 1
             if sensors_matched and valves_matched and imu_matched and clock_matched and progress_matched and \
-                    state_matched and logger_matched:
+                    state_matched and logger_matched and self.holds.matched():
                 return
             if time.monotonic() > deadline:
                 raise ConfigError(f"startup_timeout_s = {self.startup_timeout_s}: the graph did not complete "
@@ -577,6 +580,8 @@ class PlantSimNode(Node):
         # /plant/state) waits in _unrecorded until step k + 1's samples are out, and is then written while
         # the corners compute; so does the progress report.
         while rclpy.ok() and not self.plant.finished:
+            if self.plant.step == self.holds.next_step:
+                self._hold_for_faults(executor)
             if self.expects_answers:
                 if first:
                     self._run_first_step(executor)
@@ -610,6 +615,14 @@ class PlantSimNode(Node):
         if self.observers:
             self._wait_for_acks()
         self._mark("acked")
+
+    def _hold_for_faults(self, executor) -> None:
+        """Before step k's samples: hold until the orchestrator has carried out the process faults of step k
+        (nodes.holds). Step k - 1's row is recorded first, so a plant killed here has it on disk."""
+        self._record_unrecorded()
+        self.holds.hold(self.plant.step, executor, keepalive=self._resend_sensors, keepalive_s=KEEPALIVE_S,
+                        announce=lambda: self.progress_pub.publish(
+                            Clock(clock=stamp(step_stamp(self.plant.step, self.period_ns)))))
 
     def _wait_for_acks(self) -> None:
         """Before the plant leaves: every reliable reader acknowledged every sample it was sent.
@@ -772,6 +785,8 @@ class PlantSimNode(Node):
                 "longest_answer_wait_s": self.longest_wait_s,
                 "longest_answer_wait_step": self.longest_wait_step,
                 "longest_logger_wait_s": self.longest_logger_wait_s,
+                # the holds for process faults (nodes.holds): wall time inside the steady phase, not stepping
+                "fault_holds": self.holds.held,
             },
             # per step topic, the steps the plant knows were published (its own, and each corner's answers)
             # under the fully qualified names, as the bag holds them (the node's namespace resolved)
