@@ -59,6 +59,7 @@ class MpidControllerNode(Node):
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
+        self._imu_sub = imu_sub
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
         self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
@@ -77,18 +78,32 @@ class MpidControllerNode(Node):
     def _readers_matched(self) -> bool:
         return all(pub.get_subscription_count() >= 1 + self.recorders for pub in self.reference_pubs)
 
+    def _newest_queued_imu(self, data: bytes) -> bytes:
+        """``data``, or the newest IMU sample queued behind it. The reader holds every sample the plant sent
+        since it matched, also while this node was still being built: a node restarted mid-run, with the
+        lockstep running on without it, found 40-80 samples queued when it began to spin and answered each,
+        every one a reference its corners rejected as stale (test_fault_campaign's restarted central node,
+        under load). Only its first answer skips them; every later sample is answered in turn."""
+        while True:
+            taken = self._imu_sub.handle.take_message(Imu, True)
+            if taken is None:
+                return data
+            data = taken[0]
+
     def _on_imu(self, data: bytes) -> None:
+        if not self._last_answer:
+            if not self._readers_matched():
+                # The first references wait until every reader matched every reference writer (the corner,
+                # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
+                # the IMU while it waits for the corners, which retries this.
+                return
+            data = self._newest_queued_imu(data)
         sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
         step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
                     pub.publish(ref)
-            return
-        if not self._last_answer and not self._readers_matched():
-            # The first references wait until every reader matched every reference writer (the corner,
-            # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
-            # the IMU while it waits for the corners, which retries this.
             return
         if self.imu_guard.foreign_publishers() and self._last_answer:
             # An intruder shares the IMU topic: hold the last set-points rather than act on its data.
