@@ -122,8 +122,8 @@ def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(
     assert kill_step == 200
     killed = _killed(result, "mpid")
     # landed on its step, after the node had sent the references of step K - 1 (its detail says if not)
-    assert (killed["step"], killed["held"], killed["detail"]) == (kill_step, True, "kill:mpid@0.8: SIGKILL "
-                                                                  f"{topics.MPID_NODE}")
+    assert (killed["step"], killed["held"]) == (kill_step, True)
+    assert killed["detail"] == f"kill:mpid@0.8: SIGKILL {topics.MPID_NODE}"
     # The corners apply the references of step k - L at step k (the CAN timing): the last ones the killed
     # node sent (step K - 1) reach step K - 1 + L; from the step after, every corner lost its references
     # and held its valve at null, reporting the fault.

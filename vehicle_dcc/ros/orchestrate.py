@@ -233,8 +233,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     carried_out = True
                     victim = by_target[spec.target] if spec.target in by_target else None
                     if victim is None or not victim.alive:
-                        events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t, "step": step_seen,
-                                       "detail": f"{spec}: no such live process in this run"})
+                        events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t,
+                                       "step": step_seen, "detail": f"{spec}: no such live process in this run"})
                         continue
                     detail = f"{spec}: SIGKILL {victim.name}"
                     if watched_reference is not None and spec.target == "mpid" and \

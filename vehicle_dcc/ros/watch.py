@@ -73,7 +73,8 @@ class GraphWatcher:
             # raw and best effort, like a corner's reader, but only the newest sample is kept: only the newest
             # step tag matters, and a queue of 200 would be a backlog of a step each to read through
             newest_only = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                                     reliability=CONTROL_READER_QOS.reliability, durability=CONTROL_READER_QOS.durability)
+                                     reliability=CONTROL_READER_QOS.reliability,
+                                     durability=CONTROL_READER_QOS.durability)
             self.node.create_subscription(StrokeReference, self.reference_topic, self._on_reference, newest_only,
                                           raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
