@@ -34,12 +34,13 @@ from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
-from .wire import read_imu, reference_packer
+from .wire import read_imu, read_imu_stamp, reference_packer
 
 
 class MpidControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__(topics.MPID_NODE)
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node's (context, parameter_overrides), for a node built in a test's process
+        super().__init__(topics.MPID_NODE, **node_options)
         self.config = declare_project_parameters(self, "mpid_controller")
         self.law = MpidController(self.config)
         self.corners = self.config.vehicle.geometry.ids
@@ -78,26 +79,42 @@ class MpidControllerNode(Node):
     def _readers_matched(self) -> bool:
         return all(pub.get_subscription_count() >= 1 + self.recorders for pub in self.reference_pubs)
 
-    def _newest_queued_imu(self, data: bytes) -> bytes:
-        """``data``, or the newest IMU sample queued behind it. The reader holds every sample the plant sent
-        since it matched, also while this node was still being built: a node restarted mid-run, with the
-        lockstep running on without it, found 40-80 samples queued when it began to spin and answered each,
-        every one a reference its corners rejected as stale (test_fault_campaign's restarted central node,
-        under load). Only its first answer skips them; every later sample is answered in turn."""
+    def _due_imu_samples(self, data: bytes) -> list[bytes]:
+        """``data`` and the IMU samples queued behind it, reduced to the newest sample of each of the two
+        newest steps: the references the corners can still use (step k - 1's, applied at step k, and step
+        k's, applied at k + 1; an older one is stale by the time it arrives, bus/secoc.py).
+
+        In a running lockstep at most two steps are ever queued (the corners at step k + 1 wait for step
+        k's references, so the plant cannot send step k + 2 before this node answered k), so this skips
+        nothing there and the run stays bit-identical with the in-process engine. It skips a backlog: a
+        node (re)started mid-run, or one whose first references the corners ignored (its writer not yet
+        named by discovery, nodes.common.PublisherGuard), while the lockstep ran on without waiting for
+        it. Answering such a backlog in turn made each answer a stale reference (19-80 per corner in the
+        restarted central node's test under load, docs/reliability.md), and the lockstep, waiting for
+        this node again, waited for all of them."""
+        taken = self._imu_sub.handle.take_message(Imu, True)
+        if taken is None:
+            return [data]  # the usual case: nothing queued behind it
+        newest: dict[int, bytes] = {}
         while True:
-            taken = self._imu_sub.handle.take_message(Imu, True)
+            sec, nanosec = read_imu_stamp(data)
+            newest[(sec * 1_000_000_000 + nanosec) // self._period_ns] = data
             if taken is None:
-                return data
+                break
             data = taken[0]
+            taken = self._imu_sub.handle.take_message(Imu, True)
+        return [newest[step] for step in sorted(newest)[-2:]]
 
     def _on_imu(self, data: bytes) -> None:
-        if not self._last_answer:
-            if not self._readers_matched():
-                # The first references wait until every reader matched every reference writer (the corner,
-                # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
-                # the IMU while it waits for the corners, which retries this.
-                return
-            data = self._newest_queued_imu(data)
+        if not self._last_answer and not self._readers_matched():
+            # The first references wait until every reader matched every reference writer (the corner,
+            # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
+            # the IMU while it waits for the corners, which retries this.
+            return
+        for sample in self._due_imu_samples(data):
+            self._answer(sample)
+
+    def _answer(self, data: bytes) -> None:
         sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
         step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
         if step <= self._last_step:

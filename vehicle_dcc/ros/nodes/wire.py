@@ -210,6 +210,13 @@ def pack_imu(stamp: tuple[int, int], frame_id: str, orientation_xyzw, angular_ve
 _IMU_READ = struct.Struct("<4d72x3d72x3d")   # orientation, (covariance), angular velocity, (cov.), acceleration
 
 
+def read_imu_stamp(data: bytes) -> tuple[int, int]:
+    """(stamp sec, nanosec) of a sensor_msgs/Imu in little-endian CDR: its step, without reading the rest."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    return _STAMP.unpack_from(data, 4)
+
+
 def read_imu(data: bytes) -> tuple[int, int, tuple, tuple, tuple]:
     """(stamp sec, nanosec, orientation xyzw, angular velocity, linear acceleration) of a sensor_msgs/Imu in
     little-endian CDR: what the M-PID node reads of it (covariances are skipped), every value bit for bit."""
