@@ -34,12 +34,13 @@ from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
-from .wire import read_imu, reference_packer
+from .wire import read_imu, read_imu_stamp, reference_packer
 
 
 class MpidControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__(topics.MPID_NODE)
+    def __init__(self, **node_options) -> None:
+        # node_options: rclpy Node's (context, parameter_overrides), for a node built in a test's process
+        super().__init__(topics.MPID_NODE, **node_options)
         self.config = declare_project_parameters(self, "mpid_controller")
         self.law = MpidController(self.config)
         self.corners = self.config.vehicle.geometry.ids
@@ -59,6 +60,7 @@ class MpidControllerNode(Node):
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
+        self._imu_sub = imu_sub
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
         self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
@@ -77,18 +79,48 @@ class MpidControllerNode(Node):
     def _readers_matched(self) -> bool:
         return all(pub.get_subscription_count() >= 1 + self.recorders for pub in self.reference_pubs)
 
+    def _due_imu_samples(self, data: bytes) -> list[bytes]:
+        """``data`` and the IMU samples queued behind it, reduced to the newest sample of each of the two
+        newest steps: the references the corners can still use (step k - 1's, applied at step k, and step
+        k's, applied at k + 1; an older one is stale by the time it arrives, bus/secoc.py).
+
+        In a running lockstep at most two steps are ever queued (the corners at step k + 1 wait for step
+        k's references, so the plant cannot send step k + 2 before this node answered k), so this skips
+        nothing there and the run stays bit-identical with the in-process engine. It skips a backlog: a
+        node (re)started mid-run, or one whose first references the corners ignored (its writer not yet
+        named by discovery, nodes.common.PublisherGuard), while the lockstep ran on without waiting for
+        it. Answering such a backlog in turn made each answer a stale reference (19-80 per corner in the
+        restarted central node's test under load, docs/reliability.md), and the lockstep, waiting for
+        this node again, waited for all of them."""
+        taken = self._imu_sub.handle.take_message(Imu, True)
+        if taken is None:
+            return [data]  # the usual case: nothing queued behind it
+        newest: dict[int, bytes] = {}
+        while True:
+            sec, nanosec = read_imu_stamp(data)
+            newest[(sec * 1_000_000_000 + nanosec) // self._period_ns] = data
+            if taken is None:
+                break
+            data = taken[0]
+            taken = self._imu_sub.handle.take_message(Imu, True)
+        return [newest[step] for step in sorted(newest)[-2:]]
+
     def _on_imu(self, data: bytes) -> None:
+        if not self._last_answer and not self._readers_matched():
+            # The first references wait until every reader matched every reference writer (the corner,
+            # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
+            # the IMU while it waits for the corners, which retries this.
+            return
+        for sample in self._due_imu_samples(data):
+            self._answer(sample)
+
+    def _answer(self, data: bytes) -> None:
         sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
         step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
                     pub.publish(ref)
-            return
-        if not self._last_answer and not self._readers_matched():
-            # The first references wait until every reader matched every reference writer (the corner,
-            # and the recorders): a sample sent before that is lost to the late reader. The plant re-sends
-            # the IMU while it waits for the corners, which retries this.
             return
         if self.imu_guard.foreign_publishers() and self._last_answer:
             # An intruder shares the IMU topic: hold the last set-points rather than act on its data.
