@@ -24,8 +24,8 @@ import sys
 import time
 
 
-def sleeper(cpu: int, seconds: float, threshold_s: float) -> dict:
-    """One CPU's measurement (run in a child process of its own)."""
+def sleeper(cpu: int, seconds: float, threshold_s: float, until_file: str = "") -> dict:
+    """One CPU's measurement (run in a child process of its own); it ends early once ``until_file`` exists."""
     os.sched_setaffinity(0, {cpu})
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
@@ -46,6 +46,8 @@ def sleeper(cpu: int, seconds: float, threshold_s: float) -> dict:
             late.append((now, now - deadline))
         if now - deadline > period:
             deadline = now  # after a stall: on from here, one stall is not a thousand late wake-ups
+        if until_file and wakeups % 500 == 0 and os.path.exists(until_file):
+            break
     stalls: list[tuple[float, float]] = []  # (end, length): late wake-ups closer than 2 periods are one stall
     for now, lateness in late:
         if stalls and now - stalls[-1][0] < 2 * period:
@@ -60,28 +62,36 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--threshold-ms", type=float, default=0.5)
+    parser.add_argument("--json", default="", help="also write every stall (end on time.monotonic(), length "
+                        "in ms) per CPU to this file, to set them beside a traced run (bench/rt_trace.py)")
+    parser.add_argument("--until-file", default="", help="stop before --seconds are over once this file exists")
     parser.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)  # the child's own CPU
     args = parser.parse_args(argv)
     if args.seconds <= 0 or args.threshold_ms <= 0:
         parser.error(f"--seconds {args.seconds} and --threshold-ms {args.threshold_ms}: both must be > 0")
     if args.cpu is not None:
-        print(json.dumps(sleeper(args.cpu, args.seconds, args.threshold_ms * 1e-3)))
+        print(json.dumps(sleeper(args.cpu, args.seconds, args.threshold_ms * 1e-3, args.until_file)))
         return 0
     load = "/".join(f"{x:.2f}" for x in os.getloadavg())
     children = [subprocess.Popen([sys.executable, __file__, "--seconds", str(args.seconds), "--threshold-ms",
-                                  str(args.threshold_ms), "--cpu", str(cpu)], stdout=subprocess.PIPE, text=True)
+                                  str(args.threshold_ms), "--until-file", args.until_file, "--cpu", str(cpu)], stdout=subprocess.PIPE, text=True)
                 for cpu in sorted(os.sched_getaffinity(0))]
+    results = []
     for child in children:
         out, _ = child.communicate()
         r = json.loads(out)
+        results.append(r)
         stalls = r["stalls"]
         longest = max((length for _, length in stalls), default=0.0)
         over_1ms = [s for s in stalls if s[1] >= 1.0]
         phases = sorted({int((t % 0.1) * 1e3) for t, length in over_1ms})
-        print(f"cpu{r['cpu']}: {r['wakeups']} wake-ups in {args.seconds:.0f} s at "
+        print(f"cpu{r['cpu']}: {r['wakeups']} wake-ups in {r['wakeups'] * 1e-3:.0f} s at "
               f"{'SCHED_FIFO 99' if r['fifo'] else 'ordinary priority (FIFO refused)'}, "
               f"{r['late_wakeups']} later than {args.threshold_ms} ms, {len(stalls)} stalls ({len(over_1ms)} of "
               f">= 1 ms), longest {longest:.2f} ms; ends of the >= 1 ms stalls at these ms within 100 ms: {phases}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"threshold_ms": args.threshold_ms, "cpus": results}, f)
     print(f"load average at the start {load}, at the end {'/'.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 

@@ -58,6 +58,7 @@ from ...signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_RE
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
+from .trace import open_trace
 from .waitset import WaitSetLoop
 from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer
 
@@ -93,6 +94,7 @@ class CornerControllerNode(Node):
         self.stats_path = declare(self, "stats_file", "", "write reference/guard/watchdog totals as JSON here on exit")
         self.recorders, self.observers = declare_outside_readers(self, "this node's valve and telemetry writers")
         self.rt = RtScheduling(self)
+        self._trace = open_trace(topics.node_name_corner(self.corner))  # nodes.trace: off unless asked for
         corner_index(self.corner, self.config.axles)
         if self.mode not in MODES:
             raise ConfigError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
@@ -240,6 +242,8 @@ class CornerControllerNode(Node):
         drain_publishers(self, (self.valve_pub, self.telemetry_pub), self.observers)
 
     def close(self) -> None:
+        if self._trace is not None:
+            self._trace.close()
         print(f"corner totals: {json.dumps(self.totals())}", flush=True)
         if self.stats_path:
             self._stats_writer.close()  # what is queued first, then the final totals, here and now
@@ -281,6 +285,8 @@ class CornerControllerNode(Node):
 
     def _reference(self, step: int, sec: int, nanosec: int, stroke: float, stroke_rate: float,
                    stroke_acceleration: float, freshness: int, mac: bytes) -> None:
+        if self._trace is not None:
+            self._trace.add("ref", step)
         identity = (step, freshness, mac)
         if identity == self._last_reference_identity:
             return  # the central node re-sent the answer to a re-sent sample: a duplicate, not a replay
@@ -347,6 +353,8 @@ class CornerControllerNode(Node):
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
                     self._waiting_since.setdefault(step, time.monotonic())
+                    if self._trace is not None:
+                        self._trace.add("refwait", step)
                     return
             if source < 0:
                 reference = initial_reference(step)
@@ -396,6 +404,8 @@ class CornerControllerNode(Node):
         if not self.rt.done:
             self.rt.apply_once()
         self.valve_pub.publish(valve)
+        if self._trace is not None:
+            self._trace.add("answer", step)
         if self._telemetry_read():  # nobody reads telemetry without a recorder
             self.telemetry_pub.publish(self._telemetry_bytes(step, sec, nanosec, values, current=current,
                                                              saturated=saturated, faults=faults))
@@ -452,6 +462,8 @@ class CornerControllerNode(Node):
                 waited = self._completing_sub
             answered = self._last_step
             ready = loop.wait((waited, references) if self._waiting_since else (waited,))
+            if self._trace is not None:
+                self._trace.add("wake")
             if take_reference is not None:
                 while (taken := take_reference(StrokeReference, True)) is not None:
                     self._reference(*read_reference_values(taken[0]))

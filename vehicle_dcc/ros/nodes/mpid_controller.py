@@ -34,6 +34,7 @@ from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
+from .trace import open_trace
 from .wire import read_imu, reference_packer
 
 
@@ -70,6 +71,11 @@ class MpidControllerNode(Node):
         self._delayed = False
         self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
+        self._trace = open_trace(topics.MPID_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
+
+    def close(self) -> None:
+        if self._trace is not None:
+            self._trace.close()
 
     def drain(self) -> None:
         drain_publishers(self, self.reference_pubs, self.observers)
@@ -80,6 +86,8 @@ class MpidControllerNode(Node):
     def _on_imu(self, data: bytes) -> None:
         sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
         step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
+        if self._trace is not None:
+            self._trace.add("imu", step)
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
@@ -129,6 +137,8 @@ class MpidControllerNode(Node):
             self.rt.apply_once()
         for send, ref in zip(self._send, answer):
             send(ref)
+        if self._trace is not None:
+            self._trace.add("sent", step)
         self.rt.apply_once()  # done already at step 0; a restarted node's, once its first references are out
         self._last_step = step
         self._last_answer = answer

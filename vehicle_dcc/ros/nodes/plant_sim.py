@@ -62,6 +62,7 @@ from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
 from .recording import read_written, step_topics
+from .trace import open_trace
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve_answer, step_2f_packer
 
 TIMINGS = ("lockstep", "realtime")
@@ -257,6 +258,7 @@ class PlantSimNode(Node):
         # Where the wall time and this process's CPU went: start-up (graph wait, step 0) apart from the
         # steady stepping after it, so a benchmark can tell a start-up stall from a slow step.
         self._marks: dict[str, tuple[float, float, int]] = {}
+        self._trace = open_trace(topics.PLANT_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
 
     # -- messages ---------------------------------------------------------------------------------
     def _on_logger_report(self, data: bytes) -> None:
@@ -286,6 +288,8 @@ class PlantSimNode(Node):
     def _on_valve(self, index: int, msg) -> None:
         """``msg``: the answer as read by nodes.wire.read_valve_answer (the ValveCommand fields)."""
         step = msg.step
+        if self._trace is not None:
+            self._trace.add("ans", index, step)
         if step == self.plant.step and self._answers[index] is None:
             self._answers[index] = msg
             if self.logger_attached:
@@ -669,10 +673,14 @@ class PlantSimNode(Node):
                 # its clock at the first period not yet over. Sending it anyway made every later step late too
                 # while the graph caught up, and a graph that needs most of the machine never caught up: a
                 # 6-axle run at load 37 missed every step for its last 26 s.
+                if self._trace is not None:
+                    self._trace.add("begin", self.plant.step, started_late)
                 if started_late:
                     self.skipped_steps += 1
                 else:
                     self._publish_step()
+                    if self._trace is not None:
+                        self._trace.add("sent", self.plant.step)
             while rclpy.ok() and self.plant.step > 0 and not started_late:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):
@@ -692,6 +700,8 @@ class PlantSimNode(Node):
                 self._record(None)
                 currents = np.zeros(len(self.corners))
             self.deadline_misses += started_late
+            if self._trace is not None and self.plant.step > 0:
+                self._trace.add("end", self.plant.step, started_late)
             if started_late:
                 self.missed_steps.append(self.plant.step)
             self._answers = [None] * len(self.corners)
@@ -747,6 +757,8 @@ class PlantSimNode(Node):
         finally:
             self.wall_time_s = time.monotonic() - started
             self.write_result()
+            if self._trace is not None:
+                self._trace.close()
 
     def write_result(self) -> None:
         if self._unrecorded is not None and self.recorder is not None:
