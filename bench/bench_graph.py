@@ -77,10 +77,19 @@ def realtime_line(controller: str, result) -> str:
             f"late {rt['late_steps']} (not sent: {rt.get('skipped_steps', 0)}), answers missing "
             f"{rt['missed_answer_steps']}), late answers "
             f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
-            f"p99 {lat['p99']} max {lat['p100']}, scheduling {sched['summary'] if sched else 'default'}"
+            f"p99 {lat['p99']} max {lat['p100']}{_late_references(rt)}, scheduling {sched['summary'] if sched else 'default'}"
             f"{_before_clock(sched, rt)}, CPU time stolen by the hypervisor during the run "
             f"{'n/a' if stolen is None else f'{stolen * 1e3:.0f} ms'}, load average {_load()}"
             f"\n    {_after_first_second(rt, result)}")
+
+
+def _late_references(rt: dict) -> str:
+    """M-PID: steps a servo corner answered in time with a held reference, its own being late (not misses)."""
+    late = rt.get("late_references")
+    if not late:
+        return ""
+    return (f", late references applied {late['total']} (in {len(late['steps'])} steps"
+            f"{'' if late['complete'] else '; a corner left no stats'})")
 
 
 def _before_clock(sched: dict | None, rt: dict) -> str:

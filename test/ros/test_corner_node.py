@@ -13,6 +13,16 @@ KEY = bytes(range(32))
 
 @pytest.fixture
 def servo_corner(rclpy_context, monkeypatch):
+    yield from _servo_corner(rclpy_context, monkeypatch, "wait")
+
+
+@pytest.fixture
+def holding_corner(rclpy_context, monkeypatch):
+    """A servo corner as a real-time run starts it (launch: late_reference:=hold)."""
+    yield from _servo_corner(rclpy_context, monkeypatch, "hold")
+
+
+def _servo_corner(rclpy_context, monkeypatch, late_reference: str):
     import rclpy
     from rclpy.parameter import Parameter
     from vehicle_dcc_msgs.msg import StrokeReference, ValveCommand
@@ -23,7 +33,8 @@ def servo_corner(rclpy_context, monkeypatch):
 
     monkeypatch.setenv(KEY_ENV, KEY.hex())
     node = CornerControllerNode("l1", context=rclpy_context,
-                                parameter_overrides=[Parameter("corner", value="l1"), Parameter("mode", value="servo")])
+                                parameter_overrides=[Parameter("corner", value="l1"), Parameter("mode", value="servo"),
+                                                     Parameter("late_reference", value=late_reference)])
     # a central node in the graph (the corner waits for references only while one is there)
     central = rclpy.create_node("mpid_controller", context=rclpy_context)
     central.create_publisher(StrokeReference, topics.corner_stroke_reference("l1"), CONTROL_QOS)
@@ -150,3 +161,83 @@ def test_in_lockstep_step_k_applies_the_reference_of_step_k_minus_1_and_never_wa
     assert node.verifier.counts == {ACCEPTED: 6, "forged": 0, "replayed": 0, STALE: 0}
     assert node._last_step == 5  # reference 5 waits for step 6
     assert set(node._references) == {5}
+
+
+def _measurement(k: int) -> CornerMeasurement:
+    return CornerMeasurement(step=k, cap_pressure_pa=6.0e6, rod_pressure_pa=2.0e6, stroke_m=0.0, stroke_rate_m_s=0.0)
+
+
+def test_in_real_time_a_step_whose_reference_is_late_applies_the_newest_one_and_counts_it(holding_corner):
+    """late_reference = hold (real time): step 2's sensors come before reference 1, so step 2 is answered
+    at once with reference 0, the newest the corner has, and counted as late; reference 1 then comes, is
+    accepted (SecOC: authentic, fresh), counted as come after its step, and answers nothing again; step 3's
+    own reference 2 is late too, and it holds reference 1, the newest by then. Every answer is that of a
+    fresh CornerController fed the references the corner applied, bit for bit."""
+    from vehicle_dcc.control import CornerController, initial_reference
+
+    node = holding_corner
+    law = CornerController("l1", load_config(), "servo")
+    sensors(node, 0)
+    assert node._last_step == -1, "step 0 is the handshake: it waits for reference 0 in real time too"
+    reference(node, 0, freshness=1)
+    expected = {0: law.update(_measurement(0), initial_reference(0)).current_a}
+    sensors(node, 1)  # reference 0 is here: on time
+    expected[1] = law.update(_measurement(1), StrokeReferenceSample(0, 0.0, 0.0, 0.0)).current_a
+    assert (node._last_step, node.late_references) == (1, 0)
+    sensors(node, 2)  # reference 1 is late: reference 0 is held
+    assert node._last_step == 2 and node.late_references == 1 and node.late_reference_steps == [2]
+    expected[2] = law.update(_measurement(2), StrokeReferenceSample(0, 0.0, 0.0, 0.0)).current_a
+    assert node._last_answer[2].current_a == expected[2]
+    published = []
+    node.valve_pub.publish = published.append  # what the corner sends from here on
+    reference(node, 1, freshness=2)  # too late for step 2: kept, not answered with
+    assert published == [] and node.references_after_answer == 1
+    sensors(node, 3)  # reference 2 late as well: reference 1 is the newest now
+    expected[3] = law.update(_measurement(3), StrokeReferenceSample(1, 0.001, 0.0, 0.0)).current_a
+    assert (node._last_step, node.late_references, node.late_reference_steps) == (3, 2, [2, 3])
+    assert node._last_answer[2].current_a == expected[3]
+    reference(node, 2, freshness=3)  # too late for step 3: counted too
+    reference(node, 3, freshness=4)
+    sensors(node, 4)  # on time again
+    expected[4] = law.update(_measurement(4), StrokeReferenceSample(3, 0.003, 0.0, 0.0)).current_a
+    assert (node._last_step, node.late_references) == (4, 2)
+    assert node._last_answer[2].current_a == expected[4]
+    assert len(published) == 2  # one answer per step, none for a late reference
+    assert node.verifier.counts == {ACCEPTED: 4, "forged": 0, "replayed": 0, STALE: 0}
+    totals = node.totals()
+    assert (totals["late_reference"], totals["late_references"], totals["references_after_answer"]) == ("hold", 2, 2)
+
+
+def test_holding_never_lets_an_old_or_replayed_reference_in(holding_corner):
+    """SecOC still judges every reference that comes: a replayed one (old freshness) is rejected and not
+    held; and a held reference older than reference_timeout_s is none: the step gets no reference
+    (FAULT_REFERENCE_LOST, valve at null), as when the central node is silent, not an old set-point."""
+    from vehicle_dcc.signals import FAULT_REFERENCE_LOST
+
+    node = holding_corner
+    sensors(node, 0)
+    reference(node, 0, freshness=5)
+    sensors(node, 1)
+    reference(node, 1, freshness=5)  # a replay of freshness 5: rejected, nothing stored
+    assert node.verifier.counts["replayed"] == 1 and 1 not in node._references
+    sensors(node, 2)  # holds reference 0 (the replayed 1 is not the newest: it was never accepted)
+    assert node._last_step == 2 and node._applied_reference.step == 0
+    assert node._last_answer[2].faults & FAULT_REFERENCE_LOST == 0
+    steps_in_timeout = round(node.reference_timeout_s * 1e9 / node._period_ns)
+    late = steps_in_timeout + 2  # reference 0 is then older than reference_timeout_s
+    sensors(node, late)
+    assert node._last_step == late
+    assert node._last_answer[2].faults & FAULT_REFERENCE_LOST and node._last_answer[2].current_a == 0.0
+
+
+def test_in_lockstep_a_late_reference_is_waited_for_not_held(servo_corner):
+    """late_reference = wait (the default, lockstep): the step waits for its own reference, as the
+    in-process engine assumes, so the graph stays bit-identical to it."""
+    node = servo_corner
+    sensors(node, 0)
+    reference(node, 0, freshness=1)
+    sensors(node, 1)
+    sensors(node, 2)
+    assert node._last_step == 1 and node.late_references == 0
+    reference(node, 1, freshness=2)
+    assert node._last_step == 2

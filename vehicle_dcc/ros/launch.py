@@ -185,6 +185,11 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         # and a restarted central node's references reach corners that are steps behind: all "stale"
         # (the issue-8 leftover, measured in docs/reliability.md).
         reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if mode == "servo" else []
+        # In real time the plant does not wait for a late answer, so a servo corner does not wait for a late
+        # reference either: it applies the newest it has and counts it (corner_controller, late_reference).
+        # In lockstep it waits, which keeps the run bit-identical to the in-process engine.
+        if mode == "servo" and timing == "realtime":
+            reference_timeout.append("late_reference:=hold")
         for corner in corners:
             name = topics.node_name_corner(corner)
             subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]

@@ -301,6 +301,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
         # share of missed deadlines no scheduling inside the machine can prevent (rt_sched.stolen_s).
         extra["realtime"]["stolen_s"] = (stolen_at_end - stolen_at_start) \
             if stolen_at_start is not None and stolen_at_end is not None else None
+        if controller == "mpid":
+            extra["realtime"]["late_references"] = late_references(run_path, config.vehicle.geometry.ids)
     if record:
         extra["record"] = str(record)
         extra["recording"] = recording_check(Path(record), summary.get("published") or {}, config)
@@ -308,6 +310,25 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                      control_period_s=run_record.control_period_s, steps=run_record.steps,
                      wall_time_s=float(summary["wall_time_s"]), record=run_record,
                      metrics=compute_metrics(run_record), extra=extra)
+
+
+def late_references(run_path: Path, corners: Sequence[str]) -> dict:
+    """The servo corners' late references in a real-time run (corner_controller, late_reference = hold):
+    steps answered with a held reference because their own had not come when their sensors had, in all and
+    per corner, and the steps of the first of them. Apart from the deadline misses: such a step was answered
+    in time, with an older set-point, as the prototype's CAN servo nodes would; ``complete`` is False when a
+    corner left no stats (its count is then unknown, not 0)."""
+    per_corner, steps, complete = {}, set(), True
+    for corner in corners:
+        try:
+            stats = json.loads((run_path / f"corner_stats_{corner}.json").read_text())
+        except (OSError, ValueError):
+            complete = False
+            continue
+        per_corner[corner] = int(stats.get("late_references", 0))
+        steps.update(stats.get("late_reference_steps", ()))
+    return {"total": sum(per_corner.values()), "per_corner": per_corner, "steps": sorted(steps),
+            "complete": complete}
 
 
 def scheduling_reports(run_path: Path) -> dict:

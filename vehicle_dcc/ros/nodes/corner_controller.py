@@ -13,6 +13,14 @@ plant keeps re-sending step 0 (its IMU included) until the central node is in th
 the corner's answer then tells the plant that the central node sent every reference of the run,
 so a recorder is waited for until it has them all, and a bag holds each reference step exactly once.
 
+In real time the orchestrator starts a servo corner with ``late_reference:=hold``: the plant does not
+wait for a late answer there, so a step whose sensors are in before its due reference is answered at
+once with the newest reference the corner has (as the prototype's CAN servo node holds its newest
+set-point), counted as a late reference (the stats' ``late_references``, the run's
+``realtime.late_references``), apart from the deadline misses. SecOC still judges every reference that
+comes, and a held one older than ``reference_timeout_s`` is none (FAULT_REFERENCE_LOST). In lockstep
+(``wait``, the default) a step waits for its own reference, which keeps the graph bit-identical.
+
 A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
 sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null
 valve command (0 A, fallback, FAULT_STALE_INPUT) and matching telemetry, then stays quiet until
@@ -36,6 +44,12 @@ namespace or dataclass object. Timers, parameter services and SIGTERM work as un
 subscriptions' callbacks.
 
 Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehicle_dcc.yaml
+
+Why one module: this is one node, and its sample intake, its reference checks, its answer, its watchdog
+and its wait-set loop all act on the same per-step buffers (the samples and references still waiting,
+the last answer, the newest steps seen). Split into files, they would reach into each other's
+attributes. What stands alone already lives elsewhere: the law in control/, message packing in wire.py,
+SecOC in bus/secoc.py, the loop's machinery in waitset.py.
 """
 from __future__ import annotations
 
@@ -63,6 +77,8 @@ from .waitset import WaitSetLoop
 from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer
 
 MODES = ("dcc", "servo")
+LATE_REFERENCE = ("wait", "hold")
+LATE_REFERENCE_STEPS_KEPT = 1000  # the steps of the first this many held references go into the stats
 _isfinite = math.isfinite
 # How often a corner without recorders asks whether someone reads its telemetry [s] (a reader that
 # comes later, `ros2 topic echo`, gets it from at most this much later on; with recorders it is always sent).
@@ -91,6 +107,11 @@ class CornerControllerNode(Node):
         self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long that answer is held back")
         self.run_steps = declare(self, "run_steps", 0,
                                  "steps of the run (0: unknown); silence after the last one is its end, not a fault")
+        self.late_reference = declare(
+            self, "late_reference", "wait",
+            "servo mode: wait (a step waits for the reference due at it: lockstep, bit-identical) or hold (a step "
+            "whose sensors are in before its due reference applies the newest reference it has, counted as late: "
+            "real time)")
         self.stats_path = declare(self, "stats_file", "", "write reference/guard/watchdog totals as JSON here on exit")
         self.recorders, self.observers = declare_outside_readers(self, "this node's valve and telemetry writers")
         self.rt = RtScheduling(self)
@@ -98,6 +119,8 @@ class CornerControllerNode(Node):
         corner_index(self.corner, self.config.axles)
         if self.mode not in MODES:
             raise ConfigError(f"mode = {self.mode!r}: one of {', '.join(MODES)}")
+        if self.late_reference not in LATE_REFERENCE:
+            raise ConfigError(f"late_reference = {self.late_reference!r}: one of {', '.join(LATE_REFERENCE)}")
         for name in ("reference_timeout_s", "sensor_timeout_s"):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
@@ -151,6 +174,14 @@ class CornerControllerNode(Node):
         self.verifier = None
         self._rejected_this_step = False
         self._last_reference_identity: tuple[int, int, bytes] | None = None
+        # late_reference = hold (real time): the reference the last answer applied, held for a step whose own
+        # reference is late, as the prototype's CAN servo node keeps its newest set-point; and what it counted.
+        self._hold_late = self._servo and self.late_reference == "hold"
+        self._reference_timeout_ns = self.reference_timeout_s * 1e9
+        self._applied_reference: StrokeReferenceSample | None = None
+        self.late_references = 0
+        self.late_reference_steps: list[int] = []
+        self.references_after_answer = 0  # due references that came after their step was answered (hold)
         if self._servo:
             self.reference_sub = self.create_subscription(
                 StrokeReference, topics.corner_stroke_reference(self.corner),
@@ -230,7 +261,10 @@ class CornerControllerNode(Node):
         return {"corner": self.corner, "mode": self.mode, "last_step": self._last_step,
                 "watchdog_trips": self.watchdog_trips, "watchdog_trip_monotonic_s": self.watchdog_trip_times,
                 "foreign_publisher_detections": sum(g.detections for g in self.publisher_guards),
-                "references": dict(self.verifier.counts) if self.verifier is not None else None}
+                "references": dict(self.verifier.counts) if self.verifier is not None else None,
+                "late_reference": self.late_reference if self._servo else None,
+                "late_references": self.late_references, "late_reference_steps": self.late_reference_steps,
+                "references_after_answer": self.references_after_answer}
 
     def _write_stats(self) -> None:
         # Compact on purpose: with indent, json falls back to its Python encoder, whose nested closures form
@@ -314,7 +348,20 @@ class CornerControllerNode(Node):
         self._references[step] = StrokeReferenceSample(step, stroke, stroke_rate, stroke_acceleration)
         if self._latency > 0 and (step == 0 or step + 1 == self.run_steps):
             self._try_answer(step)  # the opening or the closing handshake (module docstring)
-        self._try_answer(step + self._latency)  # the step that applies it
+        if step + self._latency > self._last_step:
+            self._try_answer(step + self._latency)  # the step that applies it
+        elif self._hold_late and step > 0:
+            # Its step was answered with a held reference: it came too late for it, but it is the newest the
+            # corner has, and a step whose own reference is late again holds this one.
+            self.references_after_answer += 1
+
+    def _newest_reference(self, source: int) -> StrokeReferenceSample | None:
+        """The newest accepted reference tagged at most ``source`` (the step a late one is due from), else the
+        one the last answer applied; None before the first (a step with nothing to hold waits)."""
+        older = [k for k in self._references if k <= source]
+        if older:
+            return self._references[max(older)]
+        return self._applied_reference
 
     def _check_reference_timeouts(self) -> None:
         now = time.monotonic()
@@ -349,6 +396,22 @@ class CornerControllerNode(Node):
             reference = self._references.get(max(source, 0))
             last_step = self._latency > 0 and 0 < self.run_steps == step + 1
             missing = reference is None and (source >= 0 or step == 0)
+            held = None
+            if self._hold_late and step > 0 and (missing or last_step):
+                # Real time (late_reference = hold): the plant does not wait, so neither does the corner. A step
+                # whose sensors are in before its due reference applies the newest one it has, as the prototype's
+                # CAN servo node holds its newest set-point; the closing handshake (a lockstep recorder's flow
+                # control) is not waited for either. Counted (late_references), never silent: the run's report
+                # keeps these apart from its deadline misses (docs/graph.md, "Real time").
+                # A held reference older than reference_timeout_s is none: the central node is silent, and the
+                # step gets no reference (FAULT_REFERENCE_LOST, valve at null) instead of a wait the plant does
+                # not make; the next reference that comes is applied again.
+                if missing:
+                    held = self._newest_reference(source)
+                    if held is not None and (source - held.step) * self._period_ns > self._reference_timeout_ns:
+                        held = None
+                    missing = False
+                last_step = False
             if missing or (last_step and step not in self._references):  # the closing handshake (docstring)
                 central_gone = self._central_silent or self.reference_sub.get_publisher_count() == 0
                 if not (give_up_on_reference or central_gone):
@@ -356,11 +419,20 @@ class CornerControllerNode(Node):
                     if self._trace is not None:
                         self._trace.add("refwait", step)
                     return
-            if source < 0:
+            if held is not None:
+                # Already through the bus model when it was applied (or, newer, through SecOC when it came).
+                reference = held
+                self.late_references += 1
+                if len(self.late_reference_steps) < LATE_REFERENCE_STEPS_KEPT:
+                    self.late_reference_steps.append(step)
+                if self._trace is not None:
+                    self._trace.add("held", step, held.step)
+            elif source < 0:
                 reference = initial_reference(step)
             else:
                 # The bus impairment counts in the sender's cycles: the reference was sent in cycle `source`.
                 reference = self.reference_link.use(source, reference)
+            self._applied_reference = reference
         sec, nanosec, cap, rod = pressures
         stroke_sec, stroke_nanosec, stroke, stroke_rate = strokes
         # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor
