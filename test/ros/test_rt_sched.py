@@ -38,7 +38,8 @@ def test_affinity_and_priority_are_checked_with_clear_errors():
         with pytest.raises(ConfigError, match="rt_priority"):
             rt_sched.check_priority(bad)
     # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later
-    assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["mpid"] > 0
+    # the plant's samples first (every corner waits for them), then the corners, then the central node
+    assert rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["mpid"] > 0
 
 
 def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():
