@@ -5,15 +5,11 @@ to one process, with the outcome reported (never silently refused). No rclpy her
 :func:`apply` once their part of the graph is up, and the orchestrator collects the reports.
 
 The priorities follow what ros2_control's controller manager does with its real-time thread (FIFO 50
-by default), ordered by how soon each node's work is due: the plant's samples of a step are what every
-corner's answer waits for, so the plant runs above the corners (60 over 50) and sends all of them
-before any corner computes on its CPU; with the corners above it (as before), each corner woken by its
-sample preempted the plant, the last corners' samples went out only after the earlier corners had
-computed, and at 6 axles the plant's sending took 1.8-2.0 ms of the 4 ms period instead of 0.3 ms
-(traced, docs/graph.md "Real time"). The corners then answer on both CPUs. The central M-PID node's
-references are applied one cycle later (the CAN timing, control/mpid.py), so it runs below both (40)
-and fills the slack after the corners answered instead of delaying them at the start of the cycle;
-the logger is not real time at all (it is flow control only in lockstep, and in real
+by default), ordered by how soon each node's work is due: the corners must answer inside the cycle
+they are sampled in, so they run above the plant that waits for them (60 over 50); the central M-PID
+node's references are applied one cycle later (the CAN timing, control/mpid.py), so it runs below
+the plant (40) and fills the slack after the corners answered instead of delaying them at the start
+of the cycle; the logger is not real time at all (it is flow control only in lockstep, and in real
 time it may lag). Any real-time priority is above every ordinary (SCHED_OTHER) process, so a busy
 loop beside the run no longer delays a step inside this machine. It does not stop the hypervisor:
 this machine's virtual CPUs are held up now and then for 1-11 ms (:func:`stolen_s`, docs/graph.md),
@@ -33,7 +29,7 @@ import time
 from ..errors import ConfigError
 
 # SCHED_FIFO priority per node kind (1..99; Linux runs a higher number first).
-PRIORITIES = {"plant": 60, "corner": 50, "mpid": 40}
+PRIORITIES = {"corner": 60, "plant": 50, "mpid": 40}
 
 
 def parse_affinity(text: str) -> tuple[int, ...]:
