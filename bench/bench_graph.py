@@ -69,6 +69,8 @@ def lockstep_line(controller: str, result, *, recorded: bool) -> str:
 def realtime_line(controller: str, result) -> str:
     rt = result.extra["realtime"]
     lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
+    own = {k: f"{v * 1e3:.2f}" for k, v in (rt.get("latency_from_own_sample_s") or {}).items()}
+    own_text = f" (from each corner's own sample: p50 {own['p50']} p99 {own['p99']})" if own else ""
     steps = max(result.steps - 1, 1)
     sched = result.extra.get("scheduling")
     stolen = rt.get("stolen_s")
@@ -77,7 +79,7 @@ def realtime_line(controller: str, result) -> str:
             f"late {rt['late_steps']} (not sent: {rt.get('skipped_steps', 0)}), answers missing "
             f"{rt['missed_answer_steps']}), late answers "
             f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
-            f"p99 {lat['p99']} max {lat['p100']}{_late_references(rt)}, scheduling {sched['summary'] if sched else 'default'}"
+            f"p99 {lat['p99']} max {lat['p100']}{own_text}{_late_references(rt)}, scheduling {sched['summary'] if sched else 'default'}"
             f"{_before_clock(sched, rt)}, CPU time stolen by the hypervisor during the run "
             f"{'n/a' if stolen is None else f'{stolen * 1e3:.0f} ms'}, load average {_load()}"
             f"\n    {_after_first_second(rt, result)}")

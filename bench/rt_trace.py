@@ -10,7 +10,8 @@ for every missed step k (deadline D_k = the clock's start + k periods):
 - which corners' answers were not in by D_k, and for each when it woke for the step's samples, whether
   it then waited for its stroke reference (servo mode: the reference tagged k - 1), when that reference
   came, and when the M-PID node had the IMU sample of k - 1 and sent its references;
-- whether a whole-CPU stall the probe saw overlaps the step's period.
+- whether a whole-CPU stall (>= 1 ms) the probe saw overlaps the step's period or the one before it
+  (a stall there delays the step's begin).
 
 and a count of the misses by cause, with and without a stall overlapping.
 
@@ -151,7 +152,10 @@ def analyse(out: Path) -> dict:
     with_stall = Counter(m["cause"] for m in misses if m["stall"])
     summary = {"steps": rt["steps"], "misses": len(misses), "by_cause": dict(causes),
                "by_cause_with_stall": dict(with_stall), "with_stall": sum(with_stall.values()),
-               "stalls_seen": len(stalls), "stolen_s": rt.get("stolen_s")}
+               "without_stall": len(misses) - sum(with_stall.values()),
+               "without_stall_percent": 100.0 * (len(misses) - sum(with_stall.values())) / max(rt["steps"] - 1, 1),
+               "stalls_seen": len(stalls), "stolen_s": rt.get("stolen_s"),
+               "late_references": (rt.get("late_references") or {}).get("total")}
     return {"summary": summary, "misses": misses}
 
 

@@ -38,8 +38,7 @@ def test_affinity_and_priority_are_checked_with_clear_errors():
         with pytest.raises(ConfigError, match="rt_priority"):
             rt_sched.check_priority(bad)
     # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later
-    # the plant's samples first (every corner waits for them), then the corners, then the central node
-    assert rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["mpid"] > 0
+    assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["mpid"] > 0
 
 
 def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():
@@ -120,3 +119,34 @@ def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_pat
     assert rt["stolen_s"] is None or rt["stolen_s"] >= 0.0
     if _fifo_allowed():
         assert all(r["applied"] for r in nodes.values())
+
+
+def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_node_is_late(tmp_path, monkeypatch):
+    """The central node holds back one set of references for 0.1 s (delay:mpid@0.2+0.1): in real time the
+    plant goes on, and so do the servo corners (late_reference:=hold), each answering the steps whose own
+    reference has not come with the newest one it has. The run counts those steps per corner
+    (realtime.late_references) apart from its deadline misses; SecOC judged every reference that came (none
+    forged or replayed). With the nodes' trace on (nodes.trace), each corner noted every held step."""
+    from vehicle_dcc.ros.nodes.trace import TRACE_ENV
+
+    monkeypatch.setenv(TRACE_ENV, str(tmp_path / "trace"))
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.8)
+    ros = run_ros(config, scenario, "mpid", run_dir=tmp_path / "run", timing="realtime", rt_scheduling=True,
+                  faults=["delay:mpid@0.2+0.1"])
+    late = ros.extra["realtime"]["late_references"]
+    corners = config.vehicle.geometry.ids
+    assert late["complete"] is True and set(late["per_corner"]) == set(corners)
+    assert all(n >= 1 for n in late["per_corner"].values()), late
+    assert late["total"] == sum(late["per_corner"].values())
+    assert any(step >= 50 for step in late["steps"]), late  # held from the delayed step (0.2 s) on
+    for corner in corners:
+        stats = json.loads((tmp_path / "run" / f"corner_stats_{corner}.json").read_text())
+        assert stats["late_reference"] == "hold"
+        assert stats["references"]["forged"] == 0 and stats["references"]["replayed"] == 0
+        events = [json.loads(line) for line in
+                  (tmp_path / "trace" / f"trace_{topics.node_name_corner(corner)}.json").read_text().splitlines()]
+        held = [e for e in events if e[1] == "held"]
+        assert len(held) == stats["late_references"] and all(e[3] < e[2] - 1 for e in held), corner
+    assert (tmp_path / "trace" / f"trace_{topics.PLANT_NODE}.json").exists()
+    assert (tmp_path / "trace" / f"trace_{topics.MPID_NODE}.json").exists()

@@ -242,6 +242,10 @@ class PlantSimNode(Node):
         self._foreign_reported = [False] * len(self.corners)
         self._foreign_steps = [0] * len(self.corners)
         self._published_at = 0.0
+        # When each corner's last sample of the step went out (time.monotonic()): the start of that corner's own
+        # sensor-to-command latency, as against _published_at, when the last corner's had (see write_result).
+        self._sample_sent = [math.nan] * len(self.corners)
+        self.own_latencies_s: list[float] = []
         self.faults: list[dict] = []
         self.latencies_s: list[float] = []
         self.deadline_misses = 0      # steps that missed their deadline, for either reason below
@@ -310,6 +314,7 @@ class PlantSimNode(Node):
             self._answer_wall[index] = time.monotonic()
             if self.timing == "realtime" and step > 0:  # step 0 is the start handshake, not timed
                 self.latencies_s.append(self._answer_wall[index] - self._published_at)
+                self.own_latencies_s.append(self._answer_wall[index] - self._sample_sent[index])
             if self._lost[index]:
                 self._lost[index] = False
                 self._fault("recovered", self.corners[index], "answered again; its law is back in control")
@@ -356,6 +361,7 @@ class PlantSimNode(Node):
         """Every corner's pressure and stroke sample of step k, packed from the plant's signal row."""
         sec, nanosec = step_t
         messages = self._last_sensor_messages
+        sample_sent, now = self._sample_sent, time.monotonic
         for i, cap, rod, stroke, rate in zip(range(len(self.corners)), *self.plant.sensor_lists()):
             pack_pressures_i, pack_stroke_i = self._sensor_packers[i]
             pressures = pack_pressures_i(k, sec, nanosec, cap, rod)
@@ -363,6 +369,7 @@ class PlantSimNode(Node):
             send_pressures, send_stroke = self._sensor_raw[i]
             send_pressures(pressures)
             send_stroke(stroke_bytes)
+            sample_sent[i] = now()
             messages.append((self.pressure_pubs[i], pressures))
             messages.append((self.stroke_pubs[i], stroke_bytes))
         if self.logger_attached:
@@ -382,6 +389,7 @@ class PlantSimNode(Node):
             stroke = pack_stroke(published.step, sample_t, corner, published.stroke_m, published.stroke_rate_m_s)
             self.pressure_pubs[i].publish(pressures)
             self.stroke_pubs[i].publish(stroke)
+            self._sample_sent[i] = time.monotonic()
             self._last_sensor_messages += [(self.pressure_pubs[i], pressures), (self.stroke_pubs[i], stroke)]
             sent += self._sensor_topics[i]
 
@@ -772,6 +780,7 @@ class PlantSimNode(Node):
         self.recorder.finish().save_npz(path.with_suffix(".npz"))
         self.recorder.discard_spill()
         lat = np.array(self.latencies_s) if self.latencies_s else np.array([math.nan])
+        own = np.array(self.own_latencies_s) if self.own_latencies_s else np.array([math.nan])
         summary = {
             "steps": len(self.recorder),
             "completed": self.plant.finished,
@@ -803,6 +812,11 @@ class PlantSimNode(Node):
                     np.array(self.missed_steps, dtype=np.int64) // max(1, round(1e9 / self.period_ns)),
                     minlength=math.ceil(len(self.recorder) * self.period_ns / 1e9)).tolist(),
                 "latency_s": {f"p{q}": float(np.nanpercentile(lat, q)) for q in (50, 90, 99, 100)},
+                # The same answers timed from when their own corner's samples went out, not from when the last
+                # corner's had: with the plant above the corners (rt_sched) it sends every sample first and the
+                # corners compute after, which latency_s counts from the end of the sending; with the corners
+                # above it they computed while it sent, which latency_s did not count. Both are reported.
+                "latency_from_own_sample_s": {f"p{q}": float(np.nanpercentile(own, q)) for q in (50, 90, 99, 100)},
             },
         }
         path.with_suffix(".json").write_text(json.dumps(summary, indent=2))
