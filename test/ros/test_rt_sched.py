@@ -150,3 +150,40 @@ def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_
         assert len(held) == stats["late_references"] and all(e[3] < e[2] - 1 for e in held), corner
     assert (tmp_path / "trace" / f"trace_{topics.PLANT_NODE}.json").exists()
     assert (tmp_path / "trace" / f"trace_{topics.MPID_NODE}.json").exists()
+
+
+def test_only_a_real_time_run_gives_controllers_the_newest_sample_and_servo_corners_the_held_reference(tmp_path):
+    """plan_nodes: in real time every corner and the M-PID node take only their newest sensor (IMU) sample
+    (newest_sample_only, a KEEP_LAST 1 reader) and servo corners hold a late reference; in lockstep none
+    does, so each sample is a step answered in turn and the graph stays bit-identical to the engine."""
+    from vehicle_dcc.ros.launch import plan_nodes
+
+    config = load_config()
+    for timing in ("lockstep", "realtime"):
+        (tmp_path / timing).mkdir()
+        nodes = plan_nodes(config, "convex10", "mpid", tmp_path / timing, record=None, timing=timing,
+                           step_timeout_s=5.0, sensor_faults=())
+        controllers = [n for n in nodes if n.kind in ("corner", "mpid")]
+        assert len(controllers) == len(config.vehicle.geometry.ids) + 1
+        for n in controllers:
+            assert ("newest_sample_only:=true" in n.argv) == (timing == "realtime"), (timing, n.name)
+            if n.kind == "corner":
+                assert ("late_reference:=hold" in n.argv) == (timing == "realtime"), (timing, n.name)
+
+
+def test_a_controller_asked_for_the_newest_sample_only_keeps_one(rclpy_context):
+    """The corner's sensor readers and the M-PID node's IMU reader: KEEP_LAST 1 with newest_sample_only, the
+    control loop's deep best-effort history without (a lockstep plant waits for every sample)."""
+    from rclpy.parameter import Parameter
+
+    from vehicle_dcc.ros.nodes.common import CONTROL_READER_QOS
+    from vehicle_dcc.ros.nodes.corner_controller import CornerControllerNode
+
+    for newest in (False, True):
+        node = CornerControllerNode("l1", context=rclpy_context, parameter_overrides=[
+            Parameter("corner", value="l1"), Parameter("newest_sample_only", value=newest)])
+        try:
+            depths = {node.pressure_sub.qos_profile.depth, node.stroke_sub.qos_profile.depth}
+            assert depths == ({1} if newest else {CONTROL_READER_QOS.depth})
+        finally:
+            node.destroy_node()

@@ -190,6 +190,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         # In lockstep it waits, which keeps the run bit-identical to the in-process engine.
         if mode == "servo" and timing == "realtime":
             reference_timeout.append("late_reference:=hold")
+        # In real time a controller takes only its newest sensor sample (nodes.common.NEWEST_SAMPLE_QOS).
+        newest = ["newest_sample_only:=true"] if timing == "realtime" else []
         for corner in corners:
             name = topics.node_name_corner(corner)
             subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]
@@ -198,7 +200,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             nodes.append(NodeProcess(name, "corner", corner,
                                      argv("corner_controller", name, params, f"corner:={corner}",
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
-                                                *reference_timeout,
+                                                *reference_timeout, *newest,
                                                 f"recorders:={recorders}", f"observers:={int(observers)}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 *sched("corner", name),
@@ -209,6 +211,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                      *(["newest_sample_only:=true"] if timing == "realtime" else []),
                                       *sched("mpid", topics.MPID_NODE),
                                             f"recorders:={recorders}", f"observers:={int(observers)}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps

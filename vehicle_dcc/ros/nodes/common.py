@@ -43,6 +43,13 @@ CONTROL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability
 # the recorder's reliable readers on the same topics still get every sample (docs/recording.md).
 CONTROL_READER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                                 reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+# Real time (a node's newest_sample_only parameter): the same readers keeping only the newest sample, as a
+# CAN controller's receive mailbox does. A node held up (a stall, a burst of work) then answers the step now
+# sampled, not every step it missed in turn: those answers come too late to be applied anyway, and working
+# through them kept a loaded graph behind for good (docs/graph.md, "Real time"). Never in lockstep: there
+# every sample is a step the plant waits for.
+NEWEST_SAMPLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                               reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 # The traffic meter's low-rate /bus_statistics: rclpy's default profile for a plain depth of 10.

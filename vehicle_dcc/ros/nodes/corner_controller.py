@@ -69,7 +69,7 @@ from ...corners import corner_index
 from ...errors import ConfigError
 from ...signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                         MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare,
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
 from .trace import open_trace
@@ -112,6 +112,10 @@ class CornerControllerNode(Node):
             "servo mode: wait (a step waits for the reference due at it: lockstep, bit-identical) or hold (a step "
             "whose sensors are in before its due reference applies the newest reference it has, counted as late: "
             "real time)")
+        self.newest_sample_only = declare(
+            self, "newest_sample_only", False,
+            "real time: the sensor readers keep only the newest sample (KEEP_LAST 1), so a corner held up answers "
+            "the step now sampled instead of each step it missed (false: every sample, lockstep)")
         self.stats_path = declare(self, "stats_file", "", "write reference/guard/watchdog totals as JSON here on exit")
         self.recorders, self.observers = declare_outside_readers(self, "this node's valve and telemetry writers")
         self.rt = RtScheduling(self)
@@ -160,12 +164,13 @@ class CornerControllerNode(Node):
         self.telemetry_pub = self.create_publisher(CornerTelemetry, topics.corner_telemetry(self.corner),
                                                    CONTROL_QOS)
         # raw: the samples are read with struct (nodes.wire), not deserialized into message objects
+        sensor_qos = NEWEST_SAMPLE_QOS if self.newest_sample_only else CONTROL_READER_QOS
         self.pressure_sub = self.create_subscription(
             ChamberPressures, topics.corner_pressure(self.corner),
-            lambda data: self._pressure(*read_sensor_values(data)), CONTROL_READER_QOS, raw=True)
+            lambda data: self._pressure(*read_sensor_values(data)), sensor_qos, raw=True)
         self.stroke_sub = self.create_subscription(
             StrokeState, topics.corner_stroke(self.corner),
-            lambda data: self._stroke(*read_sensor_values(data)), CONTROL_READER_QOS, raw=True)
+            lambda data: self._stroke(*read_sensor_values(data)), sensor_qos, raw=True)
         self.publisher_guards = [PublisherGuard(self, self.pressure_sub, topics.corner_pressure(self.corner), topics.PLANT_NODE),
                        PublisherGuard(self, self.stroke_sub, topics.corner_stroke(self.corner), topics.PLANT_NODE)]
         # The sensor reader whose sample completed the last step: the one spin() wakes on (module docstring).

@@ -31,7 +31,7 @@ from ... import topics
 from ...bus.secoc import ReferenceSigner, key_from_environment
 from ...control import MpidController
 from ...signals import ImuSample, StrokeReferenceSample
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare,
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard, RtScheduling, declare,
                      declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
                      period_ns, run_node)
 from .trace import open_trace
@@ -58,8 +58,14 @@ class MpidControllerNode(Node):
         self._packers = [reference_packer(c) for c in self.corners]
         # the handles' publish_raw: Publisher.publish() adds only a type check and a context manager (~4 us)
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
+        self.newest_sample_only = declare(
+            self, "newest_sample_only", False,
+            "real time: the IMU reader keeps only the newest sample (KEEP_LAST 1), so a node held up answers the "
+            "step now sampled instead of each step it missed (false: every sample, lockstep)")
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
-        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
+        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu,
+                                           NEWEST_SAMPLE_QOS if self.newest_sample_only else CONTROL_READER_QOS,
+                                           raw=True)
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
         self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
