@@ -148,13 +148,17 @@ def analyse(out: Path) -> dict:
         else:
             entry["cause"] = "corner answered late"
         misses.append(entry)
+    # How many of all steps a stall overlaps the same way: what a miss's overlap would be by chance alone.
+    overlapped = sum(any(a < clock + k * period and b > clock + (k - 2) * period for a, b, _, _ in stalls)
+                     for k in range(1, rt["steps"]))
     causes = Counter(m["cause"] for m in misses)
     with_stall = Counter(m["cause"] for m in misses if m["stall"])
     summary = {"steps": rt["steps"], "misses": len(misses), "by_cause": dict(causes),
                "by_cause_with_stall": dict(with_stall), "with_stall": sum(with_stall.values()),
                "without_stall": len(misses) - sum(with_stall.values()),
                "without_stall_percent": 100.0 * (len(misses) - sum(with_stall.values())) / max(rt["steps"] - 1, 1),
-               "stalls_seen": len(stalls), "stolen_s": rt.get("stolen_s"),
+               "stalls_seen": len(stalls),
+               "steps_with_stall_percent": 100.0 * overlapped / max(rt["steps"] - 1, 1), "stolen_s": rt.get("stolen_s"),
                "late_references": (rt.get("late_references") or {}).get("total")}
     return {"summary": summary, "misses": misses}
 

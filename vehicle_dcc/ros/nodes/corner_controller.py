@@ -19,7 +19,9 @@ once with the newest reference the corner has (as the prototype's CAN servo node
 set-point), counted as a late reference (the stats' ``late_references``, the run's
 ``realtime.late_references``), apart from the deadline misses. SecOC still judges every reference that
 comes, and a held one older than ``reference_timeout_s`` is none (FAULT_REFERENCE_LOST). In lockstep
-(``wait``, the default) a step waits for its own reference, which keeps the graph bit-identical.
+(``wait``, the default) a step waits for its own reference, which keeps the graph bit-identical. In real
+time the sensor readers also keep only the newest sample (``newest_sample_only:=true``,
+nodes.common.NEWEST_SAMPLE_QOS): a corner held up answers the step now sampled, not each one it missed.
 
 A sensor watchdog on the steady clock covers a plant (or sensor link) that goes silent: when no
 sensor sample arrived for ``sensor_timeout_s`` after the run started, the node publishes one null

@@ -10,6 +10,11 @@ step k, and the corners apply them at step k + ``mpid.reference_latency_steps``.
 not wait for this node within a step: it waits for the corners, which wait for the previous step's
 references, and this node computes step k while the corners answer it.
 
+In real time (``newest_sample_only:=true``, set by the orchestrator) the IMU reader keeps only the newest
+sample, as a CAN receive mailbox does: a node held up (it runs at the lowest priority) computes the
+references of the step now sampled instead of working through every IMU sample it missed, whose
+references would come too late to be applied anyway (nodes.common.NEWEST_SAMPLE_QOS).
+
 Per step it takes the IMU as raw CDR and reads it with struct (nodes.wire.read_imu), and sends its
 six references as CDR bytes packed with struct (nodes.wire.reference_packer), the MAC from a
 per-corner HMAC state keyed once (secoc.ReferenceSigner): the same bytes and values rclpy's message
