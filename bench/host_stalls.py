@@ -9,7 +9,8 @@ hypervisor (or the host) not running the virtual CPU; the machine's ``steal`` ti
 (``vehicle_dcc.ros.rt_sched.stolen_s``). The stalls' ends fall on a 100 ms grid of the monotonic clock,
 which is what a CPU-bandwidth quota period of the host looks like (docs/graph.md, "Real time").
 
-Run alone: ``.venv/bin/python bench/host_stalls.py [--seconds 20] [--threshold-ms 0.5]``; it prints
+Run alone: ``.venv/bin/python bench/host_stalls.py [--seconds 20] [--threshold-ms 0.5] [--json FILE]
+[--until-file PATH]``; it prints
 per CPU the number of wake-ups later than the threshold, the stalls (a run of late wake-ups is one
 stall), their longest, and the phase of their ends within 100 ms. Needs SCHED_FIFO (root or
 CAP_SYS_NICE); without it the figures include ordinary scheduling delays, and it says so.
