@@ -71,9 +71,9 @@ from ...corners import corner_index
 from ...errors import ConfigError
 from ...signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                         MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard, RtScheduling, declare,
-                     declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
-                     period_ns, run_node)
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard,
+                     RtScheduling, declare, declare_bus_impairment, declare_outside_readers,
+                     declare_project_parameters, drain_publishers, period_ns, run_node)
 from .trace import open_trace
 from .waitset import WaitSetLoop
 from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer
