@@ -10,6 +10,7 @@ for every missed step k (deadline D_k = the clock's start + k periods):
 - which corners' answers were not in by D_k, and for each when it woke for the step's samples, whether
   it then waited for its stroke reference (servo mode: the reference tagged k - 1), when that reference
   came, and when the M-PID node had the IMU sample of k - 1 and sent its references;
+- which garbage collections of 0.2 ms or more (any traced node) overlap that window;
 - whether a whole-CPU stall (>= 1 ms) the probe saw overlaps the step's period or the one before it
   (a stall there delays the step's begin).
 
@@ -84,6 +85,16 @@ def analyse(out: Path) -> dict:
             sent[e[2]] = t
         elif kind == "ans":
             answers[e[3]].setdefault(e[2], t)
+    collections = []  # (start, stop, node, generation) of every garbage collection a traced node made
+    for path in sorted(trace_dir.glob("trace_*.json")):
+        started = None
+        for e in _events(path):
+            if e[1] == "gc":
+                if e[2] == "start":
+                    started = e[0]
+                elif started is not None:
+                    collections.append((started, e[0], path.stem[len("trace_"):], e[3]))
+                    started = None
     corners = {}
     for path in sorted(trace_dir.glob("trace_corner_controller_*.json")):
         c = path.stem[len("trace_corner_controller_"):]
@@ -115,6 +126,10 @@ def analyse(out: Path) -> dict:
         begin, deadline = clock + (k - 1) * period, clock + k * period
         overlap = [s for s in stalls if s[0] < deadline and s[1] > begin - period]  # this step or the one before
         entry = {"step": k, "stall": [f"cpu{s[2]} {s[3]:.1f} ms ending {1e3 * (s[1] - begin):+.1f} ms" for s in overlap]}
+        gcs = [g for g in collections if g[0] < deadline and g[1] > begin - period and g[1] - g[0] >= 2e-4]
+        if gcs:
+            entry["gc"] = [f"{g[2]} gen{g[3]} {1e3 * (g[1] - g[0]):.2f} ms ending {1e3 * (g[1] - begin):+.1f} ms"
+                           for g in gcs]
         if k not in sent:
             entry["cause"] = "not sent"
             entry["began_ms"] = 1e3 * (begins.get(k, float("nan")) - begin)
@@ -156,6 +171,8 @@ def analyse(out: Path) -> dict:
     summary = {"steps": rt["steps"], "misses": len(misses), "by_cause": dict(causes),
                "by_cause_with_stall": dict(with_stall), "with_stall": sum(with_stall.values()),
                "without_stall": len(misses) - sum(with_stall.values()),
+               "without_stall_with_gc": sum(1 for m in misses if not m["stall"] and m.get("gc")),
+               "collections_over_1ms": sum(1 for g in collections if g[1] - g[0] >= 1e-3),
                "without_stall_percent": 100.0 * (len(misses) - sum(with_stall.values())) / max(rt["steps"] - 1, 1),
                "stalls_seen": len(stalls),
                "steps_with_stall_percent": 100.0 * overlapped / max(rt["steps"] - 1, 1), "stolen_s": rt.get("stolen_s"),

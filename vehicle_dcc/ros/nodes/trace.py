@@ -10,6 +10,7 @@ off, :func:`open_trace` returns None and a node's hot path pays one ``is not Non
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import time
@@ -25,11 +26,19 @@ class Trace:
         self.path = path
         self.events: list[tuple] = []
         self.now = time.monotonic
+        # The garbage collector's passes too ("gc", "start"/"stop", generation): a full collection stops
+        # the node's Python thread, and the trace is itself a growing list of long-lived objects.
+        gc.callbacks.append(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        self.events.append((self.now(), "gc", phase, info.get("generation")))
 
     def add(self, *event) -> None:
         self.events.append((self.now(), *event))
 
     def close(self) -> None:
+        if self._on_gc in gc.callbacks:
+            gc.callbacks.remove(self._on_gc)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w") as f:
             for event in self.events:
