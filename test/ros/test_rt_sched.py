@@ -119,3 +119,71 @@ def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_pat
     assert rt["stolen_s"] is None or rt["stolen_s"] >= 0.0
     if _fifo_allowed():
         assert all(r["applied"] for r in nodes.values())
+
+
+def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_node_is_late(tmp_path, monkeypatch):
+    """The central node holds back one set of references for 0.1 s (delay:mpid@0.2+0.1): in real time the
+    plant goes on, and so do the servo corners (late_reference:=hold), each answering the steps whose own
+    reference has not come with the newest one it has. The run counts those steps per corner
+    (realtime.late_references) apart from its deadline misses; SecOC judged every reference that came (none
+    forged or replayed). With the nodes' trace on (nodes.trace), each corner noted every held step."""
+    from vehicle_dcc.ros.nodes.trace import TRACE_ENV
+
+    monkeypatch.setenv(TRACE_ENV, str(tmp_path / "trace"))
+    config = load_config()
+    scenario = replace(load_scenario("convex10"), duration_s=0.8)
+    ros = run_ros(config, scenario, "mpid", run_dir=tmp_path / "run", timing="realtime", rt_scheduling=True,
+                  faults=["delay:mpid@0.2+0.1"])
+    late = ros.extra["realtime"]["late_references"]
+    corners = config.vehicle.geometry.ids
+    assert late["complete"] is True and set(late["per_corner"]) == set(corners)
+    assert all(n >= 1 for n in late["per_corner"].values()), late
+    assert late["total"] == sum(late["per_corner"].values())
+    assert any(step >= 50 for step in late["steps"]), late  # held from the delayed step (0.2 s) on
+    for corner in corners:
+        stats = json.loads((tmp_path / "run" / f"corner_stats_{corner}.json").read_text())
+        assert stats["late_reference"] == "hold"
+        assert stats["references"]["forged"] == 0 and stats["references"]["replayed"] == 0
+        events = [json.loads(line) for line in
+                  (tmp_path / "trace" / f"trace_{topics.node_name_corner(corner)}.json").read_text().splitlines()]
+        held = [e for e in events if e[1] == "held"]
+        assert len(held) == stats["late_references"] and all(e[3] < e[2] - 1 for e in held), corner
+    assert (tmp_path / "trace" / f"trace_{topics.PLANT_NODE}.json").exists()
+    assert (tmp_path / "trace" / f"trace_{topics.MPID_NODE}.json").exists()
+
+
+def test_only_a_real_time_run_gives_controllers_the_newest_sample_and_servo_corners_the_held_reference(tmp_path):
+    """plan_nodes: in real time every corner and the M-PID node take only their newest sensor (IMU) sample
+    (newest_sample_only, a KEEP_LAST 1 reader) and servo corners hold a late reference; in lockstep none
+    does, so each sample is a step answered in turn and the graph stays bit-identical to the engine."""
+    from vehicle_dcc.ros.launch import plan_nodes
+
+    config = load_config()
+    for timing in ("lockstep", "realtime"):
+        (tmp_path / timing).mkdir()
+        nodes = plan_nodes(config, "convex10", "mpid", tmp_path / timing, record=None, timing=timing,
+                           step_timeout_s=5.0, sensor_faults=())
+        controllers = [n for n in nodes if n.kind in ("corner", "mpid")]
+        assert len(controllers) == len(config.vehicle.geometry.ids) + 1
+        for n in controllers:
+            assert ("newest_sample_only:=true" in n.argv) == (timing == "realtime"), (timing, n.name)
+            if n.kind == "corner":
+                assert ("late_reference:=hold" in n.argv) == (timing == "realtime"), (timing, n.name)
+
+
+def test_a_controller_asked_for_the_newest_sample_only_keeps_one(rclpy_context):
+    """The corner's sensor readers and the M-PID node's IMU reader: KEEP_LAST 1 with newest_sample_only, the
+    control loop's deep best-effort history without (a lockstep plant waits for every sample)."""
+    from rclpy.parameter import Parameter
+
+    from vehicle_dcc.ros.nodes.common import CONTROL_READER_QOS
+    from vehicle_dcc.ros.nodes.corner_controller import CornerControllerNode
+
+    for newest in (False, True):
+        node = CornerControllerNode("l1", context=rclpy_context, parameter_overrides=[
+            Parameter("corner", value="l1"), Parameter("newest_sample_only", value=newest)])
+        try:
+            depths = {node.pressure_sub.qos_profile.depth, node.stroke_sub.qos_profile.depth}
+            assert depths == ({1} if newest else {CONTROL_READER_QOS.depth})
+        finally:
+            node.destroy_node()

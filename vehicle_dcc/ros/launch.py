@@ -188,6 +188,13 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         # and a restarted central node's references reach corners that are steps behind: all "stale"
         # (the issue-8 leftover, measured in docs/reliability.md).
         reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if mode == "servo" else []
+        # In real time the plant does not wait for a late answer, so a servo corner does not wait for a late
+        # reference either: it applies the newest it has and counts it (corner_controller, late_reference).
+        # In lockstep it waits, which keeps the run bit-identical to the in-process engine.
+        if mode == "servo" and timing == "realtime":
+            reference_timeout.append("late_reference:=hold")
+        # In real time a controller takes only its newest sensor sample (nodes.common.NEWEST_SAMPLE_QOS).
+        newest = ["newest_sample_only:=true"] if timing == "realtime" else []
         for corner in corners:
             name = topics.node_name_corner(corner)
             subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]
@@ -196,7 +203,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
             nodes.append(NodeProcess(name, "corner", corner,
                                      argv("corner_controller", name, params, f"corner:={corner}",
                                                 f"mode:={mode}", *delays.get(corner, ()), f"run_steps:={run_steps}",
-                                                *reference_timeout,
+                                                *reference_timeout, *newest,
                                                 f"recorders:={recorders}", f"observers:={int(observers)}",
                                                 f"stats_file:={(run_dir / f'corner_stats_{corner}.json').resolve()}",
                                                 *sched("corner", name),
@@ -207,6 +214,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
     if controller == "mpid":
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                      *(["newest_sample_only:=true"] if timing == "realtime" else []),
                                       *sched("mpid", topics.MPID_NODE),
                                             f"recorders:={recorders}", f"observers:={int(observers)}", *bus_params,
                                             use_sim_time=False),  # time comes from the IMU stamps

@@ -10,6 +10,11 @@ step k, and the corners apply them at step k + ``mpid.reference_latency_steps``.
 not wait for this node within a step: it waits for the corners, which wait for the previous step's
 references, and this node computes step k while the corners answer it.
 
+In real time (``newest_sample_only:=true``, set by the orchestrator) the IMU reader keeps only the newest
+sample, as a CAN receive mailbox does: a node held up (it runs at the lowest priority) computes the
+references of the step now sampled instead of working through every IMU sample it missed, whose
+references would come too late to be applied anyway (nodes.common.NEWEST_SAMPLE_QOS).
+
 Per step it takes the IMU as raw CDR and reads it with struct (nodes.wire.read_imu), and sends its
 six references as CDR bytes packed with struct (nodes.wire.reference_packer), the MAC from a
 per-corner HMAC state keyed once (secoc.ReferenceSigner): the same bytes and values rclpy's message
@@ -31,9 +36,10 @@ from ... import topics
 from ...bus.secoc import ReferenceSigner, key_from_environment
 from ...control import MpidController
 from ...signals import ImuSample, StrokeReferenceSample
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, BusLink, PublisherGuard, RtScheduling, declare,
-                     declare_bus_impairment, declare_outside_readers, declare_project_parameters, drain_publishers,
-                     period_ns, run_node)
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard, RtScheduling,
+                     declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
+                     drain_publishers, period_ns, run_node)
+from .trace import open_trace
 from .wire import read_imu, read_imu_stamp, reference_packer
 
 
@@ -58,8 +64,14 @@ class MpidControllerNode(Node):
         self._packers = [reference_packer(c) for c in self.corners]
         # the handles' publish_raw: Publisher.publish() adds only a type check and a context manager (~4 us)
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
+        self.newest_sample_only = declare(
+            self, "newest_sample_only", False,
+            "real time: the IMU reader keeps only the newest sample (KEEP_LAST 1), so a node held up answers the "
+            "step now sampled instead of each step it missed (false: every sample, lockstep)")
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
-        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu, CONTROL_READER_QOS, raw=True)
+        imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu,
+                                           NEWEST_SAMPLE_QOS if self.newest_sample_only else CONTROL_READER_QOS,
+                                           raw=True)
         self._imu_sub = imu_sub
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
@@ -72,6 +84,11 @@ class MpidControllerNode(Node):
         self._delayed = False
         self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
+        self._trace = open_trace(topics.MPID_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
+
+    def close(self) -> None:
+        if self._trace is not None:
+            self._trace.close()
 
     def drain(self) -> None:
         drain_publishers(self, self.reference_pubs, self.observers)
@@ -117,6 +134,8 @@ class MpidControllerNode(Node):
     def _answer(self, data: bytes) -> None:
         sec, nanosec, orientation, angular_velocity, acceleration = read_imu(data)
         step = (sec * 1_000_000_000 + nanosec) // self._period_ns   # common.sample_step of the stamp
+        if self._trace is not None:
+            self._trace.add("imu", step)
         if step <= self._last_step:
             if step == self._last_step:
                 for pub, ref in zip(self.reference_pubs, self._last_answer):
@@ -161,6 +180,8 @@ class MpidControllerNode(Node):
             self.rt.apply_once()
         for send, ref in zip(self._send, answer):
             send(ref)
+        if self._trace is not None:
+            self._trace.add("sent", step)
         self.rt.apply_once()  # done already at step 0; a restarted node's, once its first references are out
         self._last_step = step
         self._last_answer = answer

@@ -63,6 +63,7 @@ from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard,
 from .convert import imu_bytes, stamp
 from .holds import FaultHolds, declare_hold_steps
 from .recording import read_written, step_topics
+from .trace import open_trace
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve_answer, step_2f_packer
 
 TIMINGS = ("lockstep", "realtime")
@@ -244,6 +245,10 @@ class PlantSimNode(Node):
         self._foreign_reported = [False] * len(self.corners)
         self._foreign_steps = [0] * len(self.corners)
         self._published_at = 0.0
+        # When each corner's last sample of the step went out (time.monotonic()): the start of that corner's own
+        # sensor-to-command latency, as against _published_at, when the last corner's had (see write_result).
+        self._sample_sent = [math.nan] * len(self.corners)
+        self.own_latencies_s: list[float] = []
         self.faults: list[dict] = []
         self.latencies_s: list[float] = []
         self.deadline_misses = 0      # steps that missed their deadline, for either reason below
@@ -260,6 +265,7 @@ class PlantSimNode(Node):
         # Where the wall time and this process's CPU went: start-up (graph wait, step 0) apart from the
         # steady stepping after it, so a benchmark can tell a start-up stall from a slow step.
         self._marks: dict[str, tuple[float, float, int]] = {}
+        self._trace = open_trace(topics.PLANT_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
 
     # -- messages ---------------------------------------------------------------------------------
     def _on_logger_report(self, data: bytes) -> None:
@@ -289,6 +295,8 @@ class PlantSimNode(Node):
     def _on_valve(self, index: int, msg) -> None:
         """``msg``: the answer as read by nodes.wire.read_valve_answer (the ValveCommand fields)."""
         step = msg.step
+        if self._trace is not None:
+            self._trace.add("ans", index, step)
         if step == self.plant.step and self._answers[index] is None:
             self._answers[index] = msg
             if self.logger_attached:
@@ -309,6 +317,7 @@ class PlantSimNode(Node):
             self._answer_wall[index] = time.monotonic()
             if self.timing == "realtime" and step > 0:  # step 0 is the start handshake, not timed
                 self.latencies_s.append(self._answer_wall[index] - self._published_at)
+                self.own_latencies_s.append(self._answer_wall[index] - self._sample_sent[index])
             if self._lost[index]:
                 self._lost[index] = False
                 self._fault("recovered", self.corners[index], "answered again; its law is back in control")
@@ -355,6 +364,7 @@ class PlantSimNode(Node):
         """Every corner's pressure and stroke sample of step k, packed from the plant's signal row."""
         sec, nanosec = step_t
         messages = self._last_sensor_messages
+        sample_sent, now = self._sample_sent, time.monotonic
         for i, cap, rod, stroke, rate in zip(range(len(self.corners)), *self.plant.sensor_lists()):
             pack_pressures_i, pack_stroke_i = self._sensor_packers[i]
             pressures = pack_pressures_i(k, sec, nanosec, cap, rod)
@@ -362,6 +372,7 @@ class PlantSimNode(Node):
             send_pressures, send_stroke = self._sensor_raw[i]
             send_pressures(pressures)
             send_stroke(stroke_bytes)
+            sample_sent[i] = now()
             messages.append((self.pressure_pubs[i], pressures))
             messages.append((self.stroke_pubs[i], stroke_bytes))
         if self.logger_attached:
@@ -381,6 +392,7 @@ class PlantSimNode(Node):
             stroke = pack_stroke(published.step, sample_t, corner, published.stroke_m, published.stroke_rate_m_s)
             self.pressure_pubs[i].publish(pressures)
             self.stroke_pubs[i].publish(stroke)
+            self._sample_sent[i] = time.monotonic()
             self._last_sensor_messages += [(self.pressure_pubs[i], pressures), (self.stroke_pubs[i], stroke)]
             sent += self._sensor_topics[i]
 
@@ -682,10 +694,14 @@ class PlantSimNode(Node):
                 # its clock at the first period not yet over. Sending it anyway made every later step late too
                 # while the graph caught up, and a graph that needs most of the machine never caught up: a
                 # 6-axle run at load 37 missed every step for its last 26 s.
+                if self._trace is not None:
+                    self._trace.add("begin", self.plant.step, started_late)
                 if started_late:
                     self.skipped_steps += 1
                 else:
                     self._publish_step()
+                    if self._trace is not None:
+                        self._trace.add("sent", self.plant.step)
             while rclpy.ok() and self.plant.step > 0 and not started_late:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):
@@ -705,6 +721,8 @@ class PlantSimNode(Node):
                 self._record(None)
                 currents = np.zeros(len(self.corners))
             self.deadline_misses += started_late
+            if self._trace is not None and self.plant.step > 0:
+                self._trace.add("end", self.plant.step, started_late)
             if started_late:
                 self.missed_steps.append(self.plant.step)
             self._answers = [None] * len(self.corners)
@@ -760,6 +778,8 @@ class PlantSimNode(Node):
         finally:
             self.wall_time_s = time.monotonic() - started
             self.write_result()
+            if self._trace is not None:
+                self._trace.close()
 
     def write_result(self) -> None:
         if self._unrecorded is not None and self.recorder is not None:
@@ -773,6 +793,7 @@ class PlantSimNode(Node):
         self.recorder.finish().save_npz(path.with_suffix(".npz"))
         self.recorder.discard_spill()
         lat = np.array(self.latencies_s) if self.latencies_s else np.array([math.nan])
+        own = np.array(self.own_latencies_s) if self.own_latencies_s else np.array([math.nan])
         summary = {
             "steps": len(self.recorder),
             "completed": self.plant.finished,
@@ -806,6 +827,11 @@ class PlantSimNode(Node):
                     np.array(self.missed_steps, dtype=np.int64) // max(1, round(1e9 / self.period_ns)),
                     minlength=math.ceil(len(self.recorder) * self.period_ns / 1e9)).tolist(),
                 "latency_s": {f"p{q}": float(np.nanpercentile(lat, q)) for q in (50, 90, 99, 100)},
+                # The same answers timed from when their own corner's samples went out, not from when the last
+                # corner's had: with the plant above the corners (rt_sched) it sends every sample first and the
+                # corners compute after, which latency_s counts from the end of the sending; with the corners
+                # above it they computed while it sent, which latency_s did not count. Both are reported.
+                "latency_from_own_sample_s": {f"p{q}": float(np.nanpercentile(own, q)) for q in (50, 90, 99, 100)},
             },
         }
         path.with_suffix(".json").write_text(json.dumps(summary, indent=2))
