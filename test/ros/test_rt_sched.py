@@ -37,8 +37,34 @@ def test_affinity_and_priority_are_checked_with_clear_errors():
     for bad in (-1, 100, 1.5, True):
         with pytest.raises(ConfigError, match="rt_priority"):
             rt_sched.check_priority(bad)
-    # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later
+    with pytest.raises(ConfigError, match="rt_sending_priority = 100"):
+        rt_sched.check_priority(100, "rt_sending_priority")
+    # by how soon each node's work is due: the corners inside the cycle, the central node's one cycle later;
+    # the plant's sending of a step's samples, which every corner waits for, above them all
     assert rt_sched.PRIORITIES["corner"] > rt_sched.PRIORITIES["plant"] > rt_sched.PRIORITIES["mpid"] > 0
+    assert rt_sched.PLANT_SENDING_PRIORITY > rt_sched.PRIORITIES["corner"]
+
+
+def test_the_sending_priority_moves_the_calling_thread_only():
+    """rt_sched.set_thread_priority, as the plant raises its main thread around a step's sending: the other
+    threads (Fast DDS's, here one stand-in) keep the process's priority, and lowering it again works."""
+    if not _fifo_allowed():
+        code = "from vehicle_dcc.ros import rt_sched; print(rt_sched.set_thread_priority(70))"
+        out = subprocess.run([*NO_SYS_NICE, sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        assert out.stdout.strip() != "None"  # refused in words, never silently
+        return
+    code = ("import json, os, threading, time; from vehicle_dcc.ros import rt_sched\n"
+            "t = threading.Thread(target=lambda: time.sleep(2), daemon=True); t.start()\n"
+            "assert rt_sched.apply(50)['applied']\n"
+            "up = rt_sched.set_thread_priority(70)\n"
+            "prio = {int(x): os.sched_getparam(int(x)).sched_priority for x in os.listdir('/proc/self/task')}\n"
+            "down = rt_sched.set_thread_priority(50)\n"
+            "print(json.dumps([up, down, prio[threading.get_native_id()], prio[t.native_id], "
+            "os.sched_getparam(0).sched_priority]))")
+    up, down, raised, other, lowered = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                                                 text=True, check=True).stdout)
+    assert up is None and down is None
+    assert (raised, other, lowered) == (70, 50, 50)
 
 
 def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():
@@ -73,6 +99,9 @@ def test_lockstep_run_under_rt_scheduling_is_bit_identical_and_reports_each_node
     if _fifo_allowed():
         assert ros.extra["scheduling"]["refused"] is False
         assert all(r["applied"] for r in nodes.values())
+        # the plant tried its sending priority once the graph was up, so a refusal would be named here
+        plant = nodes[topics.PLANT_NODE]
+        assert (plant["sending_priority"], plant["sending_error"]) == (rt_sched.PLANT_SENDING_PRIORITY, None)
 
 
 def test_refused_rt_scheduling_is_reported_by_every_node_not_silently(tmp_path):

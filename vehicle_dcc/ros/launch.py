@@ -156,7 +156,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         cpus = (cpu_affinity or {}).get(kind, "")
         if not priority and not cpus:
             return []
-        return [f"rt_priority:={priority}", *([f"cpu_affinity:={cpus}"] if cpus else []),  # rcl refuses an empty value
+        sending = [f"rt_sending_priority:={rt_sched.PLANT_SENDING_PRIORITY}"] if kind == "plant" and priority else []
+        return [f"rt_priority:={priority}", *sending, *([f"cpu_affinity:={cpus}"] if cpus else []),  # rcl refuses an empty value
                 f"rt_report_file:={(run_dir / f'sched_{name}.json').resolve()}"]
 
     delays: dict[str, list[str]] = {}

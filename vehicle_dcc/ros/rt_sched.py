@@ -6,7 +6,9 @@ to one process, with the outcome reported (never silently refused). No rclpy her
 
 The priorities follow what ros2_control's controller manager does with its real-time thread (FIFO 50
 by default), ordered by how soon each node's work is due: the corners must answer inside the cycle
-they are sampled in, so they run above the plant that waits for them (60 over 50); the central M-PID
+they are sampled in, so they run above the plant that waits for them (60 over 50), except while the
+plant sends a real-time step's samples, which every corner waits for (:data:`PLANT_SENDING_PRIORITY`,
+70, on its main thread only and only for that stretch, as a priority ceiling); the central M-PID
 node's references are applied one cycle later (the CAN timing, control/mpid.py), so it runs below
 the plant (40) and fills the slack after the corners answered instead of delaying them at the start
 of the cycle; the logger is not real time at all (it is flow control only in lockstep, and in real
@@ -30,6 +32,13 @@ from ..errors import ConfigError
 
 # SCHED_FIFO priority per node kind (1..99; Linux runs a higher number first).
 PRIORITIES = {"corner": 60, "plant": 50, "mpid": 40}
+# The plant's main thread while it sends a real-time step's samples, above the corners: a priority ceiling
+# for the one stretch every corner's step depends on. At 50, each corner its sample woke took the CPU from
+# the plant's sending (a woken real-time thread goes to the CPU with the lowest priority running, and with
+# the other CPU busy on a corner that was the plant's), so a 6-axle step's last sample went out 2 ms
+# (median) after its first and the corners' work ran one after another; at 70 the sending takes 0.15-0.3
+# ms, the corners queue on the other CPU meanwhile and then use both (docs/graph.md, "Real time").
+PLANT_SENDING_PRIORITY = 70
 
 
 def parse_affinity(text: str) -> tuple[int, ...]:
@@ -54,9 +63,9 @@ def parse_affinity(text: str) -> tuple[int, ...]:
     return tuple(sorted(set(cpus)))
 
 
-def check_priority(priority: int) -> int:
+def check_priority(priority: int, name: str = "rt_priority") -> int:
     if isinstance(priority, bool) or not isinstance(priority, int) or not 0 <= priority <= 99:
-        raise ConfigError(f"rt_priority = {priority!r}: 0 (off) or a SCHED_FIFO priority 1..99")
+        raise ConfigError(f"{name} = {priority!r}: 0 (off) or a SCHED_FIFO priority 1..99")
     return priority
 
 
@@ -96,6 +105,20 @@ def apply(priority: int, cpus: tuple[int, ...] = ()) -> dict:
     return report
 
 
+def set_thread_priority(priority: int) -> str | None:
+    """Put the calling thread (only it) under SCHED_FIFO ``priority``; None, or the refusal in words.
+
+    Linux reads pid 0 of sched_setparam as the calling thread, not the process. The thread must already
+    be under SCHED_FIFO (:func:`apply`): this changes the priority only, a system call of about a µs."""
+    try:
+        os.sched_setparam(0, os.sched_param(priority))
+    except PermissionError as err:
+        return f"EPERM: {err.strerror} (SCHED_FIFO {priority} needs CAP_SYS_NICE or an RLIMIT_RTPRIO >= {priority})"
+    except OSError as err:
+        return f"{errno.errorcode.get(err.errno, str(err.errno))}: {err.strerror} (priority {priority})"
+    return None
+
+
 def stolen_s() -> float | None:
     """CPU time the hypervisor has taken from this machine's CPUs since boot [s], all CPUs together: the
     ``steal`` column of /proc/stat (None where there is no such column). Read before and after a run,
@@ -113,6 +136,8 @@ def summary(reports: dict[str, dict]) -> str:
     if not reports:
         return "requested, but no node reported (none reached a running graph)"
     refused = {name: r["error"] for name, r in reports.items() if not r.get("applied")}
+    refused.update({name: f"priority while sending: {r['sending_error']}" for name, r in reports.items()
+                    if r.get("applied") and r.get("sending_error")})
     if not refused:
         return f"SCHED_FIFO applied in {len(reports)} processes"
     return (f"refused in {len(refused)} of {len(reports)} processes: "

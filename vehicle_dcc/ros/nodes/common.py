@@ -357,55 +357,6 @@ class FileWriter:
         self._thread.join(timeout_s)
 
 
-class RtScheduling:
-    """What a node does once its part of the graph is up: freeze the garbage collector's long-lived
-    objects (always) and apply its real-time scheduling option (vehicle_dcc.ros.rt_sched; never at start),
-    reported in its log and report file."""
-
-    def __init__(self, node: Node) -> None:
-        from .. import rt_sched  # noqa: PLC0415
-
-        self.node = node
-        self.priority = rt_sched.check_priority(declare(
-            node, "rt_priority", 0, "SCHED_FIFO priority applied to every thread once the graph is up "
-            "(0: ordinary scheduling)"))
-        self.cpus = rt_sched.parse_affinity(declare(
-            node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
-            "('': unchanged)"))
-        self.report_file = declare(node, "rt_report_file", "", "write the scheduling outcome as JSON here")
-        self.requested = bool(self.priority or self.cpus)
-        self.done = False
-
-    def apply_once(self) -> None:
-        if self.done:
-            return
-        import gc  # noqa: PLC0415
-        import json  # noqa: PLC0415
-        from pathlib import Path  # noqa: PLC0415
-
-        from .. import rt_sched  # noqa: PLC0415
-
-        self.done = True
-        # Everything built so far (rclpy, numpy, the config) is long-lived: moved out of the collector's
-        # reach, a full collection no longer walks it. In a corner process that walk took 5.4 ms here, more
-        # than a 4 ms cycle; after gc.freeze() 0.002 ms. Objects made from here on are collected as before.
-        gc.collect()
-        gc.freeze()
-        if not self.requested:
-            return
-        report = rt_sched.apply(self.priority, self.cpus)
-        if report["applied"]:
-            self.node.get_logger().info(f"real-time scheduling: SCHED_FIFO {self.priority}, cpus "
-                                        f"{list(self.cpus) or 'unchanged'}, {report['threads']} threads")
-        else:
-            self.node.get_logger().error(f"real-time scheduling refused: {report['error']}")
-        if self.report_file:
-            path = Path(self.report_file)
-            partial = path.with_name(path.name + ".partial")
-            partial.write_text(json.dumps(report))
-            partial.replace(path)
-
-
 def declare_bus_impairment(node: Node, stream: str):
     """The shared-bus impairment this receiver applies to ``stream``, or None on an ideal bus.
 

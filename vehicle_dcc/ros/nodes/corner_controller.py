@@ -72,8 +72,9 @@ from ...errors import ConfigError
 from ...signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                         MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard,
-                     RtScheduling, declare, declare_bus_impairment, declare_outside_readers,
+                     declare, declare_bus_impairment, declare_outside_readers,
                      declare_project_parameters, drain_publishers, period_ns, run_node)
+from .scheduling import RtScheduling
 from .trace import open_trace
 from .waitset import WaitSetLoop
 from .wire import read_reference_values, read_sensor_values, telemetry_packer, valve_packer

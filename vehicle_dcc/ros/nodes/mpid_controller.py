@@ -36,9 +36,10 @@ from ... import topics
 from ...bus.secoc import ReferenceSigner, key_from_environment
 from ...control import MpidController
 from ...signals import ImuSample, StrokeReferenceSample
-from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard, RtScheduling,
+from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard,
                      declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
                      drain_publishers, period_ns, run_node)
+from .scheduling import RtScheduling
 from .trace import open_trace
 from .wire import read_imu, read_imu_stamp, reference_packer
 

@@ -58,11 +58,12 @@ from ...recording.completeness import StepLog
 from ...reliability.faults import SENSOR_KINDS, parse_faults
 from ...signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_LOST, CornerCommand, CornerMeasurement
 from ...sim.engine import RunRecorder, check_controller
-from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, RtScheduling, declare,
+from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, declare,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
 from .holds import FaultHolds, declare_hold_steps
 from .recording import read_written, step_topics
+from .scheduling import RtScheduling
 from .trace import open_trace
 from .wire import pack_clock, pack_pressures, pack_stroke, read_valve_answer, step_2f_packer
 
@@ -162,7 +163,7 @@ class PlantSimNode(Node):
                                             "the first step")
         self.observers = declare(self, "observers", 0,
                                  "readers outside the run (a traffic meter) every plant publisher waits for at start")
-        self.rt = RtScheduling(self)
+        self.rt = RtScheduling(self, sending=True)
         fault_specs = declare(self, "faults", [""], "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)")
         if self.timing not in TIMINGS:
             raise ConfigError(f"timing = {self.timing!r}: one of {', '.join(TIMINGS)}")
@@ -665,7 +666,7 @@ class PlantSimNode(Node):
 
         The clock starts only after a handshake: step 0 runs as in lockstep, re-sent until every controller
         answered it. A controller applies its real-time scheduling just before its first answer
-        (nodes.common.RtScheduling), and a servo corner's first answer waits for the central node's first
+        (nodes.scheduling.RtScheduling), and a servo corner's first answer waits for the central node's first
         references, so when step 0 is answered every node of the loop has matched its readers and writers,
         frozen its start-up garbage and runs under its scheduling. Without it the clock started at the graph
         wait, and the first 150-340 ms of samples queued up behind corners still at ordinary priority and
@@ -699,9 +700,13 @@ class PlantSimNode(Node):
                 if started_late:
                     self.skipped_steps += 1
                 else:
+                    # Above the corners while the samples go out (rt_sched.PLANT_SENDING_PRIORITY), back below
+                    # them once they are out: the corners the samples woke then take the CPU from here.
+                    self.rt.raise_for_sending()
                     self._publish_step()
                     if self._trace is not None:
                         self._trace.add("sent", self.plant.step)
+                    self.rt.lower_after_sending()
             while rclpy.ok() and self.plant.step > 0 and not started_late:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):

@@ -11,8 +11,11 @@ Everything else of the node keeps working as under an executor:
 
 - its timers (``create_timer``), on every wait: rcl computes the wait's timeout from them, so they
   fire on time whatever the traffic;
-- its services (the parameter services: ``ros2 param set``, ``set_parameters``), on every wait,
-  answered between two control steps as under the executor;
+- its services (the parameter services: ``ros2 param set``, ``set_parameters``), at most every
+  :data:`SERVICES_S`, answered between two control steps: a request waits up to that much longer
+  than under an executor. Each service in a wait set costs rmw_wait its attach and detach on every
+  wait; the corner's six parameter services were about 10 µs of its Python thread's 70-110 µs a
+  step (bench/bench_corner.py, same-minute pairs), on the path every step waits for;
 - its waitables (the QoS event handlers rclpy gives every publisher and subscription: warnings of
   an incompatible QoS or type), at most every :data:`HOUSEKEEPING_S`: a warning may come that much
   later, and the control path's wake-ups do not pay for a dozen event handles each;
@@ -41,6 +44,8 @@ from rclpy.waitable import NumberOfEntities
 MAX_WAIT_NS = 100_000_000
 # How often the waitables (QoS event handlers) are waited on too [s].
 HOUSEKEEPING_S = 0.5
+# How often the services are waited on too [s]: the longest a parameter request waits for its turn.
+SERVICES_S = 0.02
 
 
 class WaitSetLoop:
@@ -60,6 +65,7 @@ class WaitSetLoop:
         self._waitables = list(node.waitables)
         self._build_wait_set(len(list(node.subscriptions)))
         self._next_housekeeping = 0.0
+        self._next_services = 0.0
         if not context.ok():
             self.stopped = True
 
@@ -93,11 +99,16 @@ class WaitSetLoop:
         ws.add_guard_condition(self._sigint.handle)
         for timer in self._timers:
             ws.add_timer(timer.handle)
-        for service in self._services:
-            ws.add_service(service.handle)
+        now = time.monotonic()
+        serve = bool(self._services) and now >= self._next_services
+        if serve:
+            self._next_services = now + SERVICES_S
+            for service in self._services:
+                ws.add_service(service.handle)
+        elif self._services:  # a request that came meanwhile waits at most until the next turn
+            timeout_ns = min(timeout_ns, max(0, int((self._next_services - now) * 1e9)))
         housekeeping = False
         if self._waitables:
-            now = time.monotonic()
             if now >= self._next_housekeeping:
                 housekeeping = True
                 self._next_housekeeping = now + HOUSEKEEPING_S
@@ -116,7 +127,7 @@ class WaitSetLoop:
                     if timer.handle.pointer in due and timer.handle.is_timer_ready():
                         timer.handle.call_timer()
                         timer.callback()
-        if self._services:
+        if serve:
             asked = ws.get_ready_entities("service")
             if asked:
                 for service in self._services:

@@ -1,0 +1,90 @@
+"""The node side of the real-time scheduling option (vehicle_dcc.ros.rt_sched, which owns the policy):
+the parameters a node declares for it, applying it once the node's part of the graph is up (never at
+start), its report to the run, and the plant's raised priority while it sends a step's samples."""
+from __future__ import annotations
+
+import os
+
+from rclpy.node import Node
+
+from ...errors import ConfigError
+from .common import declare
+
+
+class RtScheduling:
+    """What a node does once its part of the graph is up: freeze the garbage collector's long-lived
+    objects (always) and apply its real-time scheduling option (vehicle_dcc.ros.rt_sched; never at start),
+    reported in its log and report file."""
+
+    def __init__(self, node: Node, *, sending: bool = False) -> None:
+        """``sending``: the node (the plant) also declares ``rt_sending_priority``, its main thread's
+        priority while it sends a step's samples (:meth:`raise_for_sending`)."""
+        from .. import rt_sched  # noqa: PLC0415
+
+        self.node = node
+        self.priority = rt_sched.check_priority(declare(
+            node, "rt_priority", 0, "SCHED_FIFO priority applied to every thread once the graph is up "
+            "(0: ordinary scheduling)"))
+        self.sending_priority = 0
+        if sending:
+            self.sending_priority = rt_sched.check_priority(declare(
+                node, "rt_sending_priority", 0, "SCHED_FIFO priority of the main thread while it sends a "
+                "real-time step's samples (0: rt_priority throughout; else above rt_priority)"), "rt_sending_priority")
+            if self.sending_priority and self.sending_priority <= self.priority:
+                raise ConfigError(f"rt_sending_priority = {self.sending_priority}: above rt_priority "
+                                  f"({self.priority}), or 0 (off)")
+        self._sending_active = False  # whether raise_for_sending changes anything (applied and granted)
+        self.cpus = rt_sched.parse_affinity(declare(
+            node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
+            "('': unchanged)"))
+        self.report_file = declare(node, "rt_report_file", "", "write the scheduling outcome as JSON here")
+        self.requested = bool(self.priority or self.cpus)
+        self.done = False
+
+    def apply_once(self) -> None:
+        if self.done:
+            return
+        import gc  # noqa: PLC0415
+        import json  # noqa: PLC0415
+        from pathlib import Path  # noqa: PLC0415
+
+        from .. import rt_sched  # noqa: PLC0415
+
+        self.done = True
+        # Everything built so far (rclpy, numpy, the config) is long-lived: moved out of the collector's
+        # reach, a full collection no longer walks it. In a corner process that walk took 5.4 ms here, more
+        # than a 4 ms cycle; after gc.freeze() 0.002 ms. Objects made from here on are collected as before.
+        gc.collect()
+        gc.freeze()
+        if not self.requested:
+            return
+        report = rt_sched.apply(self.priority, self.cpus)
+        if report["applied"] and self.priority and self.sending_priority:
+            # tried once here, so a refusal is reported with the rest rather than found at the first step
+            error = rt_sched.set_thread_priority(self.sending_priority) or rt_sched.set_thread_priority(self.priority)
+            report["sending_priority"] = self.sending_priority
+            report["sending_error"] = error
+            self._sending_active = error is None
+        if report["applied"]:
+            sending = f", {self.sending_priority} while sending" if self._sending_active else ""
+            self.node.get_logger().info(f"real-time scheduling: SCHED_FIFO {self.priority}{sending}, cpus "
+                                        f"{list(self.cpus) or 'unchanged'}, {report['threads']} threads")
+        else:
+            self.node.get_logger().error(f"real-time scheduling refused: {report['error']}")
+        if report.get("sending_error"):
+            self.node.get_logger().error(f"priority while sending refused: {report['sending_error']}")
+        if self.report_file:
+            path = Path(self.report_file)
+            partial = path.with_name(path.name + ".partial")
+            partial.write_text(json.dumps(report))
+            partial.replace(path)
+
+    def raise_for_sending(self) -> None:
+        """The main thread to ``rt_sending_priority`` (when applied): call before a step's samples go out."""
+        if self._sending_active:
+            os.sched_setparam(0, os.sched_param(self.sending_priority))
+
+    def lower_after_sending(self) -> None:
+        """The main thread back to ``rt_priority``: the corners the samples woke take the CPU from here on."""
+        if self._sending_active:
+            os.sched_setparam(0, os.sched_param(self.priority))
