@@ -527,12 +527,18 @@ class CornerControllerNode(Node):
         ``main`` runs; an executor spinning the node works too, message by message).
 
         Each wait is for the one sensor reader whose sample completes the next step (module docstring),
-        plus the reference reader while a step waits for its reference; after any wake-up every reader
+        plus the reference reader while a step waits for its reference (in real time always, below); after
+        any wake-up every reader
         is emptied, references first, so a step whose samples are all in is answered on that wake-up."""
         loop = WaitSetLoop(self)
         pressure, stroke, references = self.pressure_sub, self.stroke_sub, self.reference_sub
         take_pressure, take_stroke = pressure.handle.take_message, stroke.handle.take_message
         take_reference = references.handle.take_message if references is not None else None
+        # Real time (late_reference = hold): a reference comes in the cycle before the one that applies it (the
+        # CAN timing), in the slack after the corners answered. Taken then, its check (SecOC) and bookkeeping,
+        # 25-40 us a step (bench_corner.py, servo against dcc), are off the path the next step's sample starts.
+        # Three same-minute 20 s M-PID pairs: p99 from the own sample 1.30, 1.11, 1.25 ms against 1.28, 1.26, 1.36.
+        wake_on_references = self._hold_late
         while not loop.stopped:
             if self._newest_stroke_step > self._newest_pressure_step:
                 waited = pressure
@@ -541,7 +547,7 @@ class CornerControllerNode(Node):
             else:
                 waited = self._completing_sub
             answered = self._last_step
-            ready = loop.wait((waited, references) if self._waiting_since else (waited,))
+            ready = loop.wait((waited, references) if self._waiting_since or wake_on_references else (waited,))
             if self._trace is not None:
                 self._trace.add("wake")
             if take_reference is not None:
