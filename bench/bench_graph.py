@@ -70,7 +70,9 @@ def realtime_line(controller: str, result) -> str:
     rt = result.extra["realtime"]
     lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
     own = {k: f"{v * 1e3:.2f}" for k, v in (rt.get("latency_from_own_sample_s") or {}).items()}
-    own_text = f" (from each corner's own sample: p50 {own['p50']} p99 {own['p99']})" if own else ""
+    # The own-sample figure first: it counts the corner's whole work for its sample (docs/graph.md, "Real time")
+    first, first_name = (own, "from each corner's own sample") if own else (lat, "from the end of the plant's sending")
+    own_text = f" (from the end of the plant's sending: p50 {lat['p50']} p99 {lat['p99']})" if own else ""
     steps = max(result.steps - 1, 1)
     sched = result.extra.get("scheduling")
     stolen = rt.get("stolen_s")
@@ -78,8 +80,8 @@ def realtime_line(controller: str, result) -> str:
             f"steps, deadline misses {rt['deadline_misses']} ({100.0 * rt['deadline_misses'] / steps:.2f} %: plant "
             f"late {rt['late_steps']} (not sent: {rt.get('skipped_steps', 0)}), answers missing "
             f"{rt['missed_answer_steps']}), late answers "
-            f"{rt['late_answers']}, sensor-to-command latency [ms] p50 {lat['p50']} p90 {lat['p90']} "
-            f"p99 {lat['p99']} max {lat['p100']}{own_text}{_late_references(rt)}, scheduling {sched['summary'] if sched else 'default'}"
+            f"{rt['late_answers']}, sensor-to-command latency {first_name} [ms] p50 {first['p50']} p90 "
+            f"{first['p90']} p99 {first['p99']} max {first['p100']}{own_text}{_late_references(rt)}, scheduling {sched['summary'] if sched else 'default'}"
             f"{_before_clock(sched, rt)}, CPU time stolen by the hypervisor during the run "
             f"{'n/a' if stolen is None else f'{stolen * 1e3:.0f} ms'}, load average {_load()}"
             f"\n    {_after_first_second(rt, result)}")
