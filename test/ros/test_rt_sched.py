@@ -216,3 +216,28 @@ def test_a_controller_asked_for_the_newest_sample_only_keeps_one(rclpy_context):
             assert depths == ({1} if newest else {CONTROL_READER_QOS.depth})
         finally:
             node.destroy_node()
+
+
+def test_a_sending_priority_not_above_the_nodes_own_is_refused_by_name(rclpy_context):
+    """rt_sending_priority raises the plant's main thread above the corners only if it is above the plant's
+    own rt_priority; anything else is a clear error naming the value (0 leaves the priority as it is)."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    from vehicle_dcc.ros.nodes.scheduling import RtScheduling
+
+    def scheduling(sending: int) -> RtScheduling:
+        node = Node("plant_sim", context=rclpy_context, parameter_overrides=[
+            Parameter("rt_priority", value=50), Parameter("rt_sending_priority", value=sending)])
+        try:
+            return RtScheduling(node, sending=True)
+        finally:
+            node.destroy_node()
+
+    assert scheduling(70).sending_priority == 70
+    assert scheduling(0).sending_priority == 0
+    for bad in (40, 50):
+        with pytest.raises(ConfigError, match=f"rt_sending_priority = {bad}: 0 \\(off\\) or above rt_priority \\(50\\)"):
+            scheduling(bad)
+    with pytest.raises(ConfigError, match="rt_sending_priority = 120"):
+        scheduling(120)

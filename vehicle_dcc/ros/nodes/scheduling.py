@@ -31,8 +31,8 @@ class RtScheduling:
                 node, "rt_sending_priority", 0, "SCHED_FIFO priority of the main thread while it sends a "
                 "real-time step's samples (0: rt_priority throughout; else above rt_priority)"), "rt_sending_priority")
             if self.sending_priority and self.sending_priority <= self.priority:
-                raise ConfigError(f"rt_sending_priority = {self.sending_priority}: above rt_priority "
-                                  f"({self.priority}), or 0 (off)")
+                raise ConfigError(f"rt_sending_priority = {self.sending_priority}: 0 (off) or above rt_priority "
+                                  f"({self.priority})")
         self._sending_active = False  # whether raise_for_sending changes anything (applied and granted)
         self.cpus = rt_sched.parse_affinity(declare(
             node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
