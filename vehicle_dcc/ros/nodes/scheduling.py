@@ -3,11 +3,10 @@ the parameters a node declares for it, applying it once the node's part of the g
 start), its report to the run, and the plant's raised priority while it sends a step's samples."""
 from __future__ import annotations
 
-import os
-
 from rclpy.node import Node
 
 from ...errors import ConfigError
+from .. import rt_sched
 from .common import declare
 
 
@@ -19,8 +18,6 @@ class RtScheduling:
     def __init__(self, node: Node, *, sending: bool = False) -> None:
         """``sending``: the node (the plant) also declares ``rt_sending_priority``, its main thread's
         priority while it sends a step's samples (:meth:`raise_for_sending`)."""
-        from .. import rt_sched  # noqa: PLC0415
-
         self.node = node
         self.priority = rt_sched.check_priority(declare(
             node, "rt_priority", 0, "SCHED_FIFO priority applied to every thread once the graph is up "
@@ -47,8 +44,6 @@ class RtScheduling:
         import gc  # noqa: PLC0415
         import json  # noqa: PLC0415
         from pathlib import Path  # noqa: PLC0415
-
-        from .. import rt_sched  # noqa: PLC0415
 
         self.done = True
         # Everything built so far (rclpy, numpy, the config) is long-lived: moved out of the collector's
@@ -82,9 +77,16 @@ class RtScheduling:
     def raise_for_sending(self) -> None:
         """The main thread to ``rt_sending_priority`` (when applied): call before a step's samples go out."""
         if self._sending_active:
-            os.sched_setparam(0, os.sched_param(self.sending_priority))
+            self._set_main_thread(self.sending_priority)
 
     def lower_after_sending(self) -> None:
         """The main thread back to ``rt_priority``: the corners the samples woke take the CPU from here on."""
         if self._sending_active:
-            os.sched_setparam(0, os.sched_param(self.priority))
+            self._set_main_thread(self.priority)
+
+    def _set_main_thread(self, priority: int) -> None:
+        error = rt_sched.set_thread_priority(priority)
+        if error is not None:  # granted when applied, so not expected; said once, and the sending stays at rt_priority
+            self._sending_active = False
+            rt_sched.set_thread_priority(self.priority)
+            self.node.get_logger().error(f"priority while sending refused after all: {error}")
