@@ -61,6 +61,10 @@ def _bash(script: str, cwd: Path, *, timeout: float) -> subprocess.CompletedProc
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        # Seen once (2026-12-17, a fresh clone's colcon-check): a corner printed its totals on SIGTERM and
+        # then spun at 98 % CPU instead of exiting. Not reproduced in 14 runs; the next one says where it hung.
+        raise AssertionError(f"timed out after {timeout} s; still running:\n{_where_they_hang(proc.pid)}") from None
     finally:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -68,6 +72,30 @@ def _bash(script: str, cwd: Path, *, timeout: float) -> subprocess.CompletedProc
             pass
         proc.wait()
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def _where_they_hang(group: int) -> str:
+    """Each process of the group still alive: its command line, its threads' names, states and CPU ticks,
+    and their stacks (gdb, where it may attach; bounded)."""
+    found = subprocess.run(["pgrep", "-g", str(group)], capture_output=True, text=True).stdout.split()
+    lines = []
+    for pid in found:
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            lines.append(f"pid {pid}: {command[:300]}")
+            for task in sorted(Path(f"/proc/{pid}/task").iterdir()):
+                fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+                lines.append(f"  thread {task.name} {(task / 'comm').read_text().strip()}: state {fields[0]}, "
+                             f"utime+stime {int(fields[11]) + int(fields[12])} ticks")
+        except OSError:
+            continue
+        try:
+            stacks = subprocess.run(["gdb", "-batch", "-p", pid, "-ex", "thread apply all bt 12"],
+                                    capture_output=True, text=True, timeout=30).stdout
+            lines.append(stacks[-6000:])
+        except (OSError, subprocess.TimeoutExpired) as err:
+            lines.append(f"  no stacks: {err}")
+    return "\n".join(lines) or "(nothing)"
 
 
 def _checkout_into(src: Path) -> None:
