@@ -370,7 +370,7 @@ def scheduling_reports(run_path: Path) -> dict:
         except (OSError, ValueError):
             continue
     return {"nodes": reports, "summary": rt_sched.summary(reports),
-            "refused": any(not r.get("applied") or r.get("sending_error") for r in reports.values()) or not reports}
+            "refused": bool(rt_sched.refusals(reports)) or not reports}
 
 
 def recording_check(bag: Path, published: Mapping[str, Sequence[Sequence[int]]], config: ProjectConfig) -> dict:

@@ -131,13 +131,19 @@ def stolen_s() -> float | None:
         return None
 
 
+def refusals(reports: dict[str, dict]) -> dict[str, str]:
+    """Each node's refusal in words, by node name: its scheduling, or else its priority while sending."""
+    refused = {name: r["error"] for name, r in reports.items() if not r.get("applied")}
+    refused.update({name: f"priority while sending: {r['sending_error']}" for name, r in reports.items()
+                    if r.get("applied") and r.get("sending_error")})
+    return refused
+
+
 def summary(reports: dict[str, dict]) -> str:
     """One line for the console: how many processes got it, and every refusal by node."""
     if not reports:
         return "requested, but no node reported (none reached a running graph)"
-    refused = {name: r["error"] for name, r in reports.items() if not r.get("applied")}
-    refused.update({name: f"priority while sending: {r['sending_error']}" for name, r in reports.items()
-                    if r.get("applied") and r.get("sending_error")})
+    refused = refusals(reports)
     if not refused:
         return f"SCHED_FIFO applied in {len(reports)} processes"
     return (f"refused in {len(refused)} of {len(reports)} processes: "
