@@ -210,24 +210,55 @@ def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
     assert "Traceback" not in proc.stderr
 
 
-def _orchestrator_running_a_long_run(tmp_path) -> subprocess.Popen:
-    """A separate orchestrator process whose 600 s DCC run has started its plant."""
-    script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
-              "from vehicle_dcc.model.scenarios import load_scenario; from vehicle_dcc.ros.orchestrate import run_ros;"
-              f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
-        time.sleep(0.2)
-    assert (tmp_path / "logs" / "plant_sim.log").exists()
-    time.sleep(2.0)
-    return proc
+@pytest.fixture
+def long_run(tmp_path):
+    """Starts a separate orchestrator process whose 600 s DCC run has started its plant, and makes sure
+    that, whatever the test finds, nothing of it outlives the test: every run of this session shares the
+    session's domain, so a leftover plant would drive the next test's corners (it once did, after an
+    orchestrator that did not exit on SIGINT: three later tests failed with corners that never answered)."""
+    started: list[subprocess.Popen] = []
+
+    def start() -> subprocess.Popen:
+        script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
+                  "from vehicle_dcc.model.scenarios import load_scenario; from vehicle_dcc.ros.orchestrate import run_ros;"
+                  f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
+        # Output to a file, not a pipe nobody reads (a full pipe would block the orchestrator); -X faulthandler
+        # so that an orchestrator that does not stop can be asked where it hangs (SIGABRT, _stop_or_explain).
+        log = open(tmp_path / "orchestrator.log", "wb")  # noqa: SIM115 - closed when the test ends
+        proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-c", script], stdout=log,
+                                stderr=subprocess.STDOUT)
+        log.close()
+        started.append(proc)
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
+            time.sleep(0.2)
+        assert (tmp_path / "logs" / "plant_sim.log").exists()
+        time.sleep(2.0)
+        return proc
+
+    yield start
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()  # its nodes die with it (PR_SET_PDEATHSIG, ros/launch.py)
+            proc.wait()
+    subprocess.run(["pkill", "-KILL", "-f", str(tmp_path)], check=False)
 
 
-def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path):
-    proc = _orchestrator_running_a_long_run(tmp_path)
+def _stop_or_explain(proc: subprocess.Popen, log: Path, timeout_s: float = 60.0) -> None:
+    """Wait for the orchestrator to exit; if it does not, fail with the Python stack of each of its threads."""
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)  # faulthandler prints every thread's stack, then the process ends
+        proc.wait(timeout=30)
+        pytest.fail(f"the orchestrator did not exit within {timeout_s:g} s; its output ends:\n"
+                    f"{log.read_text(errors='replace')[-6000:]}")
+
+
+def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path, long_run):
+    proc = long_run()
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    _stop_or_explain(proc, tmp_path / "orchestrator.log")
     leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
     assert leftovers == []
 
@@ -265,10 +296,10 @@ def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(conf
 
 
 @pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])
-def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, how):
-    proc = _orchestrator_running_a_long_run(tmp_path)
+def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, long_run, how):
+    proc = long_run()
     proc.send_signal(how)
-    proc.wait(timeout=60)
+    _stop_or_explain(proc, tmp_path / "orchestrator.log")
     deadline = time.monotonic() + 30  # SIGKILL: the kernel kills the nodes (PR_SET_PDEATHSIG)
     leftovers = ["?"]
     while time.monotonic() < deadline and leftovers:

@@ -20,6 +20,7 @@ No physics runs here: the plant node writes the core RunRecord, from which the s
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -198,7 +199,12 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     plant_started_at = plant_exited_at = None
     stolen_at_start = stolen_at_end = None
     try:
-        with GraphWatcher(domain_id, namespace, holds=bool(hold_steps), reference_topic=watched_reference) as watcher:
+        # The nodes are stopped as the watcher closes, before its own ROS teardown (and again below, a no-op then,
+        # for a watcher that never opened): a SIGINT test once left a whole graph running for minutes while this
+        # process hung after the interrupt, and the session's next runs on the same domain heard its plant.
+        stop_run = functools.partial(stop_nodes, nodes, events, end_time_s=float(scenario.duration_s))
+        with GraphWatcher(domain_id, namespace, holds=bool(hold_steps), reference_topic=watched_reference,
+                          before_teardown=stop_run) as watcher:
             for n in nodes[:-1]:
                 n.start(control_env if n.kind in ("corner", "mpid") else env)
             wait_for_nodes(watcher, nodes[:-1])
@@ -293,7 +299,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     e["wall_monotonic_s"] for e in reversed(events) if e["kind"] == "killed" and e["where"] == "plant"))
             let_restarted_nodes_come_up(watcher, nodes, events)
     finally:
-        stop_nodes(nodes, events, end_time_s=float(scenario.duration_s))
+        stop_nodes(nodes, events, end_time_s=float(scenario.duration_s))  # only what still lives
         # The orchestrator's own events survive a run that leaves no record (a killed plant).
         (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:

@@ -42,6 +42,9 @@ class GraphWatcher:
     reference_topic: str | None = None
     reference_step: int = -1  # the newest step tag seen on reference_topic
     _carried_out: object = None
+    # Called first when the watcher closes, before its own ROS teardown (orchestrate.py stops the run's nodes
+    # here): a teardown that hangs or fails, or a Ctrl-C that lands in it, then cannot leave the nodes running.
+    before_teardown: object = None
     context: object = None
     node: object = None
     executor: object = None
@@ -84,6 +87,13 @@ class GraphWatcher:
     def __exit__(self, *exc) -> None:
         import rclpy  # noqa: PLC0415
 
+        try:
+            if self.before_teardown is not None:
+                self.before_teardown()
+        finally:
+            self._teardown(rclpy)
+
+    def _teardown(self, rclpy) -> None:
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
