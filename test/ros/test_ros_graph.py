@@ -214,12 +214,19 @@ def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
 def long_run(tmp_path):
     """Starts a separate orchestrator process whose 600 s DCC run has started its plant, and makes sure
     that, whatever the test finds, nothing of it outlives the test: every run of this session shares the
-    session's domain, so a leftover plant would drive the next test's corners (it once did, after an
-    orchestrator that did not exit on SIGINT: three later tests failed with corners that never answered)."""
+    session's domain, so a leftover plant would drive the next test's corners (it once did: three later
+    tests failed with corners that never answered step 0).
+
+    The orchestrator gets SIGINT as a terminal's Ctrl-C finds it, Python's KeyboardInterrupt: a suite
+    started as a background job (``make test &`` in a script: a shell without job control starts it with
+    SIGINT and SIGQUIT ignored, and exec keeps an ignored signal ignored) would hand the orchestrator an
+    ignored SIGINT, and Python then installs no handler of its own. That was the hang above: the
+    orchestrator's faulthandler stack showed its main loop still watching the plant 60 s after the SIGINT."""
     started: list[subprocess.Popen] = []
 
     def start() -> subprocess.Popen:
-        script = ("from dataclasses import replace; from vehicle_dcc.params import load_config;"
+        script = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler);"
+                  "from dataclasses import replace; from vehicle_dcc.params import load_config;"
                   "from vehicle_dcc.model.scenarios import load_scenario; from vehicle_dcc.ros.orchestrate import run_ros;"
                   f"run_ros(load_config(), replace(load_scenario('convex10'), duration_s=600.0), 'dcc', run_dir=r'{tmp_path}')")
         # Output to a file, not a pipe nobody reads (a full pipe would block the orchestrator); -X faulthandler

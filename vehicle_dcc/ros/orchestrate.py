@@ -200,8 +200,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     stolen_at_start = stolen_at_end = None
     try:
         # The nodes are stopped as the watcher closes, before its own ROS teardown (and again below, a no-op then,
-        # for a watcher that never opened): a SIGINT test once left a whole graph running for minutes while this
-        # process hung after the interrupt, and the session's next runs on the same domain heard its plant.
+        # for a watcher that never opened): a teardown that hangs or fails cannot leave a graph running, which
+        # would drive the next run on the same domain (a test session's runs share one; docs/graph.md).
         stop_run = functools.partial(stop_nodes, nodes, events, end_time_s=float(scenario.duration_s))
         with GraphWatcher(domain_id, namespace, holds=bool(hold_steps), reference_topic=watched_reference,
                           before_teardown=stop_run) as watcher:
