@@ -220,8 +220,9 @@ def long_run(tmp_path):
     The orchestrator gets SIGINT as a terminal's Ctrl-C finds it, Python's KeyboardInterrupt: a suite
     started as a background job (``make test &`` in a script: a shell without job control starts it with
     SIGINT and SIGQUIT ignored, and exec keeps an ignored signal ignored) would hand the orchestrator an
-    ignored SIGINT, and Python then installs no handler of its own. That was the hang above: the
-    orchestrator's faulthandler stack showed its main loop still watching the plant 60 s after the SIGINT."""
+    ignored SIGINT, and Python then installs no handler of its own. That was the cause of the failure
+    above: the orchestrator's faulthandler stack showed its main loop still watching the plant 60 s after
+    the SIGINT."""
     started: list[subprocess.Popen] = []
 
     def start() -> subprocess.Popen:
