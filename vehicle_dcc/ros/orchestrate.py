@@ -198,11 +198,11 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     cpu = CpuMeter(nodes, config.simulation.control_period_s)
     plant_started_at = plant_exited_at = None
     stolen_at_start = stolen_at_end = None
+    # The nodes are stopped as the watcher closes, before its own ROS teardown (and again in the finally, a no-op
+    # then, for a watcher that never opened): a teardown that hangs or fails cannot leave a graph running, which
+    # would drive the next run on the same domain (a test session's runs share one; docs/graph.md).
+    stop_run = functools.partial(stop_nodes, nodes, events, end_time_s=float(scenario.duration_s))
     try:
-        # The nodes are stopped as the watcher closes, before its own ROS teardown (and again below, a no-op then,
-        # for a watcher that never opened): a teardown that hangs or fails cannot leave a graph running, which
-        # would drive the next run on the same domain (a test session's runs share one; docs/graph.md).
-        stop_run = functools.partial(stop_nodes, nodes, events, end_time_s=float(scenario.duration_s))
         with GraphWatcher(domain_id, namespace, holds=bool(hold_steps), reference_topic=watched_reference,
                           before_teardown=stop_run) as watcher:
             for n in nodes[:-1]:
@@ -299,7 +299,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     e["wall_monotonic_s"] for e in reversed(events) if e["kind"] == "killed" and e["where"] == "plant"))
             let_restarted_nodes_come_up(watcher, nodes, events)
     finally:
-        stop_nodes(nodes, events, end_time_s=float(scenario.duration_s))  # only what still lives
+        stop_run()  # only what still lives
         # The orchestrator's own events survive a run that leaves no record (a killed plant).
         (run_path / "events.json").write_text(json.dumps(events, indent=1))
     if plant.process.returncode != 0 and not plant.killed_by_fault:
