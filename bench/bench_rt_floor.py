@@ -122,7 +122,8 @@ def _sender(responders: int, duration_s: float) -> int:
             pressure_pub.publish(packers[i](k, sec, nanosec, 1.0e5, 2.0e5))
             stroke_pub.publish(packers[i](k, sec, nanosec, 0.0, 0.0))
             sent[i] = time.monotonic()
-        lowered()
+        if sending:  # back below the responders, which the samples woke (as the plant's lower_after_sending)
+            rt_sched.set_thread_priority(rt_sched.PRIORITIES["plant"])
         pending = set(range(responders))
         while pending:
             remaining = until - time.monotonic()
@@ -141,8 +142,7 @@ def _sender(responders: int, duration_s: float) -> int:
                         got[i] = time.monotonic()
                         pending.discard(i)
 
-    raised = lambda: None  # noqa: E731 (the sending priority, once the scheduling is applied)
-    lowered = lambda: None  # noqa: E731
+    sending = False  # whether the sending priority was granted (then step() lowers it after each sending)
     sent, got = [0.0] * responders, [0.0] * responders
     # The start handshake (as the plant's step 0): repeated until every responder answered, then the
     # scheduling, then a second of warm-up steps that are not timed.
@@ -160,12 +160,8 @@ def _sender(responders: int, duration_s: float) -> int:
         print(f"bench_rt_floor: SCHED_FIFO refused ({report['error']}); the figures are not real-time ones",
               file=sys.stderr)
     elif rt_sched.set_thread_priority(rt_sched.PLANT_SENDING_PRIORITY) is None:
-        def raised() -> None:
-            rt_sched.set_thread_priority(rt_sched.PLANT_SENDING_PRIORITY)
-
-        def lowered() -> None:
-            rt_sched.set_thread_priority(rt_sched.PRIORITIES["plant"])
-        lowered()
+        sending = True
+        rt_sched.set_thread_priority(rt_sched.PRIORITIES["plant"])
     warm_steps = round(1.0 / PERIOD_S)
     steps = warm_steps + round(duration_s / PERIOD_S)
     latencies = np.full((steps, responders), np.nan)
@@ -177,7 +173,8 @@ def _sender(responders: int, duration_s: float) -> int:
         while (left := begin - time.monotonic()) > 0:
             time.sleep(left)
         got = [0.0] * responders
-        raised()
+        if sending:  # above the responders while the samples go out (the plant's raise_for_sending)
+            rt_sched.set_thread_priority(rt_sched.PLANT_SENDING_PRIORITY)
         step(k, end, sent, got)
         if k > warm_steps:
             missed += not all(got)
