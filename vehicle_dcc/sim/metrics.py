@@ -13,8 +13,13 @@ from typing import Any
 
 import numpy as np
 
+from scipy.signal import butter, sosfiltfilt
+
 from ..errors import ConfigError
 from .comfort import vdv, weighted_rms
+
+LIMIT_CYCLE_CUTOFF_HZ = 20.0  # the limit-cycle detectors' band: everything above this
+LIMIT_CYCLE_FILTER_ORDER = 4  # Butterworth order of the high-pass (applied twice: zero phase)
 
 
 def _ptp(values: np.ndarray) -> float:
@@ -33,6 +38,72 @@ def _comfort(accel: np.ndarray, control_period_s: float) -> tuple[float, float]:
         return weighted_rms(accel, fs), vdv(accel, fs)
     except (ConfigError, ZeroDivisionError):
         return math.nan, math.nan
+
+
+def _high_pass_sos(control_period_s: float) -> np.ndarray | None:
+    """The 4th-order Butterworth high-pass at LIMIT_CYCLE_CUTOFF_HZ; None if 1/period is too low for it."""
+    if not (math.isfinite(control_period_s) and control_period_s > 0.0):
+        return None
+    fs = 1.0 / control_period_s
+    if not LIMIT_CYCLE_CUTOFF_HZ < 0.5 * fs:
+        return None
+    return butter(LIMIT_CYCLE_FILTER_ORDER, LIMIT_CYCLE_CUTOFF_HZ, btype="highpass", fs=fs, output="sos")
+
+
+def _padlen(sos: np.ndarray, fs: float) -> int:
+    """Odd-extension length: three cut-off periods (the start transient settles), at least scipy's default."""
+    return max(3 * (2 * sos.shape[0] + 1), math.ceil(3.0 * fs / LIMIT_CYCLE_CUTOFF_HZ))
+
+
+def _high_pass_rms_worst(data: np.ndarray, sos: np.ndarray | None, fs: float) -> float:
+    """max over corners (columns) of the r.m.s. of the zero-phase high-passed signal; NaN if not computable."""
+    data = np.asarray(data, dtype=np.float64)
+    if data.ndim == 1:
+        data = data[:, None]
+    if sos is None or data.size == 0 or not np.all(np.isfinite(data)):
+        return math.nan
+    padlen = _padlen(sos, fs)
+    if data.shape[0] <= padlen:
+        return math.nan
+    high = sosfiltfilt(sos, data, axis=0, padtype="odd", padlen=padlen)
+    return float(np.max(np.sqrt(np.mean(high * high, axis=0))))
+
+
+def limit_cycle_metrics(record, rated_current_a: float) -> dict[str, float]:
+    """Two limit-cycle detectors: the valve current's and the stroke's r.m.s. above 20 Hz, worst corner.
+
+    - ``valve_current_hf_rms_fraction`` [-]: r.m.s. of ``current_a`` above 20 Hz over ``rated_current_a``;
+    - ``stroke_hf_rms_m`` [m]: r.m.s. of ``stroke_m`` above 20 Hz.
+
+    Both are the largest value over the corners. "Above 20 Hz" is a zero-phase high-pass: a 4th-order
+    Butterworth (scipy.signal.butter, second-order sections) run forward and backward with
+    ``sosfiltfilt``, sampled at 1/``record.control_period_s``. Chosen over an FFT band r.m.s. because
+    a record is not periodic: the stroke carries centimetres of road-driven motion at 1-2 Hz, and an
+    FFT's leakage from that (falling only as 1/f) would bleed into the band and swamp a micrometre
+    chatter, where the filter (squared magnitude, 8th-order roll-off: (2/20)^8 = 1e-8 at 2 Hz) does
+    not; running it both ways leaves no phase lag, and the odd extension at each end (three cut-off
+    periods long, so the filter's start transient settles before the record begins) keeps the edge
+    effect to a few samples: 8 cm of 2 Hz stroke over 10 s reads 0.4 um. The squared Butterworth
+    magnitude is 1/(1 + (20 Hz/f)^8): 0.996 at 40 Hz, 0.5 at 20 Hz itself (a tone at the edge counts half).
+
+    NaN (never an error: a run's metrics always come out) when the value cannot be computed: the
+    record holds no more samples than the odd extension (max(15, ceil(3 * fs / 20 Hz)) steps: 38 at
+    the shipped 4 ms period), its sample rate puts 20 Hz at or above Nyquist (control period >= 25 ms),
+    or the signal holds a non-finite sample (legacy bags fill missing fields with NaN). A non-positive or non-finite
+    ``rated_current_a`` is a :class:`~vehicle_dcc.errors.ConfigError` naming the value. With no
+    valve (HPS, the ideal corner) the current is recorded as zeros and the current detector gives 0.
+    """
+    rated = float(rated_current_a)
+    if not (math.isfinite(rated) and rated > 0.0):
+        raise ConfigError(f"rated_current_a = {rated_current_a!r}: the rated current must be a positive finite "
+                          "current [A]")
+    period = float(record.control_period_s)
+    sos = _high_pass_sos(period)
+    fs = 1.0 / period if sos is not None else math.nan
+    return {
+        "valve_current_hf_rms_fraction": _high_pass_rms_worst(record.signals["current_a"], sos, fs) / rated,
+        "stroke_hf_rms_m": _high_pass_rms_worst(record.signals["stroke_m"], sos, fs),
+    }
 
 
 def compute_metrics(record) -> dict[str, Any]:
