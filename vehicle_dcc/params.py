@@ -97,6 +97,10 @@ class VehicleParams:
         return self.corner_static_mass_kg * self.gravity_m_s2
 
 
+SPOOL_MODELS = ("none", "first_order", "second_order")
+PASSIVE_MODELS = ("linear", "hydropneumatic")
+
+
 @dataclass(frozen=True)
 class ActuatorParams:
     """Electro-hydraulic actuator and servo valve of one corner (paper eqs. 2-3, Table 1)."""
@@ -122,6 +126,29 @@ class ActuatorParams:
     end_stop_damping_n_s_m: float = _param(2.0e5, "damping of the stroke end stops [N s/m]", low=0.0)
     min_pressure_pa: float = _param(1.0e5, "cavitation floor: chamber pressures never fall below [Pa]",
                                     low=0.0)
+    # Servo-valve spool dynamics (docs/physics.md "Hardware imperfections"). The paper's valve is static
+    # (x_v = k_v u); a real proportional or servo valve of this flow class lags its current by a few ms.
+    spool_model: str = _param(
+        "first_order", "servo-valve spool dynamics between the current and the flow: none (the paper's static "
+        "valve) | first_order (time constant spool_time_constant_s) | second_order (spool_natural_frequency_hz, "
+        "spool_damping_ratio)", choices=SPOOL_MODELS)
+    spool_time_constant_s: float = _param(
+        0.005, "first-order spool time constant tau_v [s] (3-8 ms: proportional / servo valves of this flow "
+        "class)", low=0.0, high=0.1, low_open=True)
+    spool_natural_frequency_hz: float = _param(
+        60.0, "second-order spool natural frequency [Hz] (a servo valve's -90 deg frequency)", low=0.0,
+        high=1000.0, low_open=True)
+    spool_damping_ratio: float = _param(0.7, "second-order spool damping ratio [-]", low=0.0, high=5.0,
+                                        low_open=True)
+    # Cylinder friction (seals and guides), on the body and not seen by the pressure sensors.
+    friction_coulomb_n: float = _param(
+        500.0, "Coulomb friction of the cylinder, smoothed by tanh(v / friction_smoothing_m_s) [N] (85 mm "
+        "bore, seals and guide band: a few hundred N; 0 = none)", low=0.0, high=1.0e5)
+    friction_smoothing_m_s: float = _param(
+        0.002, "stroke rate over which the Coulomb friction builds up (tanh) [m/s]", low=0.0, high=1.0,
+        low_open=True)
+    friction_viscous_n_s_m: float = _param(
+        2000.0, "viscous friction of the cylinder [N s/m] (0 = none)", low=0.0, high=1.0e6)
 
     def __post_init__(self) -> None:
         if self.return_pressure_pa >= self.supply_pressure_pa:
@@ -148,6 +175,21 @@ class PassiveParams:
 
     spring_stiffness_n_m: float = _param(1.5e5, "suspension stiffness k_si [N/m]", low=0.0, low_open=True)
     damping_n_s_m: float = _param(1.0e5, "suspension damping b_si [N s/m]", low=0.0)
+    model: str = _param(
+        "linear", "linear (Table 1's spring-damper k_si, b_si) | hydropneumatic (a polytropic gas spring whose "
+        "slope at rest is k_si, and bleed + orifice damping equal to b_si at orifice_reference_speed_m_s)",
+        choices=PASSIVE_MODELS)
+    strut_area_m2: float = _param(5.67e-3, "hydropneumatic: strut piston area [m^2] (the actuator's A1)",
+                                  low=0.0, low_open=True)
+    polytropic_index: float = _param(1.3, "hydropneumatic: polytropic index n of the gas (1 isothermal, "
+                                          "1.4 adiabatic nitrogen; 1.3 at ride frequencies) [-]",
+                                     low=1.0, high=1.67)
+    orifice_reference_speed_m_s: float = _param(
+        0.1, "hydropneumatic: stroke rate at which bleed + orifice damping give b_si [m/s]", low=0.0,
+        high=10.0, low_open=True)
+    orifice_fraction: float = _param(
+        0.5, "hydropneumatic: share of b_si carried by the quadratic orifice at the reference speed; the rest "
+        "is the linear bleed [-]", low=0.0, high=1.0)
 
 
 @dataclass(frozen=True)
@@ -166,6 +208,68 @@ class SimulationParams:
     @property
     def integration_step_s(self) -> float:
         return self.control_period_s / self.substeps
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """What the plant's sensors add to the true signals (docs/physics.md "Hardware imperfections").
+
+    Drawn in the plant, once per control step, from one seeded generator, so both engines (and the ROS
+    lockstep graph) hand the corners and the M-PID node the very same noisy samples. The run record keeps
+    the true values. Every noise 0, every ADC 0 bits and ``stroke_rate_output`` true is the ideal sensor.
+    """
+
+    seed: int = _param(1, "seed of the sensor-noise generator (one stream per run) [-]", low=0, high=2**31 - 1)
+    pressure_noise_pa: float = _param(
+        2.5e4, "white noise of each chamber pressure transducer, RMS [Pa] (0.1 % of a 25 MPa range)", low=0.0,
+        high=1.0e6)
+    pressure_adc_bits: int = _param(
+        12, "ADC resolution of the pressure channels over [0, pressure_full_scale_pa] (12: an STM32-class ADC, "
+        "6.1 kPa a count; 0 = not quantised) [bit]", low=0, high=24)
+    pressure_full_scale_pa: float = _param(2.5e7, "pressure transducer range [Pa] (the supply pressure)",
+                                           low=0.0, low_open=True)
+    stroke_noise_m: float = _param(
+        5.0e-5, "white noise of the stroke sensor, RMS [m] (LVDT / draw-wire class)", low=0.0, high=0.01)
+    stroke_adc_bits: int = _param(
+        12, "ADC resolution of the stroke over [actuator.stroke_min_m, stroke_max_m] (12 bits: 0.066 mm a "
+        "count over 270 mm; 0 = not quantised) [bit]", low=0, high=24)
+    stroke_rate_output: bool = _param(
+        False, "true: the plant hands each corner its true stroke rate (a sensor with a rate output, the "
+        "paper's simulation); false: it sends 0.0 in the rate field and every corner derives the rate from its "
+        "own stroke samples, as a board does")
+    imu_accel_noise_density: float = _param(
+        5.9e-4, "IMU accelerometer white noise density [(m/s^2)/sqrt(Hz)] (60 ug/sqrt(Hz), MTi-300 class)",
+        low=0.0, high=1.0)
+    imu_gyro_noise_density: float = _param(
+        1.75e-4, "IMU gyroscope white noise density [(rad/s)/sqrt(Hz)] (0.01 deg/s/sqrt(Hz), MTi-300 class)",
+        low=0.0, high=1.0)
+    imu_attitude_error_rad: float = _param(
+        8.7e-4, "RMS of the IMU's pitch and roll error, a first-order Gauss-Markov drift [rad] (0.05 deg; an "
+        "assumption for an aided attitude filter on a vibrating body)", low=0.0, high=0.1)
+    imu_attitude_correlation_s: float = _param(
+        1.0, "correlation time of the attitude drift [s]", low=0.0, high=1.0e4, low_open=True)
+
+    @property
+    def ideal(self) -> bool:
+        """True when the sensors add nothing (the samples are the true signals)."""
+        return (self.pressure_noise_pa == 0.0 and self.pressure_adc_bits == 0 and self.stroke_noise_m == 0.0
+                and self.stroke_adc_bits == 0 and self.imu_accel_noise_density == 0.0
+                and self.imu_gyro_noise_density == 0.0 and self.imu_attitude_error_rad == 0.0)
+
+
+@dataclass(frozen=True)
+class ToleranceParams:
+    """How far the plant's true hardware is from the nominal values the controllers are built with.
+
+    Read by the plant only: a corner keeps computing with the nominal actuator parameters, as a board
+    programmed from a datasheet does. The margins (vehicle-dcc margins) and the parameter-spread campaign
+    move these factors.
+    """
+
+    flow_gain_factor: float = _param(1.0, "true valve flow gain over actuator.flow_gain_m3_s_a_sqrt_pa [-]",
+                                     low=0.0, high=100.0, low_open=True)
+    bulk_modulus_factor: float = _param(1.0, "true effective bulk modulus over actuator.bulk_modulus_pa [-]",
+                                        low=0.0, high=100.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -271,17 +375,74 @@ class MpidParams:
         "0 = the same step, no bus); docs/controllers.md", low=0, high=10)
 
 
+FORCE_LOOPS = ("stroke_servo", "velocity_compensated")
+
+
+@dataclass(frozen=True)
+class ForceLoopParams:
+    """Which force loop each corner runs, and the velocity-compensated corner's gains (control/force_loop.py).
+
+    ``stroke_servo``: the impedance rule -> stroke set-point -> stroke servo cascade (control/cascade.py).
+    ``velocity_compensated``: F_d = m_s g - k x - b v_hat - r_I I realised by a first-order force loop of
+    crossover w_f with a stroke-rate feed-forward alpha v_hat that cancels most of the oil column, so w_f
+    is chosen apart from b (and apart from K_h / b ~ 400 rad/s, the cascade's crossover, which a 4 ms sample
+    and a 3-5 ms spool cannot carry). Defaults: the study's 4 ms design (a starting point, not a tuning).
+    """
+
+    dcc_corner_loop: str = _param(
+        "stroke_servo", "DCC corners' force loop: stroke_servo (impedance rule + stroke servo) | "
+        "velocity_compensated (control/force_loop.py)", choices=FORCE_LOOPS)
+    servo_corner_loop: str = _param(
+        "stroke_servo", "M-PID (servo-mode) corners' loop: stroke_servo (the stroke servo on the central "
+        "reference + base impedance) | velocity_compensated (the force loop realising servo.compliance_* "
+        "offset by the central reference)", choices=FORCE_LOOPS)
+    crossover_rad_s: float = _param(
+        128.0, "DCC: force-loop crossover w_f [rad/s]; well below K_h / b so the spool lag and the sample "
+        "leave it phase margin", low=0.0, high=1.0e4, low_open=True)
+    rate_feedforward: float = _param(
+        0.744, "DCC: stroke-rate feed-forward alpha [-]: the fraction of the oil column's reaction to the "
+        "stroke rate cancelled; the rest, K_h (1 - alpha) / w_f, acts as extra damping", low=0.0, high=1.5)
+    rate_filter_rad_s: float = _param(
+        553.0, "bandwidth of the first-order low-pass on the stroke's backward difference (the board's rate "
+        "estimate v_hat; every corner loop's when sensors.stroke_rate_output is false); 0 = raw difference "
+        "[rad/s]", low=0.0, high=1.0e5)
+    force_filter_rad_s: float = _param(
+        62.0, "first-order low-pass of the measured force in the force loop, keeping the ~22 Hz wheel/oil-"
+        "column mode out of it; 0 = unfiltered [rad/s]", low=0.0, high=1.0e4)
+    lead_time_s: float = _param(
+        8.2e-3, "lead (1 + s tau_L) / (1 + s tau_L / N) on the force error against the spool lag: tau_L [s]; "
+        "0 = no lead", low=0.0, high=1.0)
+    lead_ratio: float = _param(
+        3.18, "lead ratio N (zero-to-pole distance; the high-frequency gain) [-]", low=1.0, high=100.0)
+    stiffness_n_m: float = _param(
+        2.25e5, "DCC: stiffness k of the impedance the loop realises [N/m]", low=0.0, high=1.0e8)
+    damping_n_s_m: float = _param(
+        1.77e4, "DCC: damping b of the realised impedance, on v_hat [N s/m] (the loop adds "
+        "K_h (1 - alpha) / w_f to it)", low=0.0, high=1.0e8)
+    integral_rate_1_s: float = _param(
+        0.2, "DCC: force-integral rate r_I [1/s]: the realised impedance is (k + b s) s / (s + r_I), so each "
+        "corner returns to its static load m_s g (the cascade's K_I / K_f); 0 = none", low=0.0, high=100.0)
+    servo_crossover_rad_s: float = _param(
+        40.0, "M-PID corners: force-loop crossover w_f [rad/s] (their impedance servo.compliance_*, a 5x "
+        "stiffer damper than the DCC's, wants a lower one)", low=0.0, high=1.0e4, low_open=True)
+    servo_rate_feedforward: float = _param(
+        0.96, "M-PID corners: stroke-rate feed-forward alpha [-]", low=0.0, high=1.5)
+
+
 SHARED_SECTIONS: dict[str, type] = {
     "vehicle": VehicleParams,
     "actuator": ActuatorParams,
     "passive": PassiveParams,
     "simulation": SimulationParams,
+    "sensors": SensorParams,
+    "tolerances": ToleranceParams,
 }
 NODE_SECTIONS: dict[str, dict[str, type]] = {
-    "corner_controller": {"dcc": DccParams, "servo": ServoParams},
+    "corner_controller": {"dcc": DccParams, "servo": ServoParams, "force_loop": ForceLoopParams},
     "mpid_controller": {"mpid": MpidParams},
 }
-ALL_SECTIONS: dict[str, type] = {**SHARED_SECTIONS, "dcc": DccParams, "servo": ServoParams, "mpid": MpidParams}
+ALL_SECTIONS: dict[str, type] = {**SHARED_SECTIONS, "dcc": DccParams, "servo": ServoParams, "mpid": MpidParams,
+                                "force_loop": ForceLoopParams}
 
 
 @dataclass(frozen=True)
@@ -292,9 +453,12 @@ class ProjectConfig:
     actuator: ActuatorParams = field(default_factory=ActuatorParams)
     passive: PassiveParams = field(default_factory=PassiveParams)
     simulation: SimulationParams = field(default_factory=SimulationParams)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    tolerances: ToleranceParams = field(default_factory=ToleranceParams)
     dcc: DccParams = field(default_factory=DccParams)
     servo: ServoParams = field(default_factory=ServoParams)
     mpid: MpidParams = field(default_factory=MpidParams)
+    force_loop: ForceLoopParams = field(default_factory=ForceLoopParams)
 
     @property
     def axles(self) -> int:
@@ -334,11 +498,15 @@ class ProjectConfig:
 # parameter set into the bag's metadata, from which `report` and `replay` rebuild the configuration.
 NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
     # the plant and a corner also read mpid.reference_latency_steps: the CAN timing of the references
-    "plant_sim": ("vehicle", "actuator", "passive", "simulation", "mpid.reference_latency_steps"),
+    "plant_sim": ("vehicle", "actuator", "passive", "simulation", "sensors", "tolerances",
+                  "mpid.reference_latency_steps"),
     "corner_controller": (
         "vehicle.axle_positions_m", "actuator.cap_area_m2", "actuator.rod_area_m2", "actuator.supply_pressure_pa",
         "actuator.flow_gain_m3_s_a_sqrt_pa", "actuator.rated_current_a", "actuator.stroke_min_m",
-        "actuator.stroke_max_m", "simulation.control_period_s", "dcc", "servo", "mpid.reference_latency_steps"),
+        "actuator.stroke_max_m", "simulation.control_period_s", "sensors.stroke_rate_output", "dcc", "servo",
+        "mpid.reference_latency_steps",
+        # the velocity-compensated loop: the oil-column stiffness K_h, and its own section
+        "actuator.bulk_modulus_pa", "actuator.cap_volume_m3", "actuator.rod_volume_m3", "force_loop"),
     "mpid_controller": (
         "vehicle.axle_positions_m", "vehicle.track_width_m", "vehicle.gravity_m_s2", "actuator.stroke_min_m",
         "actuator.stroke_max_m", "simulation.control_period_s", "dcc.reference_filter_rad_s", "dcc.stroke_margin_m",
@@ -537,6 +705,20 @@ def default_params_file(axles: int = 3) -> Path:
     return path
 
 
+def builtin_overlay(name: str) -> Path:
+    """A built-in overlay file of config/ by name, e.g. ``builtin_overlay("ideal_actuator")``."""
+    path = default_config_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"overlay {name!r}: no built-in file {path.name} in {path.parent}")
+    return path
+
+
+def ideal_actuator_config(*paths: Path | str, axles: int | None = None) -> "ProjectConfig":
+    """The built-in parameters with the ideal-actuator overlay (config/ideal_actuator.yaml: no spool
+    dynamics, no command delay, no friction, exact sensors with a rate output), then ``paths``."""
+    return load_config(builtin_overlay("ideal_actuator"), *paths, axles=axles)
+
+
 class _Yaml12FloatLoader(yaml.SafeLoader):
     """SafeLoader that reads ``1.9e6`` and ``1e-3`` as floats, as YAML 1.2 and ROS 2's parser do.
 
@@ -633,8 +815,8 @@ def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
 
 
 __all__ = [
-    "ActuatorParams", "ConfigError", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
+    "ActuatorParams", "ConfigError", "ForceLoopParams", "SensorParams", "ToleranceParams", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
     "ServoParams", "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
-    "NODE_PARAMETERS", "ParameterSpec", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
+    "NODE_PARAMETERS", "ParameterSpec", "builtin_overlay", "ideal_actuator_config", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
     "node_parameter_names", "parameter_schema", "parameter_specs",
 ]

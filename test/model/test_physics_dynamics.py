@@ -14,7 +14,7 @@ from vehicle_dcc.model.modes import linear_passive_vehicle
 from vehicle_dcc.model.plant import ST_HEAVE, ST_HEAVE_RATE, ST_PITCH, ST_PITCH_RATE, ST_ROLL, ST_ROLL_RATE, Plant
 from vehicle_dcc.model.road import Block, Bump, Triangle
 from vehicle_dcc.model.scenarios import load_scenario
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import ideal_actuator_config as load_config  # the paper's plant: these check its equations
 from vehicle_dcc.signals import pitch_roll_from_quaternion
 
 

@@ -59,6 +59,7 @@ from ..params import ActuatorParams, ProjectConfig
 from ..signals import CornerMeasurement, ImuSample, quaternion_from_pitch_roll
 from .road import Road
 from .scenarios import Scenario
+from .sensors import SensorModel
 
 SUSPENSIONS = ("active", "passive", "ideal")
 
@@ -92,7 +93,22 @@ PRM_ACTIVE = 25                 # 1.0 electro-hydraulic actuators, 0.0 passive s
 PRM_ROAD_X0 = 26
 PRM_ROAD_DX = 27
 PRM_FORCE_OFFSET = 28           # 1.0 ideal: the passive force plus currents[i] read as a force offset [N]
-PRM_COUNT = 29
+PRM_RATED_CURRENT = 29          # the valve's rated current: the spool's travel limit, in amperes [A]
+PRM_SPOOL_ORDER = 30            # 0 static valve (the paper's), 1 first-order spool, 2 second-order spool
+PRM_SPOOL_TAU = 31              # first-order spool time constant [s]
+PRM_SPOOL_OMEGA = 32            # second-order spool natural frequency [rad/s]
+PRM_SPOOL_ZETA = 33             # second-order spool damping ratio [-]
+PRM_FRICTION_COULOMB = 34       # [N]
+PRM_FRICTION_SMOOTHING = 35     # [m/s]
+PRM_FRICTION_VISCOUS = 36       # [N s/m]
+PRM_GAS_SPRING = 37             # 1.0 passive corner is hydro-pneumatic (gas spring + bleed + orifice)
+PRM_GAS_STATIC_FORCE = 38       # p0 A: the gas spring's force at rest [N]
+PRM_GAS_VOLUME = 39             # V0: gas volume at rest [m^3]
+PRM_GAS_AREA = 40               # strut area A [m^2]
+PRM_GAS_INDEX = 41              # polytropic index n [-]
+PRM_BLEED_DAMPING = 42          # linear bleed damping [N s/m]
+PRM_ORIFICE_COEFFICIENT = 43    # quadratic orifice damping [N s^2/m^2]
+PRM_COUNT = 44
 
 # --- Rows of the per-corner geometry array -------------------------------------------------------
 GEO_X = 0          # x_i [m] forward of the CG
@@ -110,7 +126,11 @@ AUX_ROAD_HEIGHT = 4            # q_i [m]
 AUX_ROAD_RATE = 5              # q_i' [m/s]
 AUX_STROKE = 6                 # dz_i [m]
 AUX_STROKE_RATE = 7            # dz_i' [m/s]
-AUX_COUNT = 8
+AUX_VALVE_OPENING = 8          # the spool position as the current that sets the flow [A]
+AUX_SUPPLY_FLOW = 9            # flow drawn from the supply line, >= 0 [m^3/s]
+AUX_VALVE_POWER = 10           # power throttled across the two metering edges, >= 0 [W]
+AUX_FRICTION_FORCE = 11        # cylinder friction on the body, up positive [N]
+AUX_COUNT = 12
 
 # --- State layout: body block, then one block of length n (corners) per corner variable -----------
 ST_HEAVE = 0
@@ -124,7 +144,9 @@ BLOCK_WHEEL = 0        # z_u [m] from static equilibrium
 BLOCK_WHEEL_RATE = 1   # z_u' [m/s]
 BLOCK_CAP_PRESSURE = 2   # P1 [Pa]
 BLOCK_ROD_PRESSURE = 3   # P2 [Pa]
-BLOCK_COUNT = 4
+BLOCK_SPOOL = 4          # spool position as an equivalent current [A] (0 with the static valve)
+BLOCK_SPOOL_RATE = 5     # its rate [A/s] (second-order spool only)
+BLOCK_COUNT = 6
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -162,6 +184,14 @@ class StateLayout:
     @property
     def rod_pressure(self) -> slice:
         return self.block(BLOCK_ROD_PRESSURE)
+
+    @property
+    def spool(self) -> slice:
+        return self.block(BLOCK_SPOOL)
+
+    @property
+    def spool_rate(self) -> slice:
+        return self.block(BLOCK_SPOOL_RATE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -213,8 +243,16 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
     wheel_rate0 = _block(BLOCK_WHEEL_RATE, n)
     cap0 = _block(BLOCK_CAP_PRESSURE, n)
     rod0 = _block(BLOCK_ROD_PRESSURE, n)
+    spool0 = _block(BLOCK_SPOOL, n)
+    spool_rate0 = _block(BLOCK_SPOOL_RATE, n)
     active = prm[PRM_ACTIVE] > 0.5
     offsets = prm[PRM_FORCE_OFFSET] > 0.5
+    spool_order = int(prm[PRM_SPOOL_ORDER])
+    rated = prm[PRM_RATED_CURRENT]
+    friction_c = prm[PRM_FRICTION_COULOMB]
+    friction_vs = prm[PRM_FRICTION_SMOOTHING]
+    friction_b = prm[PRM_FRICTION_VISCOUS]
+    gas = prm[PRM_GAS_SPRING] > 0.5
     a1 = prm[PRM_CAP_AREA]
     a2 = prm[PRM_ROD_AREA]
     ps = prm[PRM_SUPPLY_PRESSURE]
@@ -258,18 +296,50 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
             stop = min(0.0, -stop_k * over - stop_b * stroke_rate)
         elif under > 0.0:
             stop = max(0.0, stop_k * under - stop_b * stroke_rate)
+        # Cylinder friction (seals, guide band): smoothed Coulomb plus viscous, against the stroke rate; it
+        # acts on the body but not on the chamber pressures, so no corner measures it.
+        friction = 0.0
+        if friction_c > 0.0 or friction_b > 0.0:
+            friction = -friction_c * math.tanh(stroke_rate / friction_vs) - friction_b * stroke_rate
+        out[spool0 + i] = 0.0
+        out[spool_rate0 + i] = 0.0
+        supply_flow = 0.0
+        valve_power = 0.0
+        u = 0.0
         if active:
             p1 = state[cap0 + i]
             p2 = state[rod0 + i]
             force = p1 * a1 - p2 * a2                     # F_u = P1 A1 - P2 A2
-            u = currents[i]
+            if spool_order == 0:
+                u = currents[i]                           # the paper's static valve: x_v = k_v u
+            else:
+                # The spool (as an equivalent current) follows the held command with its own dynamics and
+                # stops at its travel limit, the rated opening: no rate that would push it further.
+                u = state[spool0 + i]
+                if spool_order == 1:
+                    du = (currents[i] - u) / prm[PRM_SPOOL_TAU]
+                    ddu = 0.0
+                else:
+                    omega = prm[PRM_SPOOL_OMEGA]
+                    du = state[spool_rate0 + i]
+                    ddu = omega * omega * (currents[i] - u) - 2.0 * prm[PRM_SPOOL_ZETA] * omega * du
+                if (u >= rated and du > 0.0) or (u <= -rated and du < 0.0):
+                    du = 0.0
+                    if (u >= rated and ddu > 0.0) or (u <= -rated and ddu < 0.0):
+                        ddu = 0.0
+                out[spool0 + i] = du
+                out[spool_rate0 + i] = ddu
             # eq. (3): critically-centred valve, xv = kv u lumped into the flow gain.
             if u >= 0.0:
                 q1 = flow_gain * u * math.sqrt(max(ps - p1, 0.0))
                 q2 = flow_gain * u * math.sqrt(max(p2 - pr, 0.0))
+                supply_flow = q1
+                valve_power = q1 * (ps - p1) + q2 * (p2 - pr)
             else:
                 q1 = flow_gain * u * math.sqrt(max(p1 - pr, 0.0))
                 q2 = flow_gain * u * math.sqrt(max(ps - p2, 0.0))
+                supply_flow = -q2
+                valve_power = -q1 * (p1 - pr) - q2 * (ps - p2)
             leak = leakage * (p1 - p2)
             # eq. (2); the volumes are kept positive even deep in an end stop.
             v1 = max(v01 + a1 * stroke, 1e-3 * v01)
@@ -283,13 +353,24 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
                 dp2 = 0.0
             out[cap0 + i] = dp1
             out[rod0 + i] = dp2
+        elif gas:
+            # Hydro-pneumatic strut: polytropic gas spring p0 A (V0 / (V0 + A dz))^n, whose slope at rest is
+            # k_si, plus a linear bleed and a quadratic orifice (docs/physics.md).
+            area = prm[PRM_GAS_AREA]
+            volume0 = prm[PRM_GAS_VOLUME]
+            volume = max(volume0 + area * stroke, 1e-3 * volume0)
+            force = (prm[PRM_GAS_STATIC_FORCE] * (volume0 / volume) ** prm[PRM_GAS_INDEX]
+                     - prm[PRM_BLEED_DAMPING] * stroke_rate
+                     - prm[PRM_ORIFICE_COEFFICIENT] * stroke_rate * abs(stroke_rate))
+            out[cap0 + i] = 0.0
+            out[rod0 + i] = 0.0
         else:
             force = static_force - spring_k * stroke - spring_b * stroke_rate
             if offsets:
                 force += currents[i]                      # ideal: the held force-integral offset [N]
             out[cap0 + i] = 0.0
             out[rod0 + i] = 0.0
-        deviation = force + stop - static_force   # dF_i = F_ui - m_si g (eq. 1)
+        deviation = force + friction + stop - static_force   # dF_i = F_ui - m_si g (eq. 1)
         q, q_rate = _road_input(t, speed * t + geo[GEO_ROAD_OFFSET, i], int(geo[GEO_TRACK, i]),
                                 tables, ramps, road_x0, road_dx, speed)
         # Tire: a spring-damper in contact only while its spring is compressed, and never pulling:
@@ -309,6 +390,10 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
         aux[AUX_ROAD_RATE, i] = q_rate
         aux[AUX_STROKE, i] = stroke
         aux[AUX_STROKE_RATE, i] = stroke_rate
+        aux[AUX_VALVE_OPENING, i] = u
+        aux[AUX_SUPPLY_FLOW, i] = supply_flow
+        aux[AUX_VALVE_POWER, i] = valve_power
+        aux[AUX_FRICTION_FORCE, i] = friction
     out[ST_HEAVE] = heave_rate
     out[ST_PITCH] = pitch_rate
     out[ST_ROLL] = roll_rate
@@ -324,6 +409,16 @@ def _clamp_pressures(state, prm, n):
     hi = prm[PRM_SUPPLY_PRESSURE]
     for j in range(cap0, cap0 + 2 * n):
         state[j] = min(max(state[j], lo), hi)
+    if prm[PRM_SPOOL_ORDER] > 0.5:
+        # The spool stops at its travel limit (+/- the rated opening), and a spool at a stop is at rest.
+        spool0 = _block(BLOCK_SPOOL, n)
+        spool_rate0 = _block(BLOCK_SPOOL_RATE, n)
+        rated = prm[PRM_RATED_CURRENT]
+        for i in range(n):
+            u = state[spool0 + i]
+            if u > rated or u < -rated:
+                state[spool0 + i] = rated if u > 0.0 else -rated
+                state[spool_rate0 + i] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -376,7 +471,8 @@ def _advance(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, 
 LOG_SCALARS = ("time_s", "heave_m", "pitch_rad", "roll_rad", "body_accel_m_s2", "pitch_accel_rad_s2",
                "roll_accel_rad_s2")
 LOG_ARRAYS = ("actuator_force_n", "end_stop_force_n", "tire_force_n", "stroke_m", "cap_pressure_pa",
-              "rod_pressure_pa", "road_m", "wheel_m")
+              "rod_pressure_pa", "road_m", "wheel_m", "valve_opening_a", "supply_flow_m3_s", "valve_power_w",
+              "friction_force_n")
 SENSOR_ONLY_ARRAYS = ("stroke_rate_m_s",)   # in the row (the stroke sensor's rate output), not logged
 ROW_ARRAY_INDEX = {name: i for i, name in enumerate(LOG_ARRAYS + SENSOR_ONLY_ARRAYS)}
 
@@ -421,7 +517,34 @@ def _fill_row(row, time_s, state, rates, aux, n, active, passive_cap_offset, pas
         row[base + 5 * n + i] = p2
         row[base + 6 * n + i] = aux[AUX_ROAD_HEIGHT, i]
         row[base + 7 * n + i] = state[wheel0 + i]
-        row[base + 8 * n + i] = aux[AUX_STROKE_RATE, i]
+        row[base + 8 * n + i] = aux[AUX_VALVE_OPENING, i]
+        row[base + 9 * n + i] = aux[AUX_SUPPLY_FLOW, i]
+        row[base + 10 * n + i] = aux[AUX_VALVE_POWER, i]
+        row[base + 11 * n + i] = aux[AUX_FRICTION_FORCE, i]
+        row[base + 12 * n + i] = aux[AUX_STROKE_RATE, i]
+
+
+SPOOL_ORDERS = {"none": 0, "first_order": 1, "second_order": 2}
+
+
+def hydropneumatic_strut(config: ProjectConfig) -> dict[str, float]:
+    """The hydro-pneumatic HPS strut of ``config.passive`` (model ``hydropneumatic``), sized from Table 1.
+
+    The gas carries the corner's static load at rest, p0 = m_s g / A, and its polytropic spring
+    F = p0 A (V0 / (V0 + A dz))^n has the slope n p0 A^2 / V0 there; equating that to Table 1's k_s gives
+    V0 = n p0 A^2 / k_s. The damping b_s is split between a linear bleed b_s (1 - f) and a quadratic orifice
+    c v|v| with c = f b_s / v_ref, so that both together give b_s v_ref at the reference speed v_ref.
+    """
+    passive = config.passive
+    force = config.vehicle.corner_static_force_n
+    area = passive.strut_area_m2
+    p0 = force / area
+    volume = passive.polytropic_index * p0 * area * area / passive.spring_stiffness_n_m
+    share = passive.orifice_fraction
+    return {"static_force_n": force, "static_gas_pressure_pa": p0, "gas_volume_m3": volume, "area_m2": area,
+            "polytropic_index": passive.polytropic_index,
+            "bleed_damping_n_s_m": passive.damping_n_s_m * (1.0 - share),
+            "orifice_coefficient_n_s2_m2": passive.damping_n_s_m * share / passive.orifice_reference_speed_m_s}
 
 
 def static_pressures(actuator: ActuatorParams, force_n: float) -> tuple[float, float]:
@@ -496,9 +619,11 @@ class Plant:
         prm[PRM_RETURN_PRESSURE] = actuator.return_pressure_pa
         prm[PRM_CAP_VOLUME] = actuator.cap_volume_m3
         prm[PRM_ROD_VOLUME] = actuator.rod_volume_m3
-        prm[PRM_BULK_MODULUS] = actuator.bulk_modulus_pa
+        # The true hardware's deviation from the nominal values (config.tolerances): only the plant reads it.
+        tolerances = config.tolerances
+        prm[PRM_BULK_MODULUS] = actuator.bulk_modulus_pa * tolerances.bulk_modulus_factor
         prm[PRM_LEAKAGE] = actuator.leakage_m3_s_pa
-        prm[PRM_FLOW_GAIN] = actuator.flow_gain_m3_s_a_sqrt_pa
+        prm[PRM_FLOW_GAIN] = actuator.flow_gain_m3_s_a_sqrt_pa * tolerances.flow_gain_factor
         prm[PRM_STROKE_MIN] = actuator.stroke_min_m
         prm[PRM_STROKE_MAX] = actuator.stroke_max_m
         prm[PRM_STOP_STIFFNESS] = actuator.end_stop_stiffness_n_m
@@ -517,6 +642,24 @@ class Plant:
         prm[PRM_FORCE_OFFSET] = 1.0 if suspension == "ideal" else 0.0
         prm[PRM_ROAD_X0] = x0
         prm[PRM_ROAD_DX] = dx
+        prm[PRM_RATED_CURRENT] = actuator.rated_current_a
+        prm[PRM_SPOOL_ORDER] = SPOOL_ORDERS[actuator.spool_model]
+        prm[PRM_SPOOL_TAU] = actuator.spool_time_constant_s
+        prm[PRM_SPOOL_OMEGA] = 2.0 * math.pi * actuator.spool_natural_frequency_hz
+        prm[PRM_SPOOL_ZETA] = actuator.spool_damping_ratio
+        if suspension != "ideal":   # the ideal corner is the impedance itself: no cylinder, no seals
+            prm[PRM_FRICTION_COULOMB] = actuator.friction_coulomb_n
+            prm[PRM_FRICTION_VISCOUS] = actuator.friction_viscous_n_s_m
+        prm[PRM_FRICTION_SMOOTHING] = actuator.friction_smoothing_m_s
+        if suspension == "passive" and config.passive.model == "hydropneumatic":
+            gas = hydropneumatic_strut(config)
+            prm[PRM_GAS_SPRING] = 1.0
+            prm[PRM_GAS_STATIC_FORCE] = gas["static_force_n"]
+            prm[PRM_GAS_VOLUME] = gas["gas_volume_m3"]
+            prm[PRM_GAS_AREA] = gas["area_m2"]
+            prm[PRM_GAS_INDEX] = gas["polytropic_index"]
+            prm[PRM_BLEED_DAMPING] = gas["bleed_damping_n_s_m"]
+            prm[PRM_ORIFICE_COEFFICIENT] = gas["orifice_coefficient_n_s2_m2"]
         self._prm = prm
         self.static_cap_pressure_pa, self.static_rod_pressure_pa = static_pressures(actuator, static_force)
         self.state = np.zeros(self.layout.size)
@@ -535,6 +678,8 @@ class Plant:
         self._row = np.zeros(self._log_width + len(SENSOR_ONLY_ARRAYS) * n)
         self._row_step = -1
         self._row_list: list[float] = []
+        self._sensor_step = -1
+        self._sensor_lists: tuple[list[float], list[float], list[float], list[float]] = ([], [], [], [])
         pressure_total = actuator.supply_pressure_pa + actuator.return_pressure_pa
         self._passive_pressure = (pressure_total * actuator.rod_area_m2, actuator.cap_area_m2 + actuator.rod_area_m2,
                                   pressure_total)
@@ -545,6 +690,11 @@ class Plant:
                  np.zeros((AUX_COUNT, n)))
         self._signal_row()
         self._aux_step = self._row_step = -1   # evaluate afresh on first use (a caller may set the state)
+        self.sensors = SensorModel(config, n)
+        self.sensors.draw(0)
+        imu = config.sensors
+        self._imu_noisy = (imu.imu_accel_noise_density > 0.0 or imu.imu_gyro_noise_density > 0.0
+                           or imu.imu_attitude_error_rad > 0.0)
 
     # --- time ---------------------------------------------------------------------------------------
     @property
@@ -582,6 +732,7 @@ class Plant:
             raise ValueError(f"currents_a is not finite at corner(s) {', '.join(bad)}")
         self.step += 1
         self._aux_step = self.step
+        self.sensors.draw(self.step)
 
     def _evaluate(self) -> tuple[np.ndarray, np.ndarray]:
         """State rates and per-corner auxiliaries at step k (cached per step)."""
@@ -616,14 +767,21 @@ class Plant:
     def sensor_lists(self) -> tuple[list[float], list[float], list[float], list[float]]:
         """What the corners' sensors read at step k as four lists in canonical corner order:
         (cap pressure [Pa], rod pressure [Pa], stroke [m], stroke rate [m/s]). The values of
-        :meth:`corner_measurements`, without building objects (the in-process engine's fast path)."""
+        :meth:`corner_measurements`, without building objects (the in-process engine's fast path).
+        They are what the sensors read (config.sensors: noise, ADC, no rate output), not the true values
+        the record keeps."""
         self._signal_row()
+        if self._sensor_step == self.step:
+            return self._sensor_lists
         values, n = self._row_list, self.corners
         cap = len(LOG_SCALARS) + ROW_ARRAY_INDEX["cap_pressure_pa"] * n
         rod = len(LOG_SCALARS) + ROW_ARRAY_INDEX["rod_pressure_pa"] * n
         stroke = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_m"] * n
         rate = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_rate_m_s"] * n
-        return values[cap:cap + n], values[rod:rod + n], values[stroke:stroke + n], values[rate:rate + n]
+        self._sensor_lists = self.sensors.corner_samples(values[cap:cap + n], values[rod:rod + n],
+                                                         values[stroke:stroke + n], values[rate:rate + n])
+        self._sensor_step = self.step
+        return self._sensor_lists
 
     def corner_measurements(self) -> list[CornerMeasurement]:
         """What each corner's pressure and stroke sensors read at step k (canonical order)."""
@@ -654,6 +812,14 @@ class Plant:
         ax = -sy_ * heave_accel
         ay = cy_ * sr * heave_accel
         az = cy_ * cr * heave_accel
+        if self._imu_noisy:
+            # config.sensors: the attitude filter's drifting pitch/roll error and the white rate and
+            # acceleration noise (vehicle_dcc.model.sensors); the true motion stays in the record.
+            attitude, gyro, accel = self.sensors.imu_noise()
+            pitch += float(attitude[0])
+            roll += float(attitude[1])
+            omega = (omega[0] + float(gyro[0]), omega[1] + float(gyro[1]), omega[2] + float(gyro[2]))
+            ax, ay, az = ax + float(accel[0]), ay + float(accel[1]), az + float(accel[2])
         return ImuSample(step=self.step, orientation_xyzw=quaternion_from_pitch_roll(pitch, roll),
                          angular_velocity_rad_s=omega, linear_acceleration_m_s2=(ax, ay, az))
 
