@@ -6,12 +6,15 @@ import json
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 
 from vehicle_dcc.bus import netns
 from vehicle_dcc.errors import GraphError
+
+from proc_guard import run_guarded
 
 HELPER = Path(__file__).with_name("xns_pubsub.py")
 UDP_LISTENER = (
@@ -113,21 +116,16 @@ def test_stale_namespaces_of_dead_runs_are_recognised_and_only_those():
 
 
 def _run_pair(topo, pub_host, sub_host, count, env):
-    sub = subprocess.Popen(topo.exec_prefix(sub_host) + [sys.executable, str(HELPER), "sub", str(count)], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    pub = subprocess.Popen(topo.exec_prefix(pub_host) + [sys.executable, str(HELPER), "pub", str(count)], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        pub_out, pub_err = pub.communicate(timeout=60)
-        sub_out, sub_err = sub.communicate(timeout=60)
-    finally:
-        for proc in (pub, sub):
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-    assert pub.returncode == 0, pub_err
-    assert sub.returncode == 0, sub_err
-    return json.loads(sub_out.strip().splitlines()[-1])
+    """Publisher and subscriber at once, each under the CPU-time hang guard (test/proc_guard.py), not a
+    wall-clock timeout: a starved pair on a busy machine is slow, not hung."""
+    argv = {role: topo.exec_prefix(host) + [sys.executable, str(HELPER), role, str(count)]
+            for role, host in (("sub", sub_host), ("pub", pub_host))}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = {role: pool.submit(run_guarded, a, env=env) for role, a in argv.items()}
+        done = {role: run.result() for role, run in runs.items()}
+    assert done["pub"].returncode == 0, done["pub"].stderr
+    assert done["sub"].returncode == 0, done["sub"].stderr
+    return json.loads(done["sub"].stdout.strip().splitlines()[-1])
 
 
 def test_custom_message_crosses_two_namespaces_over_udp_and_the_counters_see_it():
