@@ -14,6 +14,7 @@ import importlib
 import io
 import math
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -49,9 +50,33 @@ finite = st.floats(allow_nan=False, allow_infinity=False)
 any_float = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([1e308, -1e308, 5e-324, 0.0, -0.0])
 scalars = (any_float | st.integers(-10**12, 10**12) | st.booleans() | st.none()
            | st.text(max_size=8) | st.sampled_from([".nan", ".inf", "1e3", "true", "~"]))
-values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
-                                                                                             max_size=3), max_leaves=6)
-identifier = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_0123456789", min_size=1, max_size=12)
+# Keys of three or more characters: a message "names the key" only if the key itself is in it, as a
+# whole word (one-letter keys were found in any message, whatever it named).
+values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(
+    st.text(min_size=3, max_size=6), inner, max_size=3), max_leaves=6)
+identifier = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_0123456789", min_size=3, max_size=12)
+
+
+def names(message: str, key) -> bool:
+    """``message`` holds ``key`` as written (or as Python shows it), not inside a longer word."""
+    forms = {str(key), repr(str(key))[1:-1]}
+    return any(re.search(rf"(?<![\w]){re.escape(f)}(?![\w])", message) for f in forms if len(f) >= 3)
+
+
+def _assert_taken_as_written(config, text: str, where: str) -> None:
+    """Every section.key a parameter file sets is in the loaded config as written (tuples for lists);
+    a file that sets nothing loads the built-in config."""
+    doc = load_yaml(text, where=where) or {}
+    set_any = False
+    for body in doc.values():
+        for section, entries in (body["ros__parameters"] or {}).items():
+            for key, value in entries.items():
+                set_any = True
+                got = getattr(getattr(config, section), key)
+                expected = tuple(float(v) for v in value) if isinstance(value, list) else value
+                assert got == expected, f"{section}.{key}: wrote {value!r}, loaded {got!r}"
+    if not set_any:
+        assert config == CONFIG
 
 
 def _field_names(section: str) -> list[str]:
@@ -88,7 +113,7 @@ def _write_yaml(doc) -> Path:
 @given(entries=st.lists(parameter_entry(), min_size=1, max_size=3))
 # found by a random search: keys that YAML would read as numbers must be named as written
 @example(entries=[("vehicle", "0e0", 0.0)])
-@example(entries=[("vehicle", "00", []), ("0e0", "00", 0.0)])
+@example(entries=[("vehicle", "000", []), ("0e0", "000", 0.0)])
 def test_parameter_file_with_random_keys_and_values_is_taken_exactly_or_rejected_by_name(entries):
     CASES["parameter files"] += 1
     doc: dict = {}
@@ -96,19 +121,15 @@ def test_parameter_file_with_random_keys_and_values_is_taken_exactly_or_rejected
         doc.setdefault(section, {})[key] = value
     path = _write_yaml({"/**": {"ros__parameters": doc}})
     # What the file says, read with the project's (ROS-compatible, YAML 1.2 number) rules: '1E0' is 1.0.
-    written = load_yaml(path.read_text(), where=str(path))["/**"]["ros__parameters"]
     try:
         config = load_config(path)
     except ConfigError as err:
         message = str(err)
         named = [s for s in doc if s not in ALL_SECTIONS] + [k for s in doc.values() for k in s]
-        assert any(str(n) in message for n in named), message
+        assert any(names(message, n) for n in named), message
         return
-    for section, body in written.items():
-        for key, value in body.items():
-            got = getattr(getattr(config, section), key)
-            expected = tuple(float(v) for v in value) if isinstance(value, list) else value
-            assert got == expected, f"{section}.{key}: wrote {value!r}, loaded {got!r}"
+    CASES["parameter files (accepted)"] += 1
+    _assert_taken_as_written(config, path.read_text(), str(path))
 
 
 @PROPERTY
@@ -117,9 +138,12 @@ def test_parameter_file_of_random_text_loads_or_is_one_config_error(text):
     CASES["parameter files (random text)"] += 1
     path = _write_yaml(text)
     try:
-        load_config(path)
+        config = load_config(path)
     except ConfigError as err:
         assert str(path) in str(err) or "/**" in str(err) or "ros__parameters" in str(err) or "section" in str(err), err
+        return
+    CASES["parameter files (random text, accepted)"] += 1
+    _assert_taken_as_written(config, text, str(path))
 
 
 # --------------------------------------------------------------------------- scenarios
@@ -171,8 +195,10 @@ def test_scenario_document_is_taken_exactly_or_rejected_by_name(doc):
         scenario = scenario_from_mapping(doc, default_name="random", where="scenario file random.yaml")
     except VehicleDccError as err:
         message = str(err)
-        assert "random" in message, message  # the file (or the scenario's name) is named, and the key:
-        assert not isinstance(doc, dict) or any(k in message for k in _all_keys(doc) | {"duration_s", "speed"}), message
+        assert "random" in message, message  # the file (or the scenario's name) is named, and the key (a
+        # required one when it is missing):
+        required = {"duration_s", "speed_km_h", "speed_m_s"}
+        assert not isinstance(doc, dict) or any(names(message, k) for k in _all_keys(doc) | required), message
         return
     speed = doc["speed_m_s"] if "speed_m_s" in doc else doc["speed_km_h"] / 3.6
     assert scenario.speed_m_s == speed and scenario.duration_s == doc["duration_s"]
@@ -201,8 +227,23 @@ def test_fault_spec_parses_to_what_it_says_or_is_rejected_naming_it(spec):
     except ConfigError as err:
         assert repr(spec) in str(err) or repr(spec.strip()) in str(err), str(err)
         return
-    assert str(parsed).split("@")[0] == spec.strip().split("@")[0]
+    # Accepted: every part is what the text says. KIND:TARGET@TIME[+EXTRA], TIME up to the first "+".
+    head, _, tail = spec.strip().partition("@")
+    kind, _, target = head.partition(":")
+    time_text, plus, extra_text = tail.partition("+")
+    extra = float(extra_text) if plus else None
+    assert (parsed.kind, parsed.target, parsed.time_s) == (kind, target, float(time_text)), (spec, parsed)
     assert math.isfinite(parsed.time_s) and parsed.time_s >= 0.0
+    assert parsed.restart_after_s == (extra if kind == "kill" else None), (spec, parsed)
+    assert parsed.delay_s == (extra if kind == "delay" else None), (spec, parsed)
+    assert extra is None or kind in ("kill", "delay"), (spec, parsed)
+    # and its text (what launch hands to the plant) parses back to the same fault. Not exactly: str()
+    # writes the times with "%g", six significant digits (reported: 1234.5678 s comes back as 1234.57 s).
+    again = parse_fault(str(parsed), 3)
+    assert (again.kind, again.target) == (parsed.kind, parsed.target)
+    for a, b in ((again.time_s, parsed.time_s), (again.restart_after_s, parsed.restart_after_s),
+                 (again.delay_s, parsed.delay_s)):
+        assert (a is None and b is None) or math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-300), (spec, str(parsed))
 
 
 # --------------------------------------------------------------------------- CLI flags
