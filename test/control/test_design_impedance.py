@@ -134,4 +134,12 @@ def test_map_figure_marks_the_chosen_and_the_paper_point(tmp_path):
               "chosen": {"stiffness_n_m": 6e5, "damping_n_s_m": 1e4},
               "map": {"stiffness_n_m": [1e5, 6e5], "damping_n_s_m": [1e4, 1.6e4], "worst_ratio": [[0.5, 0.6], [1.2, 2.1]]}}
     path = di.map_figure(result, tmp_path / "map.png")
-    assert path.stat().st_size > 10_000
+    import matplotlib.image as mpimg
+    import numpy as np
+
+    image = mpimg.imread(path)[..., :3]
+    assert image.shape[:2] == (round(6.5 * 120), round(9.5 * 120))  # figsize (9.5, 6.5) in at 120 dpi
+    red = ((image[..., 0] > 0.6) & (image[..., 1] < 0.35) & (image[..., 2] < 0.35)).sum()    # ratio 2.1 > 1
+    green = ((image[..., 1] > 0.45) & (image[..., 0] < 0.35) & (image[..., 2] < 0.45)).sum()  # ratio 0.5 < 1
+    blue = ((image[..., 2] > 0.8) & (image[..., 0] < 0.2) & (image[..., 1] < 0.2)).sum()     # the chosen star
+    assert red > 5000 and green > 5000 and blue > 100, (red, green, blue)

@@ -151,10 +151,22 @@ def test_custom_message_crosses_two_processes_over_dds_intact(ros_domain_id):
                         [0, 1, 127, 128, 255])
 
 
-def test_cli_help_lists_itself():
+def test_cli_help_lists_every_subcommand():
+    from vehicle_dcc import cli
+
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    commands = sorted(sub.choices)
+    assert {"simulate", "compare", "faults", "report", "bag"} <= set(commands), commands
     out = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "--help"], capture_output=True, text=True,
                          check=True).stdout
-    assert "vehicle-dcc" in out
+    assert out.startswith("usage: vehicle-dcc"), out
+    listed = {line.split()[0] for line in out.splitlines() if line.startswith("    ") and line.split()}
+    missing = [c for c in commands if c not in listed]
+    assert not missing, (missing, out)
+    # each with its one-line help text beside it
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    assert all(helps.get(c) and helps[c].split()[0] in out for c in commands), helps
 
 
 def test_node_parameters_take_an_integer_for_a_double_and_name_a_wrong_type():
