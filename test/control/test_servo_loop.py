@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from vehicle_dcc.model.scenarios import scenario_from_mapping
 from vehicle_dcc.params import load_config
 
 CFG = load_config()
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 FLAT = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 2.0, "road": {"components": []}},
                              default_name="flat", where="test")
 
@@ -86,10 +88,31 @@ def test_first_order_low_pass_steps_exactly_and_zero_passes_through():
     assert through.update(0.1) == 0.1 and through.update(0.3) == 0.3
 
 
+def _velocity_law_error(zone_m: float) -> np.ndarray:
+    """|stroke error| over 1 s of the velocity law closed on its own nominal model (x1' = b0 u, no
+    disturbance), from 2 mm above the set-point; the corner loops as today's (the overlays pin them)."""
+    config = load_config(CONFIG_DIR / "ideal_actuator.yaml", CONFIG_DIR / "stroke_servo_corners.yaml")
+    config = config.replace(dcc={"smc_b0": 65.0, "smc_k1": 5.0, "smc_linear_zone_m": zone_m})
+    law = VelocityTerminalSlidingModeLaw(config)
+    period, b0 = config.simulation.control_period_s, 65.0
+    stroke, errors = 0.002, []
+    for step in range(int(round(1.0 / period))):
+        u = law.update(stroke, 0.0, 0.0)
+        if step == 0:
+            assert law.sliding_variable == 0.0 and u < 0.0  # starts on the surface, retracts
+        stroke += period * b0 * u
+        errors.append(abs(stroke))
+    return np.array(errors)
+
+
 def test_velocity_sliding_law_starts_on_the_surface_and_drives_the_error_down():
-    law = VelocityTerminalSlidingModeLaw(CFG.replace(dcc={"smc_b0": 65.0, "smc_k1": 5.0}))
-    u = law.update(0.002, 0.0, 0.0)   # stroke 2 mm above the set-point
-    assert law.sliding_variable == 0.0 and u < 0.0
+    """With the linear zone config/dcc_tuned.yaml ships (10 mm) the error decays every step, to below
+    1e-8 m within 1 s. The paper's law (no zone) limit-cycles on a 4 ms loop: its infinite gain at 0
+    keeps the error at +-0.32 mm here, bounded but not converging."""
+    tuned = _velocity_law_error(0.01)
+    assert np.all(np.diff(tuned) <= 1e-15) and tuned[-1] < 1e-8, tuned[-5:]
+    paper = _velocity_law_error(0.0)
+    assert paper.max() <= 0.002 and np.all(paper[50:] < 0.35e-3) and paper[-1] > 0.3e-3, paper[-5:]
 
 
 def test_command_delay_applies_each_command_one_period_later():
