@@ -14,8 +14,9 @@ from vehicle_dcc.model.plant import Plant
 from vehicle_dcc.model.scenarios import scenario_from_mapping
 from vehicle_dcc.params import load_config
 
-CFG = load_config()
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+# today's ideal actuator and stroke-servo corners, whatever the defaults become
+CFG = load_config(CONFIG_DIR / "ideal_actuator.yaml", CONFIG_DIR / "stroke_servo_corners.yaml")
 FLAT = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 2.0, "road": {"components": []}},
                              default_name="flat", where="test")
 
