@@ -1,0 +1,118 @@
+"""Stability margins (vehicle_dcc/sim/margins.py): the identified corner law against the law itself, and
+the linearised loop against the simulated truck on a stable and on an unstable design."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from vehicle_dcc.cli import main
+from vehicle_dcc.params import default_config_dir, load_config
+from vehicle_dcc.sim import margins
+from vehicle_dcc.sim.engine import RunRecord
+
+
+def _config(*overlays: str, **sections):
+    """The ideal actuator with today's stroke-servo corners, plus ``sections`` (ProjectConfig.replace)."""
+    files = [default_config_dir() / name for name in ("ideal_actuator.yaml", "stroke_servo_corners.yaml", *overlays)]
+    config = load_config(*files)
+    return config.replace(**sections) if sections else config
+
+
+IDEAL = _config()
+# The study's case: today's stroke-servo corner behind a 5 ms first-order spool and one sample of delay.
+SPOOL_AND_DELAY = _config(actuator={"spool_model": "first_order", "spool_time_constant_s": 0.005},
+                          simulation={"command_delay_samples": 1})
+
+
+@pytest.mark.parametrize("mode", ["dcc", "servo"])
+def test_the_identified_law_reproduces_the_law_on_a_fresh_random_sequence(mode):
+    law = margins.identify_law(SPOOL_AND_DELAY, mode, seed=0)
+    # A handful of states (filters, impedance, integral, rate estimate), not the search's ceiling.
+    assert 2 <= law.order < margins.ARX_MAX_ORDER
+    assert law.relative_residual < margins.ARX_RELATIVE_RESIDUAL
+    y = margins.random_perturbation(SPOOL_AND_DELAY, 400, seed=7)
+    actual = margins.law_response(SPOOL_AND_DELAY, mode, y)
+    predicted = law.simulate(y)
+    assert np.max(np.abs(predicted - actual)) < 1e-6 * np.max(np.abs(actual))
+
+
+def test_the_law_response_is_linear_in_the_perturbation():
+    y = margins.random_perturbation(IDEAL, 200, seed=3)
+    once = margins.law_response(IDEAL, "dcc", y)
+    assert np.allclose(margins.law_response(IDEAL, "dcc", 3.0 * y), 3.0 * once, rtol=0.0,
+                       atol=1e-8 * np.max(np.abs(once)))
+
+
+def _linear(config, mode):
+    loop, _ = margins.loop_transfer(config, mode, branch=1)
+    return margins.margins_of_loop(loop, config.simulation.control_period_s)
+
+
+def _simulated_limit_cycle(config, controller):
+    from vehicle_dcc.sim.engine import run_inproc  # noqa: PLC0415
+
+    result = run_inproc(config, margins.flat_step_scenario(3.0), controller)
+    return margins.limit_cycle(result.record, config.actuator.rated_current_a, "flat")["limit_cycle"]
+
+
+@pytest.mark.parametrize("controller", ["dcc", "mpid"])
+@pytest.mark.parametrize("design, stable", [(IDEAL, True), (SPOOL_AND_DELAY, False)], ids=["ideal", "spool+delay"])
+def test_the_linear_loop_and_the_simulation_agree_on_stability(controller, design, stable):
+    linear = _linear(design, margins.MODES[controller])
+    assert linear["closed_loop_stable"] is stable
+    assert (linear["phase_margin_deg"] > 0.0) is stable
+    assert _simulated_limit_cycle(design, controller) is (not stable)
+
+
+def test_the_linear_delay_margin_predicts_the_simulated_one():
+    """The ideal stroke-servo DCC has a fraction of a sample (0.2) of delay margin: the simulation limit-cycles
+    with one extra sample and not with none, and the linear model says floor(0.2) = 0 as well."""
+    linear = _linear(IDEAL, "dcc")
+    assert 0.0 < linear["delay_margin_samples"] < 1.0
+    stable = [not _simulated_limit_cycle(IDEAL.replace(simulation={"command_delay_samples": k}), "dcc")
+              for k in (0, 1)]
+    assert stable == [True, False]
+    assert math.floor(linear["delay_margin_samples"]) == 0
+
+
+def _record(current, stroke, period=0.004):
+    steps = current.shape[0]
+    return RunRecord(("l1", "r1"), period, {"time_s": np.arange(steps) * period, "current_a": current,
+                                            "stroke_m": stroke, "fallback": np.zeros((steps, 2), dtype=bool)})
+
+
+def test_a_sustained_oscillation_below_20_hz_counts_as_a_limit_cycle_and_a_decaying_one_not():
+    rated, period = 0.010, 0.004
+    t = np.arange(int(6.0 / period)) * period
+    after = np.clip(t - margins.STEP_TIME_S, 0.0, None)
+    tone = np.sin(2.0 * math.pi * 8.0 * t) * (t >= margins.STEP_TIME_S)
+    zeros = np.zeros((t.size, 2))
+    sustained = zeros + 0.05 * rated * tone[:, None]
+    decaying = zeros + 0.05 * rated * (tone * np.exp(-after / 0.3))[:, None]
+    judged = margins.limit_cycle(_record(sustained, zeros), rated, "flat")
+    # 8 Hz is below the 20 Hz detectors' band: only the decay rule sees it.
+    assert judged["valve_current_hf_rms_fraction"] < margins.HF_CURRENT_FRACTION_LIMIT
+    assert judged["limit_cycle"] is True
+    assert margins.limit_cycle(_record(decaying, zeros), rated, "flat")["limit_cycle"] is False
+
+
+def test_the_command_writes_the_linear_margins_and_refuses_a_bad_controller(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    params = [str(default_config_dir() / name) for name in ("ideal_actuator.yaml", "stroke_servo_corners.yaml")]
+    argv = ["margins", "--controllers", "mpid", "--linear-only", "--json", str(out)]
+    for p in params:
+        argv += ["--params", p]
+    assert main(argv) == 0
+    report = json.loads(out.read_text())
+    linear = report["controllers"]["mpid"]["linear"]
+    assert set(linear) >= {"gain_margin_db", "phase_margin_deg", "delay_margin_samples", "crossover_rad_s",
+                           "closed_loop_stable"}
+    assert linear["closed_loop_stable"] is True
+    assert report["plant"]["spool_model"] == "none"
+    capsys.readouterr()
+    assert main(["margins", "--controllers", "dcc,hps"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "'hps'" in err[0]
