@@ -25,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 
 from vehicle_dcc import topics
 from vehicle_dcc.commands.replay import verify_controller
+from vehicle_dcc.commands.report import report_bag
 from vehicle_dcc.control import CornerController
 from vehicle_dcc.errors import BagError
 from vehicle_dcc.model.plant import Plant
@@ -36,7 +37,7 @@ from vehicle_dcc.recording import (PLANT_STATE_TOPIC, BagReader, BagWriter, Topi
 from vehicle_dcc.ros.nodes.common import period_ns, step_stamp
 from vehicle_dcc.ros.nodes.convert import imu_message, measurement_messages, stamp, telemetry_message, valve_message
 from vehicle_dcc.sim.engine import run_inproc
-from vehicle_dcc.sim.metrics import compute_metrics
+from vehicle_dcc.sim.metrics import MetricContext, compute_metrics
 
 TYPES = {"pressure": "vehicle_dcc_msgs/msg/ChamberPressures", "stroke": "vehicle_dcc_msgs/msg/StrokeState",
          "valve_current": "vehicle_dcc_msgs/msg/ValveCommand", "telemetry": "vehicle_dcc_msgs/msg/CornerTelemetry"}
@@ -173,7 +174,10 @@ def test_report_from_bag_equals_live_metrics(run_bag):
     record, _, metadata = record_from_bag(path)
     live = run_inproc(config, scenario, "dcc")
     assert metadata["controller"] == "dcc" and metadata["scenario"] == "bump10"
-    assert compute_metrics(record) == live.metrics
+    # the report's context: parameters and scenario (its speed) from the bag alone
+    payload, _ = report_bag(path)
+    assert payload["metrics"] == live.metrics
+    assert compute_metrics(record, MetricContext.from_config(config, scenario)) == live.metrics
     for key, values in live.record.signals.items():
         assert np.array_equal(record.signals[key], values, equal_nan=True), key
 

@@ -8,6 +8,12 @@ with --engine ros. --plots writes figures like the paper's Figures 6, 7 and 11-1
 or pdf); --json writes {"scenario", "engine", "results": {"hps", "mpid", "dcc", "ideal"}}, every entry
 with the same keys ("ideal" has engine "inproc").
 
+A second table (:func:`format_engineering_table`) gives what a suspension engineer reports besides
+comfort: road holding (dynamic tire load r.m.s. over the static load, worst corner), working space
+(stroke r.m.s. and largest excursion from static, worst corner), hydraulic power (mean supply and
+throttled power over all corners, supply energy per km) and the two limit-cycle detectors (valve
+current and stroke r.m.s. above 20 Hz). The per-corner values are in --json (vehicle_dcc.sim.metrics).
+
 --record DIR, ros engine: one rosbag2 directory per controller, DIR/hps/, DIR/mpid/, DIR/dcc/ (each
 with its metadata.yaml; `report DIR` and `bag info DIR` report each run), and the in-process ideal
 run as DIR/ideal.npz. In process: DIR/hps.npz, DIR/mpid.npz, DIR/dcc.npz, DIR/ideal.npz.
@@ -88,6 +94,34 @@ def format_table(scenario: str, results: dict) -> str:
     return text_table(f"scenario {scenario}", header, table)
 
 
+# (label, metric key, scale to the shown unit, format): worst corner or total over the corners
+ENGINEERING_ROWS = (
+    ("tire load RMS / static, worst [-]", "tire_load_rms_ratio_worst", 1.0, "{:.4f}"),
+    ("stroke RMS, worst [mm]", "stroke_rms_m_worst", 1e3, "{:.2f}"),
+    ("stroke max excursion, worst [mm]", "stroke_max_excursion_m_worst", 1e3, "{:.2f}"),
+    ("supply power, total [kW]", "supply_power_kw_total", 1.0, "{:.3f}"),
+    ("throttled valve power, total [kW]", "valve_power_kw_total", 1.0, "{:.3f}"),
+    ("supply energy [kJ/km]", "supply_energy_kj_per_km", 1.0, "{:.1f}"),
+    ("valve current >20 Hz RMS, worst [% rated]", "valve_current_hf_rms_fraction", 100.0, "{:.3f}"),
+    ("stroke >20 Hz RMS, worst [um]", "stroke_hf_rms_m", 1e6, "{:.3f}"),
+)
+
+
+def format_engineering_table(scenario: str, metrics: dict) -> str:
+    """Road holding, working space, power and limit cycles as text: ``metrics`` maps a column label
+    (a controller name, or any label) to its metrics dict; NaN (not computable) prints as "n/a"."""
+    names = list(metrics)
+    header = ["quantity"] + [COLUMN_TITLES.get(c, c) for c in names]
+    table = []
+    for label, key, scale, fmt in ENGINEERING_ROWS:
+        cells = [label]
+        for c in names:
+            value = metrics[c].get(key, float("nan"))
+            cells.append("n/a" if value != value else fmt.format(value * scale))
+        table.append(cells)
+    return text_table(f"scenario {scenario}: road holding, working space, power, limit cycles", header, table)
+
+
 def run(args: argparse.Namespace) -> int:
     config, scenario = load_run_inputs(args.params, args.scenario)
     scenario = apply_duration(scenario, args.duration, config)
@@ -119,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
         except OSError as err:
             raise ConfigError(f"--record {args.record!r}: cannot write {path.name}: {err.strerror}") from err
     print(format_table(scenario.name, results))
+    print()
+    print(format_engineering_table(scenario.name, {c: r.metrics for c, r in results.items()}))
     write_json(args.json, {"scenario": scenario.name, "engine": args.engine,
                            "results": {c: r.to_json() for c, r in results.items()}})
     if args.plots:

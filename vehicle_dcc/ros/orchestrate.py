@@ -151,7 +151,7 @@ def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | o
 def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controller: str, specs, run_path: Path, *,
                        record, progress, timing, step_timeout_s, authenticate, impairment, process_env,
                        process_prefix, observers, namespace, rt_scheduling=False, cpu_affinity=None) -> RunResult:
-    from ..sim.metrics import compute_metrics  # noqa: PLC0415
+    from ..sim.metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
     env = isolated_environment(domain_id)
     env.update(process_env or {})
@@ -342,7 +342,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     return RunResult(controller=controller, scenario=scenario.name, engine="ros", axles=config.axles,
                      control_period_s=run_record.control_period_s, steps=run_record.steps,
                      wall_time_s=float(summary["wall_time_s"]), record=run_record,
-                     metrics=compute_metrics(run_record), extra=extra)
+                     metrics=compute_metrics(run_record, MetricContext.from_config(config, scenario)),
+                     extra=extra)
 
 
 def late_references(run_path: Path, corners: Sequence[str]) -> dict:

@@ -343,7 +343,7 @@ def run_ideal(config: ProjectConfig, scenario, *,
     """
     from ..control.ideal import IdealImpedance, emulated_impedance  # noqa: PLC0415
     from ..model.plant import Plant  # noqa: PLC0415
-    from .metrics import compute_metrics  # noqa: PLC0415
+    from .metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
     stiffness, damping, ratio = emulated_impedance(config)
     plant = Plant(config, scenario, suspension="ideal")
@@ -370,7 +370,7 @@ def run_ideal(config: ProjectConfig, scenario, *,
     record = recorder.finish()
     return RunResult(controller="ideal", scenario=scenario.name, engine="inproc", axles=config.axles,
                      control_period_s=period, steps=record.steps, wall_time_s=wall, record=record,
-                     metrics=compute_metrics(record),
+                     metrics=compute_metrics(record, MetricContext.from_config(config, scenario)),
                      extra={"ideal_impedance": {"stiffness_n_m": stiffness, "damping_n_s_m": damping,
                                                 "integral_rate_1_s": ratio}})
 
@@ -383,7 +383,7 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     """
     from ..control import ReferenceLatency  # noqa: PLC0415
     from ..model.plant import Plant  # noqa: PLC0415
-    from .metrics import compute_metrics  # noqa: PLC0415
+    from .metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
     check_controller(controller)
     plant = Plant(config, scenario, suspension="passive" if controller == "hps" else "active")
@@ -422,4 +422,4 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     record = recorder.finish()
     return RunResult(controller=controller, scenario=scenario.name, engine="inproc", axles=config.axles,
                      control_period_s=period, steps=record.steps, wall_time_s=wall, record=record,
-                     metrics=compute_metrics(record))
+                     metrics=compute_metrics(record, MetricContext.from_config(config, scenario)))

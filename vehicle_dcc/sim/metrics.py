@@ -5,10 +5,32 @@ sits); PTP is max - min over the whole run, RMS is sqrt(mean(a^2)) (the paper's 
 quantities). Pure functions of the record: the same record gives the same numbers, bit for bit.
 Ride comfort as ISO 2631-1 rates it (W_k-weighted RMS and VDV of the same signal) comes from
 :mod:`vehicle_dcc.sim.comfort`.
+
+What a suspension engineer reports besides comfort (issue 22 item 3), from the record and a
+:class:`MetricContext` (the constants the record does not hold: static tire load, rated current,
+supply pressure, speed):
+
+- road holding: ``tire_load_rms_ratio`` {corner: r.m.s.(F_tire - F_static) / F_static} with
+  F_static = (m_s + m_u) g, and ``tire_load_rms_ratio_worst``;
+- suspension working space: ``stroke_rms_m`` {corner} and ``stroke_max_excursion_m`` {corner}
+  (max |stroke|; the stroke is logged as the deviation from static), each with a ``*_worst``;
+- hydraulic power: ``supply_power_kw`` {corner} = mean(supply_flow_m3_s * P_s),
+  ``valve_power_kw`` {corner} = mean(valve_power_w) (throttled across the metering edges), each
+  with a ``*_total`` over the corners, and ``supply_energy_kj_per_km`` = supply energy over the
+  distance driven (= total mean supply power [W] / speed [m/s]);
+- limit cycles: ``valve_current_hf_rms_fraction`` and ``stroke_hf_rms_m``
+  (:func:`limit_cycle_metrics`).
+
+NaN marks a value the record cannot give: a record without the hydraulic arrays (a bag of a
+version before they were logged: its rows carry NaN there) has NaN power figures; no context
+(``compute_metrics(record)``) gives NaN for every figure that needs one of its constants; a
+standing vehicle (speed 0) has NaN energy per km. With no valve (HPS, the ideal corner) the plant
+logs zero flow and power, so the hydraulic figures are 0.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,6 +42,29 @@ from .comfort import vdv, weighted_rms
 
 LIMIT_CYCLE_CUTOFF_HZ = 20.0  # the limit-cycle detectors' band: everything above this
 LIMIT_CYCLE_FILTER_ORDER = 4  # Butterworth order of the high-pass (applied twice: zero phase)
+
+
+@dataclass(frozen=True)
+class MetricContext:
+    """The constants compute_metrics needs that a run record does not hold, in SI units.
+
+    ``static_tire_load_n`` = (m_s + m_u) g per corner, ``rated_current_a`` the valve's rated current,
+    ``supply_pressure_pa`` P_s, ``speed_m_s`` the scenario's constant speed (NaN when unknown: an old
+    bag that names no scenario).
+    """
+
+    static_tire_load_n: float
+    rated_current_a: float
+    supply_pressure_pa: float
+    speed_m_s: float
+
+    @classmethod
+    def from_config(cls, config, scenario) -> "MetricContext":
+        """From a ProjectConfig and a Scenario (``scenario=None``: speed unknown, NaN)."""
+        v, a = config.vehicle, config.actuator
+        return cls(static_tire_load_n=(v.corner_static_mass_kg + v.unsprung_mass_kg) * v.gravity_m_s2,
+                   rated_current_a=a.rated_current_a, supply_pressure_pa=a.supply_pressure_pa,
+                   speed_m_s=float(scenario.speed_m_s) if scenario is not None else math.nan)
 
 
 def _ptp(values: np.ndarray) -> float:
@@ -97,6 +142,11 @@ def limit_cycle_metrics(record, rated_current_a: float) -> dict[str, float]:
     if not (math.isfinite(rated) and rated > 0.0):
         raise ConfigError(f"rated_current_a = {rated_current_a!r}: the rated current must be a positive finite "
                           "current [A]")
+    return _limit_cycles(record, rated)
+
+
+def _limit_cycles(record, rated: float) -> dict[str, float]:
+    """limit_cycle_metrics without the check (``rated`` NaN: the current fraction is NaN)."""
     period = float(record.control_period_s)
     sos = _high_pass_sos(period)
     fs = 1.0 / period if sos is not None else math.nan
@@ -106,8 +156,71 @@ def limit_cycle_metrics(record, rated_current_a: float) -> dict[str, float]:
     }
 
 
-def compute_metrics(record) -> dict[str, Any]:
-    """The metrics dict of issue 4 item 5, plus valve usage (max |current|, saturation fraction).
+def _per_corner(record, values: np.ndarray) -> dict[str, float]:
+    return {corner: float(values[i]) for i, corner in enumerate(record.corners)}
+
+
+def _worst(values: np.ndarray) -> float:
+    """The largest per-corner value; NaN if any corner is NaN (np.max propagates it)."""
+    return float(np.max(values)) if values.size else math.nan
+
+
+def _corner_signal(record, key: str) -> np.ndarray:
+    """(steps, corners) float array of ``key``; all NaN where the record does not log it."""
+    data = record.signals.get(key)
+    if data is None:
+        return np.full((record.steps, len(record.corners)), math.nan)
+    return np.asarray(data, dtype=np.float64)
+
+
+def engineering_metrics(record, context: MetricContext | None) -> dict[str, Any]:
+    """Road holding, working space, hydraulic power and the limit-cycle detectors (module docstring).
+
+    Units: ratios [-], strokes [m], powers [kW], energy [kJ/km]. ``context=None`` gives NaN for every
+    figure that needs one of its constants (tire-load ratio, supply power and energy, current fraction).
+    """
+    nan = math.nan
+    tire = _corner_signal(record, "tire_force_n")
+    stroke = _corner_signal(record, "stroke_m")
+    flow = _corner_signal(record, "supply_flow_m3_s")
+    throttled = _corner_signal(record, "valve_power_w")
+    static = context.static_tire_load_n if context is not None else nan
+    pressure = context.supply_pressure_pa if context is not None else nan
+    speed = context.speed_m_s if context is not None else nan
+
+    dynamic = tire - static
+    tire_ratio = np.sqrt(np.mean(dynamic * dynamic, axis=0)) / static
+    stroke_rms = np.sqrt(np.mean(stroke * stroke, axis=0))
+    stroke_max = np.max(np.abs(stroke), axis=0)
+    supply_kw = np.mean(flow * pressure, axis=0) / 1e3
+    valve_kw = np.mean(throttled, axis=0) / 1e3
+    supply_total_kw = float(np.sum(supply_kw))
+    # E / d = (P_mean * T) / (v * T) = P_mean / v: W / (m/s) = J/m = kJ/km
+    energy = supply_total_kw * 1e3 / speed if (math.isfinite(speed) and speed > 0.0) else nan
+    cycles = limit_cycle_metrics(record, context.rated_current_a) if context is not None else \
+        _limit_cycles(record, nan)
+    return {
+        "tire_load_rms_ratio": _per_corner(record, tire_ratio),
+        "tire_load_rms_ratio_worst": _worst(tire_ratio),
+        "stroke_rms_m": _per_corner(record, stroke_rms),
+        "stroke_rms_m_worst": _worst(stroke_rms),
+        "stroke_max_excursion_m": _per_corner(record, stroke_max),
+        "stroke_max_excursion_m_worst": _worst(stroke_max),
+        "supply_power_kw": _per_corner(record, supply_kw),
+        "supply_power_kw_total": supply_total_kw,
+        "valve_power_kw": _per_corner(record, valve_kw),
+        "valve_power_kw_total": float(np.sum(valve_kw)),
+        "supply_energy_kj_per_km": energy,
+        **cycles,
+    }
+
+
+def compute_metrics(record, context: MetricContext | None = None) -> dict[str, Any]:
+    """The metrics dict of issue 4 item 5, plus valve usage (max |current|, saturation fraction), plus
+    :func:`engineering_metrics` (road holding, working space, power, limit cycles) with ``context``.
+
+    Every engine passes ``MetricContext.from_config(config, scenario)``; without it the figures that
+    need its constants are NaN.
 
     ``body_accel_wk_rms`` [m/s^2] and ``body_accel_vdv`` [m/s^1.75] are the ISO 2631-1 W_k-weighted
     r.m.s. and vibration dose value of ``body_accel_m_s2`` sampled at 1/control_period_s. The
@@ -136,4 +249,5 @@ def compute_metrics(record) -> dict[str, Any]:
         "max_abs_current_a": float(np.max(np.abs(current))),
         "saturation_fraction": float(np.mean(s["saturated"])),
         "fallback_steps": int(np.count_nonzero(np.any(s["fallback"], axis=1))),
+        **engineering_metrics(record, context),
     }
