@@ -11,6 +11,10 @@ float64 cap_pressure          # [Pa] P1, cap-side chamber pressure
 float64 rod_pressure          # [Pa] P2, rod-side chamber pressure
 float64 road_height           # [m] road profile q_i under the wheel
 float64 wheel_displacement    # [m] z_ui, unsprung mass vertical displacement
+float64 valve_opening         # [A] spool position as the equivalent current that sets the flow
+float64 supply_flow           # [m^3/s] flow drawn from the supply line by this corner's valve, >= 0
+float64 valve_power           # [W] hydraulic power throttled across the valve's two metering edges, >= 0
+float64 friction_force        # [N] cylinder friction force on the body, up positive
 
 # The command applied at this step (all 0 / false when no controller answers: PlantState.commanded).
 float64 valve_current         # [A] servo-valve current, positive extends the actuator

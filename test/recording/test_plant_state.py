@@ -186,3 +186,29 @@ def test_a_plant_state_of_an_unknown_type_fails_naming_the_type_and_the_version(
     proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "report", str(tmp_path / "odd")],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "std_msgs/msg/String" in proc.stderr
+
+
+def test_bags_from_before_the_hydraulic_arrays_read_them_as_nan_and_their_power_metrics_as_nan():
+    """The legacy bag (Float64MultiArray, no valve_opening/supply_flow/valve_power/friction arrays) and a
+    PlantState of the earlier definition (corners without those fields): NaN per corner, never 0."""
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from vehicle_dcc.commands.report import report_bag  # noqa: PLC0415
+
+    record, _, _ = record_from_bag(LEGACY_BAG)
+    for key in plant_state.ADDED_CORNER_FIELDS:
+        assert record.signals[key].shape == (record.steps, len(record.corners)), key
+        assert np.isnan(record.signals[key]).all(), key
+    metrics = report_bag(LEGACY_BAG)[0]["metrics"]
+    assert math.isnan(metrics["supply_power_kw_total"]) and math.isnan(metrics["valve_power_kw_total"])
+    assert math.isnan(metrics["supply_energy_kj_per_km"])
+    assert math.isfinite(metrics["tire_load_rms_ratio_worst"]) and math.isfinite(metrics["stroke_rms_m_worst"])
+    old = {name: 1.5 for key, name in plant_state.CORNER_FIELDS if key not in plant_state.ADDED_CORNER_FIELDS}
+    corner = SimpleNamespace(id="l1", **old)
+    msg = SimpleNamespace(step=3, time=0.012, commanded=False, corners=[corner, corner],
+                          body=SimpleNamespace(**{name: 0.0 for _, name in plant_state.BODY_FIELDS}))
+    step, row, commands = plant_state.row_from_message(msg)
+    assert step == 3 and commands is None
+    for key, _ in plant_state.CORNER_FIELDS:
+        expected = [math.nan] * 2 if key in plant_state.ADDED_CORNER_FIELDS else [1.5, 1.5]
+        assert np.array_equal(row[key], expected, equal_nan=True), key

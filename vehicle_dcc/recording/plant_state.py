@@ -14,7 +14,10 @@ packing the same layout with :mod:`struct` about 14 µs, the old Float64MultiArr
 CDR, padding bytes zero); ``test_plant_state.py`` checks it against rclpy's own serialization.
 
 Bags of the previous version carry ``/plant/state`` as ``std_msgs/Float64MultiArray`` (one layout
-dimension per record key); :func:`legacy_row` reads those, so old bags still load.
+dimension per record key); :func:`legacy_row` reads those, so old bags still load. Bags of either
+kind from before the hydraulic and friction arrays were logged (ADDED_CORNER_FIELDS: valve opening,
+supply flow, valve power, friction force) read those four as NaN per corner, so the rebuilt record
+has every key and the metrics that need them come out NaN (vehicle_dcc.sim.metrics).
 """
 from __future__ import annotations
 
@@ -36,7 +39,12 @@ BODY_FIELDS = (("heave_m", "heave"), ("pitch_rad", "pitch"), ("roll_rad", "roll"
                ("roll_accel_rad_s2", "roll_acceleration"))
 CORNER_FIELDS = (("actuator_force_n", "actuator_force"), ("end_stop_force_n", "end_stop_force"),
                  ("tire_force_n", "tire_force"), ("stroke_m", "stroke"), ("cap_pressure_pa", "cap_pressure"),
-                 ("rod_pressure_pa", "rod_pressure"), ("road_m", "road_height"), ("wheel_m", "wheel_displacement"))
+                 ("rod_pressure_pa", "rod_pressure"), ("road_m", "road_height"), ("wheel_m", "wheel_displacement"),
+                 ("valve_opening_a", "valve_opening"), ("supply_flow_m3_s", "supply_flow"),
+                 ("valve_power_w", "valve_power"), ("friction_force_n", "friction_force"))
+# Fields this version added (issue 22): a bag of an earlier version lacks them, and its rows read
+# them as NaN (so the metrics that need them are NaN, never a made-up 0). Other fields are required.
+ADDED_CORNER_FIELDS = frozenset(("valve_opening_a", "supply_flow_m3_s", "valve_power_w", "friction_force_n"))
 # (record key, CornerCommand attribute, message field), in the message's field order.
 COMMAND_FIELDS = (("current_a", "current_a", "valve_current"), ("force_error_n", "force_error_n", "force_error"),
                   ("stroke_reference_m", "stroke_reference_m", "stroke_reference"),
@@ -52,8 +60,8 @@ _U32 = struct.Struct("<I")
 _F64 = struct.Struct("<d")
 # step, time, commanded, 7 pad bytes (BodyState starts with a float64), the six body values
 _STEP_BODY = struct.Struct("<Qd?7x6d")
-# per corner after its id (8-aligned): 8 plant values, 5 command float64, saturated, fallback, faults
-_CORNER = struct.Struct("<13d??H")
+# per corner after its id (8-aligned): 12 plant values, 5 command float64, saturated, fallback, faults
+_CORNER = struct.Struct(f"<{len(CORNER_FIELDS) + 5}d??H")
 
 
 def _pad(offset: int, size: int) -> bytes:
@@ -111,6 +119,9 @@ def row_from_message(msg) -> tuple[int, dict[str, Any], dict[str, list[float]] |
         row[key] = float(getattr(msg.body, name))
     corners = list(msg.corners)
     for key, name in CORNER_FIELDS:
+        if key in ADDED_CORNER_FIELDS and corners and not hasattr(corners[0], name):
+            row[key] = np.full(len(corners), np.nan)  # a bag of an earlier PlantState: not recorded
+            continue
         row[key] = np.array([float(getattr(c, name)) for c in corners], dtype=np.float64)
     commands = None
     if msg.commanded:
@@ -143,6 +154,9 @@ def legacy_row(msg) -> tuple[int, dict[str, Any], dict[str, list[float]] | None]
             row[label] = np.array(block, dtype=np.float64) if is_array else block[0]
     if step is None:
         raise BagError("/plant/state (Float64MultiArray): message has no 'step' block")
+    width = next((len(row[key]) for key, _ in CORNER_FIELDS if key in row), 0)
+    for key in ADDED_CORNER_FIELDS - set(row):  # never recorded by that version: NaN, not 0
+        row[key] = np.full(width, np.nan)
     return step, row, commands or None
 
 
@@ -157,5 +171,5 @@ def reader_for(type_name: str, project_version: str | None = None):
                    f"previous {LEGACY_TYPE}")
 
 
-__all__ = ["BODY_FIELDS", "COMMAND_FIELDS", "CORNER_FIELDS", "FRAME_ID", "LEGACY_TYPE", "ROW_KEYS", "TIME_FIELD",
+__all__ = ["ADDED_CORNER_FIELDS", "BODY_FIELDS", "COMMAND_FIELDS", "CORNER_FIELDS", "FRAME_ID", "LEGACY_TYPE", "ROW_KEYS", "TIME_FIELD",
            "TYPE", "legacy_row", "pack", "reader_for", "row_from_message"]
