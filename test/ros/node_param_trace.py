@@ -1,8 +1,8 @@
 """What the core objects of each node read from the configuration, traced attribute by attribute.
 
 A node declares the parameters of ``vehicle_dcc.params.NODE_PARAMETERS``; this module builds what
-each node builds from its configuration (the plant for every controller, a corner in every mode and
-inner loop, the M-PID law), runs a few steps of each, and records every ``section.field`` read on the
+each node builds from its configuration (the plant for every controller, a corner in every mode, inner
+loop and force loop, the M-PID law), runs a few steps of each, and records every ``section.field`` read on the
 way, properties (``vehicle.geometry``) resolved to the fields they read.
 """
 from __future__ import annotations
@@ -81,6 +81,11 @@ def traced_reads() -> dict[str, set[str]]:
             corner |= _corner_reads(config, mode)
     for damping in (0.0,):  # servo mode without the base impedance (the rigid position servo)
         corner |= _corner_reads(base.replace(servo={"compliance_damping_n_s_m": damping}), "servo")
+    # the velocity-compensated corners (control/force_loop.py), DCC and M-PID
+    vc = base.replace(force_loop={"dcc_corner_loop": "velocity_compensated",
+                                  "servo_corner_loop": "velocity_compensated"})
+    for mode in ("dcc", "servo"):
+        corner |= _corner_reads(vc, mode)
     mpid: set[str] = set()
     law = MpidController(TracedConfig(base, mpid))
     p = Plant(base, scenario, suspension="active")

@@ -21,10 +21,20 @@ Why the 2nd-order prefilter is gone from the DCC path (docs/controllers.md): it 
 force -> x_d -> stroke -> force loop and multiplies the realised impedance by (s + w)^2 / w^2, which makes
 the actuator stiff above ~5 Hz whatever the servo does.
 
+The velocity-compensated corner (``force_loop.dcc_corner_loop`` / ``force_loop.servo_corner_loop``
+``velocity_compensated``; control/force_loop.py) replaces the impedance rule and the stroke servo with
+one force loop realising the impedance on the corner's own P1, P2, x (in servo mode the HPS
+spring-damper offset by the central reference, clamped to the stroke limits as above). Its telemetry:
+``force_error_n`` = F_d - F_l (the force loop's error), ``stroke_reference_m`` = the stroke at which
+the realised spring balances the filtered force, ``disturbance_estimate`` = F_d, ``sliding_variable`` 0.
+
 Inputs are one corner's :class:`CornerMeasurement` (and, in servo mode, its
 :class:`StrokeReferenceSample`); nothing from other corners. The stroke rate x2 is the measured
-``stroke_rate_m_s`` the plant publishes (a displacement sensor with a rate output, or a
-differentiator in the sensor front end), not differenced here (``nfitsmc_velocity`` uses none).
+``stroke_rate_m_s`` the plant publishes (a displacement sensor with a rate output) when
+``sensors.stroke_rate_output`` is true; when it is false (the plant sends 0.0 there) every loop takes
+x2 from a :class:`~vehicle_dcc.control.force_loop.StrokeRateEstimator` on the corner's own stroke
+samples (bandwidth ``force_loop.rate_filter_rad_s``), as a board does. The velocity-compensated loop
+always estimates its own rate (``nfitsmc_velocity`` uses none).
 
 Safe output: non-finite or implausible input (outside generous multiples of the physical ranges,
 see the PLAUSIBLE constants), a measurement whose step does not increase, a missing (servo) or
@@ -41,6 +51,7 @@ from ..errors import ConfigError
 from ..params import ProjectConfig
 from ..signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                        MODE_DCC, MODE_SERVO, CornerCommand, CornerMeasurement, StrokeReferenceSample)
+from .force_loop import StrokeRateEstimator, VelocityCompensatedForceLoop
 from .impedance import GeneralizedImpedanceRule, stroke_limits_m
 from .observer import FiniteTimeDisturbanceObserver
 from .prefilter import CriticallyDampedPrefilter, FirstOrderLowPass
@@ -103,6 +114,12 @@ class CornerController:
             self.sliding_mode = VelocityTerminalSlidingModeLaw(config)
         else:
             self.sliding_mode = None
+        loop_choice = config.force_loop.dcc_corner_loop if self._dcc else config.force_loop.servo_corner_loop
+        self.force_loop = (VelocityCompensatedForceLoop(config, mode) if loop_choice == "velocity_compensated"
+                           else None)
+        # Without a rate output (the plant sends 0.0 there) the corner derives x2 from its stroke samples.
+        self.rate_estimator = (StrokeRateEstimator(config.force_loop.rate_filter_rad_s, period)
+                               if self.force_loop is None and not config.sensors.stroke_rate_output else None)
         self._last_step: int | None = None
         self._resume = True  # (re)initialize observer and sliding integral on the next good sample
         # The last step's command, as attributes (the names of CornerCommand / engine.COMMAND_FIELDS), so
@@ -171,6 +188,13 @@ class CornerController:
             return self._hold_at_null(faults)
 
         force = p1 * self._cap_area - p2 * self._rod_area
+        if self.force_loop is not None:
+            return self._update_force_loop(force, x1, reference)
+        estimator = self.rate_estimator
+        if estimator is not None:
+            if self._resume:
+                estimator.reset(x1)
+            x2 = estimator.update(x1)
         loop = self.inner_loop
         if self._resume:
             self.force_filter.reset(force)
@@ -235,4 +259,33 @@ class CornerController:
         self.stroke_reference_rate_m_s = xd_rate
         self.sliding_variable = sliding
         self.disturbance_estimate = disturbance
+        return current
+
+    def _update_force_loop(self, force: float, stroke: float, reference: StrokeReferenceSample | None) -> float:
+        """The velocity-compensated corner's step (the inputs already checked): current [A]."""
+        law = self.force_loop
+        if self._dcc:
+            xr, xr_rate = 0.0, 0.0
+        else:
+            xr, xr_rate = reference.stroke_m, reference.stroke_rate_m_s
+            if xr < self._stroke_low:
+                xr, xr_rate = self._stroke_low, 0.0
+            elif xr > self._stroke_high:
+                xr, xr_rate = self._stroke_high, 0.0
+        if self._resume:
+            law.reset(force, stroke)
+            self._resume = False
+        current = law.update(force, stroke, xr, xr_rate)
+        if not _isfinite(current):
+            return self._hold_at_null(FAULT_NONFINITE_INPUT)
+        self.current_a = current
+        self.saturated = law.saturated
+        self.fallback = False
+        self.faults = 0
+        self.actuator_force_n = force
+        self.force_error_n = law.force_error_n
+        self.stroke_reference_m = law.implied_stroke_m
+        self.stroke_reference_rate_m_s = xr_rate
+        self.sliding_variable = 0.0
+        self.disturbance_estimate = law.force_demand_n
         return current
