@@ -9,14 +9,13 @@ import json
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
 
 import numpy as np
 import pytest
+from graph_checks import assert_moves, assert_same_record, assert_same_telemetry, rough_road
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
-from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import load_config
 
 CLI = [sys.executable, "-m", "vehicle_dcc.cli"]
@@ -69,23 +68,25 @@ def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_d
     from vehicle_dcc.ros.launch import ORCHESTRATOR_NODE
     from vehicle_dcc.sim.engine import run_inproc
 
-    scenario = replace(load_scenario("convex10"), duration_s=0.8)
+    scenario = rough_road(0.8)  # every wheel on a rough road from step 0
     base = load_config()
     configs = {"/truck1": base, "/truck2": base.replace(dcc={"stiffness": 3.0 * base.dcc.stiffness})}
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {ns: pool.submit(_run, ns, cfg, scenario, "dcc", tmp_path) for ns, cfg in configs.items()}
         results = {ns: f.result() for ns, f in futures.items()}
     inproc = {ns: run_inproc(cfg, scenario, "dcc") for ns, cfg in configs.items()}
-    assert not np.array_equal(inproc["/truck1"].record.signals["current_a"],
-                              inproc["/truck2"].record.signals["current_a"]), "the two trucks must differ"
+    for ns in configs:
+        assert_moves(inproc[ns].record, "dcc")
+    for key in ("current_a", "body_accel_m_s2"):  # the two rides differ in the valves and in the body
+        assert not np.array_equal(inproc["/truck1"].record.signals[key],
+                                  inproc["/truck2"].record.signals[key]), f"the two trucks must differ in {key}"
     corners = base.vehicle.geometry.ids
     for ns, result in results.items():
         assert result.extra["namespace"] == ns and result.extra["domain_id"] == ros_domain_id
         assert result.extra["faults"] == [] and result.extra["completed"] is True
         assert result.extra["recording"]["complete"] is True, result.extra["recording"]["summary"]
         assert json.dumps(result.metrics, sort_keys=True) == json.dumps(inproc[ns].metrics, sort_keys=True)
-        for key in ("body_accel_m_s2", "stroke_m", "current_a"):
-            np.testing.assert_array_equal(result.record.signals[key], inproc[ns].record.signals[key])
+        assert_same_record(result.record, inproc[ns].record, controller="dcc")  # every signal, bit for bit
         graph = result.extra["graph"]
         assert set(graph) == {topics.PLANT_NODE, topics.LOGGER_NODE, ORCHESTRATOR_NODE} | {
             topics.node_name_corner(c) for c in corners}
@@ -98,6 +99,7 @@ def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_d
         assert topics.resolve(topics.CLOCK, ns) in graph[topics.LOGGER_NODE]["subscriptions"]
 
         bag = tmp_path / ns.strip("/") / "bag"
+        assert_same_telemetry(bag, inproc[ns].record, ns)  # the corners' own telemetry, from the bag
         info = subprocess.run([*CLI, "bag", "info", str(bag)], capture_output=True, text=True, timeout=120)
         assert info.returncode == 0, info.stderr
         # per topic: name, type (pkg/msg/Type), count, rate; the name is the token before the type

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from graph_checks import assert_moves, assert_same_record, assert_same_telemetry, rough_road
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
@@ -18,7 +19,7 @@ from vehicle_dcc.params import load_config
 from vehicle_dcc.reliability.faults import fault_step
 from vehicle_dcc.ros.launch import ORCHESTRATOR_NODE
 from vehicle_dcc.ros.orchestrate import run_ros
-from vehicle_dcc.sim.engine import run_inproc
+from vehicle_dcc.sim.engine import COMMAND_FIELDS, run_inproc
 
 
 @pytest.fixture(scope="module")
@@ -30,15 +31,28 @@ def short(name: str, duration_s: float):
     return replace(load_scenario(name), duration_s=duration_s)
 
 
+LOCKSTEP_S = 1.0  # 250 steps of rough_road: every wheel moves from step 0
+
+
+@pytest.fixture(scope="module")
+def lockstep(config, tmp_path_factory):
+    """One fault-free lockstep graph run per controller on the rough road, each with its in-process run;
+    shared by the comparison, the graph-shape and the bus tests, so each graph runs once."""
+    scenario = rough_road(LOCKSTEP_S)
+    runs = {}
+    for controller in ("hps", "dcc", "mpid"):
+        ros = run_ros(config, scenario, controller, run_dir=tmp_path_factory.mktemp(f"lockstep_{controller}"))
+        runs[controller] = (ros, run_inproc(config, scenario, controller))
+    return runs
+
+
 @pytest.mark.parametrize("controller", ["hps", "dcc", "mpid"])
-def test_lockstep_graph_gives_bit_identical_metrics_to_inproc(config, controller, tmp_path):
-    scenario = short("convex10", 1.2)
-    inproc = run_inproc(config, scenario, controller)
-    ros = run_ros(config, scenario, controller, run_dir=tmp_path)
-    assert ros.steps == inproc.steps == 300
+def test_lockstep_graph_gives_bit_identical_records_and_metrics_to_inproc(lockstep, controller):
+    ros, inproc = lockstep[controller]
+    assert ros.steps == inproc.steps == 250
+    assert_moves(inproc.record, controller)
+    assert_same_record(ros.record, inproc.record, controller=controller)  # every signal, bit for bit
     assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
-    for key in ("body_accel_m_s2", "stroke_m", "current_a"):
-        np.testing.assert_array_equal(ros.record.signals[key], inproc.record.signals[key])
     assert ros.extra["faults"] == []
     assert ros.extra["completed"] is True
 
@@ -61,9 +75,8 @@ def _assert_own_topics_only(graph: dict, corners, mode: str, namespace: str = to
     assert full(topics.PLANT_PROGRESS) <= set(graph[topics.PLANT_NODE]["publications"])
 
 
-def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_path):
-    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path)
-    graph = result.extra["graph"]
+def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, lockstep):
+    graph = lockstep["dcc"][0].extra["graph"]
     corners = config.vehicle.geometry.ids
     assert set(graph) == {topics.PLANT_NODE, ORCHESTRATOR_NODE} | {topics.node_name_corner(c) for c in corners}
     _assert_own_topics_only(graph, corners, "dcc")
@@ -71,9 +84,8 @@ def test_graph_shows_each_corner_subscribing_only_to_its_own_topics(config, tmp_
                                                               for c in corners}
 
 
-def test_mpid_graph_has_the_central_node_and_servo_corners_on_their_own_topics(config, tmp_path):
-    result = run_ros(config, short("convex10", 0.5), "mpid", run_dir=tmp_path)
-    graph = result.extra["graph"]
+def test_mpid_graph_has_the_central_node_and_servo_corners_on_their_own_topics(config, lockstep):
+    graph = lockstep["mpid"][0].extra["graph"]
     corners = config.vehicle.geometry.ids
     assert graph[topics.MPID_NODE]["subscriptions"] == [topics.resolve(topics.IMU)]  # time from the IMU stamps
     assert set(graph[topics.MPID_NODE]["publications"]) == {topics.resolve(topics.corner_stroke_reference(c))
@@ -85,10 +97,24 @@ def _killed(result, where: str) -> dict:
     return next(f for f in result.extra["faults"] if f["kind"] == "killed" and f["where"] == where)
 
 
+def _died_without_shutdown(run_dir: Path, corner: str) -> bool:
+    """The corner's process ended without its orderly close: a SIGTERMed corner prints its totals last
+    (corner_controller.close); a SIGKILLed one never does."""
+    log = (run_dir / "logs" / f"{topics.node_name_corner(corner)}.log").read_text(errors="replace")
+    return "corner totals:" not in log
+
+
+def _last_answered_step(run_dir: Path, corner: str) -> int:
+    """The newest step the corner answered, from its stats file (written every second and on exit; -1 if
+    it never wrote one)."""
+    stats = run_dir / f"corner_stats_{corner}.json"
+    return json.loads(stats.read_text())["last_step"] if stats.exists() else -1
+
+
 def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffected(config, tmp_path):
-    scenario = short("convex10", 3.0)
+    scenario = rough_road(2.0)
     result = run_ros(config, scenario, "dcc", run_dir=tmp_path, faults=["kill:l1@1.0"], step_timeout_s=2.5)
-    assert result.extra["completed"] is True and result.steps == 750
+    assert result.extra["completed"] is True and result.steps == 500
     # the plant held before step K until the kill was carried out: l1 answered K - 1 and never saw K
     kill_step = fault_step(1.0, config.simulation.control_period_s)
     assert kill_step == 250
@@ -97,17 +123,37 @@ def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffec
     assert [h["step"] for h in result.extra["lockstep"]["fault_holds"]] == [kill_step]
     lost = [f for f in result.extra["faults"] if f["where"] == "l1" and f["kind"] in ("corner_lost", "timeout")]
     assert [f["step"] for f in lost] == [kill_step]
-    l1 = config.vehicle.geometry.ids.index("l1")
+    # l1's process is gone: it never reached its shutdown, and answered nothing from step K on; every other
+    # corner lived to the end, answered the last step and was stopped in order
+    corners = config.vehicle.geometry.ids
+    others = [c for c in corners if c != "l1"]
+    assert _died_without_shutdown(tmp_path, "l1")
+    assert _last_answered_step(tmp_path, "l1") < kill_step
+    for corner in others:
+        assert not _died_without_shutdown(tmp_path, corner), corner
+        assert _last_answered_step(tmp_path, corner) == result.steps - 1, corner
+    # from step K the plant holds l1's valve at null with the fallback flag, every step to the end
+    l1 = corners.index("l1")
     signals = result.record.signals
     assert np.all(signals["current_a"][kill_step:, l1] == 0.0)
     assert np.all(signals["fallback"][kill_step:, l1])
-    # up to the kill the run is the fault-free run, bit for bit
-    inproc = run_inproc(config, scenario, "dcc").record.signals
-    for key in ("current_a", "stroke_m", "body_accel_m_s2"):
-        np.testing.assert_array_equal(signals[key][:kill_step], inproc[key][:kill_step])
-    others = [i for i in range(6) if i != l1]
-    assert not np.any(signals["fallback"][:, others])
-    assert np.all(np.isfinite(signals["stroke_m"]))
+    # up to the kill the run is the fault-free run, every signal bit for bit, and the truck moves
+    inproc = run_inproc(config, scenario, "dcc").record
+    assert_moves(inproc, "dcc", steps=slice(0, kill_step))
+    assert_same_record(result.record, inproc, steps=slice(0, kill_step), controller="dcc")
+    # Step K itself: the state came from currents of K - 1, so every plant signal is still the fault-free
+    # one, and so is each other corner's answer to it; only l1's command differs. From K + 1 l1's null
+    # valve moves the body under every corner, so no in-process run without the fault matches them.
+    at_kill = slice(kill_step, kill_step + 1)
+    commands = [key for key, _, _ in COMMAND_FIELDS]
+    assert_same_record(result.record, inproc, steps=at_kill, keys=[k for k in signals if k not in commands])
+    assert_same_record(result.record, inproc, steps=at_kill, keys=commands,
+                       columns=[corners.index(c) for c in others], controller="dcc")
+    # the others went on with their own law through the end: never on fallback, never a fault, still moving
+    other_cols = [corners.index(c) for c in others]
+    assert not np.any(signals["fallback"][:, other_cols])
+    assert not np.any(signals["faults"][:, other_cols])
+    assert_moves(result.record, "dcc", steps=slice(kill_step, None), corners=others)
     # a fault run's plant listens for the orchestrator's word; the corners' graph is unchanged
     assert topics.resolve(topics.FAULTS_CARRIED_OUT) in result.extra["graph"][topics.PLANT_NODE]["subscriptions"]
     assert topics.resolve(topics.FAULTS_CARRIED_OUT) in result.extra["graph"][ORCHESTRATOR_NODE]["publications"]
@@ -115,7 +161,7 @@ def test_killing_one_corner_mid_run_leaves_it_on_fallback_and_the_others_unaffec
 
 def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(config, tmp_path):
     # the plant waits longer than the corners wait for their references, so the corners answer first
-    scenario = short("convex10", 2.0)
+    scenario = rough_road(1.6)
     result = run_ros(config, scenario, "mpid", run_dir=tmp_path, faults=["kill:mpid@0.8"], step_timeout_s=4.0)
     assert result.extra["completed"] is True
     kill_step = fault_step(0.8, config.simulation.control_period_s)
@@ -132,9 +178,10 @@ def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(
     assert not np.any(lost[:lost_from])
     assert np.all(lost[lost_from:])
     assert np.all(result.record.signals["current_a"][lost_from:] == 0.0)
-    inproc = run_inproc(config, scenario, "mpid").record.signals
-    for key in ("current_a", "stroke_m", "body_accel_m_s2"):
-        np.testing.assert_array_equal(result.record.signals[key][:lost_from], inproc[key][:lost_from])
+    # up to there the run is the fault-free run, every signal bit for bit, and the truck moves
+    inproc = run_inproc(config, scenario, "mpid").record
+    assert_moves(inproc, "mpid", steps=slice(0, lost_from))
+    assert_same_record(result.record, inproc, steps=slice(0, lost_from), controller="mpid")
     # the orchestrator watched the last corner's references for that (a fault run's graph only)
     watched = topics.resolve(topics.corner_stroke_reference(config.vehicle.geometry.ids[-1]))
     assert result.extra["graph"][ORCHESTRATOR_NODE]["subscriptions"] == sorted([topics.resolve(topics.PLANT_PROGRESS),
@@ -142,13 +189,24 @@ def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(
 
 
 def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_which(config, tmp_path):
-    result = run_ros(config, short("convex10", 1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"],
-                     timing="realtime")
+    period_s = config.simulation.control_period_s
+    result = run_ros(config, rough_road(1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"], timing="realtime")
+    assert result.extra["completed"] is True
     killed = _killed(result, "l1")
     # nothing holds in real time: the plant was at this step or later, and it steps on
-    assert killed["held"] is False and killed["step"] >= fault_step(0.4, config.simulation.control_period_s)
-    assert killed["step"] == round(killed["time_s"] / config.simulation.control_period_s)
+    assert killed["held"] is False and killed["step"] >= fault_step(0.4, period_s)
+    assert killed["step"] == round(killed["time_s"] / period_s)
     assert topics.resolve(topics.FAULTS_CARRIED_OUT) not in result.extra["graph"][topics.PLANT_NODE]["subscriptions"]
+    # l1's process is gone (it never reached its shutdown); every other corner lived to the end
+    corners = config.vehicle.geometry.ids
+    others = [c for c in corners if c != "l1"]
+    assert _died_without_shutdown(tmp_path, "l1")
+    assert not any(_died_without_shutdown(tmp_path, c) for c in others)
+    signals = result.record.signals
+    # the other corners never fell back, and their valves kept moving after the kill
+    other_cols = [corners.index(c) for c in others]
+    assert not np.any(signals["fallback"][:, other_cols])
+    assert_moves(result.record, "dcc", steps=slice(killed["step"], None), corners=others)
 
 
 @pytest.mark.parametrize("kind", ["nan", "inf", "stale"])
@@ -273,7 +331,13 @@ def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path, long_ru
 
 def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(config, tmp_path):
     bag = tmp_path / "bag"
-    live = run_ros(config, short("convex10", 1.0), "dcc", record=bag, run_dir=tmp_path / "run")
+    scenario = rough_road(1.0)
+    live = run_ros(config, scenario, "dcc", record=bag, run_dir=tmp_path / "run")
+    # with the logger in the loop the graph is still the in-process engine, every signal bit for bit
+    inproc = run_inproc(config, scenario, "dcc").record
+    assert_moves(inproc, "dcc")
+    assert_same_record(live.record, inproc, controller="dcc")
+    assert_same_telemetry(bag, inproc)  # and the corners' own telemetry, which only the bag holds
     stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
     assert all(s["received"] == s["written"] + s["repeats"] and s["failed"] == 0 for s in stats.values())
     assert live.extra["recording"]["complete"] is True, live.extra["recording"]["summary"]
@@ -290,17 +354,24 @@ def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(
     assert f"{live.steps} bit-identical, 0 mismatched" in verify.stdout
 
 
-def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(config, tmp_path):
+def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(config, lockstep, tmp_path):
+    """The ideal-bus runs are the lockstep fixture's (each bit-identical to the in-process engine)."""
     from vehicle_dcc.bus.impairment import BusImpairment
 
-    scenario = short("convex10", 1.5)
+    scenario = rough_road(LOCKSTEP_S)
     impaired = BusImpairment(delay_cycles=3, jitter_cycles=1, loss_prob=0.2, seed=4)
-    for controller, expect_same in (("dcc", True), ("mpid", False)):
-        ideal = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_ideal")
-        bad_bus = run_ros(config, scenario, controller, run_dir=tmp_path / f"{controller}_bad", impairment=impaired)
-        same = json.dumps(ideal.metrics, sort_keys=True) == json.dumps(bad_bus.metrics, sort_keys=True)
-        assert same is expect_same, controller
-        assert np.all(np.isfinite(bad_bus.record.signals["current_a"]))
+    dcc = run_ros(config, scenario, "dcc", run_dir=tmp_path / "dcc_bad", impairment=impaired)
+    ideal_dcc = lockstep["dcc"][1].record
+    assert_moves(ideal_dcc, "dcc")
+    assert_same_record(dcc.record, ideal_dcc, controller="dcc")  # DCC corners receive nothing from the bus
+    mpid = run_ros(config, scenario, "mpid", run_dir=tmp_path / "mpid_bad", impairment=impaired)
+    ideal_mpid = lockstep["mpid"][1].record
+    assert_moves(ideal_mpid, "mpid")
+    # the references come late and some not at all: the valves answer otherwise, and so does the body
+    for key in ("current_a", "body_accel_m_s2"):
+        assert not np.array_equal(mpid.record.signals[key], ideal_mpid.signals[key]), key
+    assert json.dumps(mpid.metrics, sort_keys=True) != json.dumps(lockstep["mpid"][0].metrics, sort_keys=True)
+    assert np.all(np.isfinite(mpid.record.signals["current_a"]))
 
 
 @pytest.mark.parametrize("how", [signal.SIGTERM, signal.SIGKILL])

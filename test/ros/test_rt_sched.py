@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from graph_checks import assert_moves, assert_same_record, rough_road
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
@@ -86,10 +87,11 @@ def test_apply_in_a_child_process_sets_every_thread_or_names_the_refusal():
 
 def test_lockstep_run_under_rt_scheduling_is_bit_identical_and_reports_each_node(tmp_path):
     config = load_config()
-    scenario = replace(load_scenario("convex10"), duration_s=0.5)
+    scenario = rough_road(0.5)  # every wheel on a rough road from step 0
     inproc = run_inproc(config, scenario, "dcc")
     ros = run_ros(config, scenario, "dcc", run_dir=tmp_path, rt_scheduling=True)
-    np.testing.assert_array_equal(ros.record.signals["current_a"], inproc.record.signals["current_a"])
+    assert_moves(inproc.record, "dcc")
+    assert_same_record(ros.record, inproc.record, controller="dcc")  # every signal, bit for bit
     assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
     nodes = ros.extra["scheduling"]["nodes"]
     expected = {topics.PLANT_NODE, *(topics.node_name_corner(c) for c in config.vehicle.geometry.ids)}
