@@ -26,6 +26,11 @@ os.environ.update(isolated_environment(SESSION_DOMAIN_ID))
 os.environ[CLAIMED_ENV] = str(SESSION_DOMAIN_ID)
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "control_quality: the deterministic control-quality simulations (slow "
+                            "group; `pytest -m control_quality` runs them alone, `-m 'not control_quality'` skips them)")
+
+
 @pytest.fixture(scope="session")
 def ros_domain_id() -> int:
     return SESSION_DOMAIN_ID

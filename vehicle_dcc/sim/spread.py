@@ -1,0 +1,114 @@
+"""The parameter-spread campaign: seeded draws of the truck's and the hardware's tolerances, each run
+with the DCC and the HPS, to see that no draw puts the corner loop into a limit cycle
+(``vehicle-dcc spread``; docs/controllers.md "Parameter spread").
+
+What is drawn, per draw, uniformly and independently (``SPREAD``):
+- effective bulk modulus and valve flow gain, +/- 30 %: the plant's true values (config.tolerances);
+  the corners keep computing with the datasheet values, as a board programmed from a datasheet does;
+- the sprung masses, +/- 30 % (a lighter or heavier load; body mass, corner mass and both inertias
+  scaled together, so the corners still share the load equally), and the unsprung mass +/- 30 %.
+  The DCC's force target follows the true static corner load (a corner calibrates it at rest);
+- tire stiffness +/- 20 %;
+- cylinder friction (Coulomb and viscous together) and every sensor noise (pressure, stroke) x 0.5 to x 2.
+Each draw runs the campaign roads (``campaign_roads``: an ISO 8608 class C road at 40 km/h and a 0.1 m
+bump at 20 km/h, 6 s each, seeds not used elsewhere) with the DCC and the HPS of the same draw.
+Outcome per draw: the DCC/HPS ratios of body-acceleration PTP and RMS (worst road) and the two
+limit-cycle detectors (worst road); a draw with a limit cycle is one whose detectors exceed the
+thresholds of the realism issue (valve current above 20 Hz > 0.10 of rated, stroke above 20 Hz > 0.3 mm).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import ConfigError
+from .road_families import iso_road, obstacle_road
+
+SPREAD = {"bulk_modulus": 0.30, "flow_gain": 0.30, "sprung_mass": 0.30, "unsprung_mass": 0.30,
+          "tire_stiffness": 0.20}
+NOISE_FRICTION_RANGE = (0.5, 2.0)
+HF_CURRENT_LIMIT = 0.10
+HF_STROKE_LIMIT_M = 0.3e-3
+CAMPAIGN_SEED = 9000
+
+
+def campaign_roads():
+    return [iso_road("C", 40.0, CAMPAIGN_SEED, duration_s=6.0), obstacle_road("bump", 0.10, 1.0, 20.0, duration_s=6.0)]
+
+
+def draw_factors(rng: np.random.Generator) -> dict[str, float]:
+    factors = {key: float(rng.uniform(1.0 - s, 1.0 + s)) for key, s in SPREAD.items()}
+    low, high = NOISE_FRICTION_RANGE
+    factors["friction"] = float(rng.uniform(low, high))
+    factors["noise"] = float(rng.uniform(low, high))
+    return factors
+
+
+def draw_config(config, factors: dict[str, float]):
+    """``config`` with one draw's factors applied (module docstring)."""
+    v, a, s = config.vehicle, config.actuator, config.sensors
+    m = factors["sprung_mass"]
+    corner_mass = v.corner_static_mass_kg * m
+    return config.replace(
+        vehicle={"body_mass_kg": v.body_mass_kg * m, "corner_static_mass_kg": corner_mass,
+                 "pitch_inertia_kg_m2": v.pitch_inertia_kg_m2 * m, "roll_inertia_kg_m2": v.roll_inertia_kg_m2 * m,
+                 "unsprung_mass_kg": v.unsprung_mass_kg * factors["unsprung_mass"],
+                 "tire_stiffness_n_m": v.tire_stiffness_n_m * factors["tire_stiffness"]},
+        tolerances={"bulk_modulus_factor": factors["bulk_modulus"], "flow_gain_factor": factors["flow_gain"]},
+        actuator={"friction_coulomb_n": a.friction_coulomb_n * factors["friction"],
+                  "friction_viscous_n_s_m": a.friction_viscous_n_s_m * factors["friction"]},
+        sensors={"pressure_noise_pa": s.pressure_noise_pa * factors["noise"],
+                 "stroke_noise_m": s.stroke_noise_m * factors["noise"]},
+        dcc={"force_target_n": corner_mass * v.gravity_m_s2})
+
+
+def run_draw(config, factors: dict[str, float], roads) -> dict[str, Any]:
+    from .engine import run_inproc  # noqa: PLC0415
+    from .metrics import limit_cycle_metrics  # noqa: PLC0415
+
+    drawn = draw_config(config, factors)
+    rated = drawn.actuator.rated_current_a
+    worst = {"ptp_ratio": 0.0, "rms_ratio": 0.0, "valve_current_hf_rms_fraction": 0.0, "stroke_hf_rms_m": 0.0,
+             "saturation_fraction": 0.0}
+    for road in roads:
+        hps = run_inproc(drawn, road, "hps").metrics
+        result = run_inproc(drawn, road, "dcc")
+        m = result.metrics
+        lc = limit_cycle_metrics(result.record, rated)
+        values = {"ptp_ratio": m["body_accel_ptp"] / hps["body_accel_ptp"],
+                  "rms_ratio": m["body_accel_rms"] / hps["body_accel_rms"],
+                  "saturation_fraction": m["saturation_fraction"], **lc}
+        worst = {key: max(worst[key], values[key]) for key in worst}
+    worst["limit_cycle"] = (worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT
+                            or worst["stroke_hf_rms_m"] > HF_STROKE_LIMIT_M)
+    return {"factors": factors, **worst}
+
+
+def campaign(config, draws: int = 100, *, seed: int = 1,
+             progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """``draws`` seeded draws (module docstring); the per-draw rows and the summary."""
+    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
+        raise ConfigError(f"draws = {draws!r}: must be a whole number >= 1")
+    rng = np.random.Generator(np.random.PCG64(seed))
+    roads = campaign_roads()
+    rows = []
+    for i in range(draws):
+        rows.append(run_draw(config, draw_factors(rng), roads))
+        if progress:
+            progress(i + 1, draws)
+
+    def stats(key):
+        values = np.array([r[key] for r in rows])
+        return {"median": float(np.median(values)), "worst": float(values.max())}
+
+    return {"draws": draws, "seed": seed, "roads": [r.name for r in roads],
+            "limit_cycles": sum(r["limit_cycle"] for r in rows),
+            "ptp_ratio": stats("ptp_ratio"), "rms_ratio": stats("rms_ratio"),
+            "valve_current_hf_rms_fraction": stats("valve_current_hf_rms_fraction"),
+            "stroke_hf_rms_m": stats("stroke_hf_rms_m"), "saturation_fraction": stats("saturation_fraction"),
+            "rows": rows}
+
+
+__all__ = ["campaign", "campaign_roads", "draw_config", "draw_factors", "run_draw"]
