@@ -139,7 +139,9 @@ class CornerController:
 
     def set_impedance_gains(self, dcc) -> None:
         """A DCC corner takes ``dcc``'s (DccParams) impedance gains from its next step on (a run-time
-        parameter change); the rule's state carries over. Only the DCC runs the ``dcc`` impedance."""
+        parameter change); the rule's state carries over. Only the DCC runs the ``dcc`` impedance. With
+        ``force_loop.dcc_corner_loop`` velocity_compensated the rule is not in the loop (the realised
+        impedance is ``force_loop.stiffness_n_m`` / ``damping_n_s_m``), so the change has no effect there."""
         if not self._dcc:
             raise ConfigError(f"corner {self.corner} runs in {self.mode} mode: the dcc impedance gains are not its own")
         self.impedance.set_gains(dcc.stiffness, dcc.damping, dcc.force_gain, dcc.force_integral_gain)
