@@ -85,6 +85,7 @@ def assert_same_record(graph, engine, *, steps: slice = slice(None), keys=None, 
         for key in set(keys) & set(TELEMETRY_ONLY):
             assert np.all(np.isnan(np.asarray(ga[key])[steps])), f"{key}: the plant learnt it from the valve link?"
         keys = [k for k in keys if k not in TELEMETRY_ONLY]
+    differing = []
     for key in keys:
         a, b = np.asarray(ga[key])[steps], np.asarray(ea[key])[steps]
         if columns is not None and a.ndim == 2:
@@ -93,12 +94,14 @@ def assert_same_record(graph, engine, *, steps: slice = slice(None), keys=None, 
         where = first_difference(a, b)
         if where is not None:
             step, col = where
-            first = (steps.start or 0) + step
-            corner = "" if col is None else f", column {col}"
-            raise AssertionError(f"{key} first differs at step {first}{corner}: graph "
-                                 f"{a[step] if col is None else a[step, col]!r}, engine "
-                                 f"{b[step] if col is None else b[step, col]!r}")
-
+            differing.append(((steps.start or 0) + step, key, col, a[step] if col is None else a[step, col],
+                              b[step] if col is None else b[step, col]))
+    if differing:  # the earliest first: a later signal's difference is usually its consequence
+        differing.sort(key=lambda d: d[0])
+        step, key, col, got, want = differing[0]
+        corner = "" if col is None else f", column {col}"
+        raise AssertionError(f"{key} first differs at step {step}{corner}: graph {got!r}, engine {want!r}; "
+                             f"differing: {', '.join(f'{d[1]}@{d[0]}' for d in differing)}")
 
 def telemetry_from_bag(bag, corners, steps: int, namespace: str = "/") -> dict[str, np.ndarray]:
     """The TELEMETRY_ONLY signals as (steps, corners) arrays from the corners' telemetry topics in ``bag``,
