@@ -65,8 +65,10 @@ def traced_reads() -> dict[str, set[str]]:
     base = load_config()
     scenario = load_scenario("convex10")
     plant: set[str] = set()
-    for suspension in ("passive", "active"):  # plant_sim runs hps as passive, dcc and mpid as active
-        p = Plant(TracedConfig(base, plant), scenario, suspension=suspension)
+    # plant_sim runs hps as passive, dcc and mpid as active; the passive strut may be hydro-pneumatic
+    hydropneumatic = base.replace(passive={"model": "hydropneumatic"})
+    for config, suspension in ((base, "passive"), (hydropneumatic, "passive"), (base, "active")):
+        p = Plant(TracedConfig(config, plant), scenario, suspension=suspension)
         for _ in range(3):
             p.imu_sample()
             p.log_row()
