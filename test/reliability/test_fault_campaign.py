@@ -131,13 +131,15 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
     from vehicle_dcc.ros.orchestrate import run_ros
 
     config = load_config()
-    # long enough that the restarted process (a few seconds of start-up) is back well before the end
-    result = run_ros(config, replace(load_scenario("convex10"), duration_s=10.0), "mpid", run_dir=tmp_path,
+    # the restart is simulated time (reliability.faults.restart_step): the new process is up, and has answered
+    # the IMU sample the holding plant re-sends, before step 300, however long its start-up takes
+    result = run_ros(config, replace(load_scenario("convex10"), duration_s=3.0), "mpid", run_dir=tmp_path,
                      faults=["kill:mpid@1.0+0.2"], step_timeout_s=1.0)
     assert result.extra["completed"] is True
-    kinds = [f["kind"] for f in result.extra["faults"]]
-    assert "killed" in kinds and "restarted" in kinds
     kill_step = round(1.0 / config.simulation.control_period_s)
+    restart_step = round(1.2 / config.simulation.control_period_s)
+    process_events = [(f["kind"], f["step"]) for f in result.extra["faults"] if f["kind"] in ("killed", "restarted")]
+    assert process_events == [("killed", kill_step), ("restarted", restart_step)]
     for corner in config.vehicle.geometry.ids:
         counts = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())["references"]
         assert counts["replayed"] == 0 and counts["forged"] == 0, (corner, counts)
@@ -148,8 +150,14 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
         # lockstep keeps waiting for the corners and the new references arrive in time. Before that, with
         # the plant's 1 s below the corners' 2 s, 513-628 per corner were rejected as stale (reliability.md).
         assert counts["stale"] <= 20, (corner, counts)
-    # the corners held null while the central node was gone
-    assert np.any(np.all(result.record.signals["fallback"], axis=1))
+    # every corner held null exactly while the central node was gone: from the step after the last one its
+    # references of step K - 1 served (K - 1 + L) to the step before the new node's references of R - 1 apply
+    latency = config.mpid.reference_latency_steps
+    fallback = result.record.signals["fallback"]
+    expected = np.zeros(result.steps, dtype=bool)
+    expected[kill_step - 1 + latency + 1:restart_step - 1 + latency] = True
+    for i, corner in enumerate(config.vehicle.geometry.ids):
+        assert np.array_equal(fallback[:, i], expected), (corner, np.flatnonzero(fallback[:, i]))
 
 
 def test_a_logger_restarted_late_in_the_run_still_closes_a_valid_file(tmp_path):

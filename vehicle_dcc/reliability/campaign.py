@@ -48,7 +48,7 @@ METRICS_COMPARED = ("body_accel_rms", "body_accel_ptp", "pitch_ptp_deg", "roll_p
 class FaultCase:
     name: str
     description: str
-    spec: str | None                    # fault spec template: {t} fault time, {r} restart delay
+    spec: str | None                    # fault spec template: {t} fault time, {r} restart delay, {d} +delay
     architectures: tuple[str, ...] = ("dcc", "mpid")
     run_finishes: bool = True
 
@@ -63,9 +63,9 @@ CASES: tuple[FaultCase, ...] = (
     FaultCase("freeze_sensor", "l1's sensors freeze (same values, old stamp)", "stale:l1@{t}"),
     FaultCase("nan_sensor", "l1's cap pressure reads NaN", "nan:l1@{t}"),
     FaultCase("inf_sensor", "l1's cap pressure reads +inf", "inf:l1@{t}"),
-    FaultCase("delay_corner", "l1's answer held back twice the plant's lockstep timeout", "delay:l1@{t}"),
-    FaultCase("delay_central", "the central node's references held back twice the lockstep timeout",
-              "delay:mpid@{t}", ("mpid",)),
+    FaultCase("delay_corner", "l1's answer held back past the plant's lockstep timeout", "delay:l1@{t}{d}"),
+    FaultCase("delay_central", "the central node's references held back past the corners' reference timeout",
+              "delay:mpid@{t}{d}", ("mpid",)),
 )
 CASE_NAMES = tuple(c.name for c in CASES)
 
@@ -74,14 +74,20 @@ CASE_NAMES = tuple(c.name for c in CASES)
 class CampaignSettings:
     scenario: Any                       # vehicle_dcc.model.scenarios.Scenario, already shortened
     fault_time_s: float = 1.5
-    restart_after_s: float = 1.0
+    restart_after_s: float = 1.0        # simulated seconds from a kill to its restart (reliability.faults)
     step_timeout_s: float = 1.0
+    # How long a delay case holds its answer back (wall seconds, the delayed node sleeps); None: the default,
+    # twice step_timeout_s. One longer than the rest of the run never ends inside it: the late node then
+    # stays out to the end at any load, where a shorter one comes back at a step of the load.
+    delay_s: float | None = None
     architectures: tuple[str, ...] = ("dcc", "mpid")
     cases: tuple[str, ...] = CASE_NAMES
 
     def __post_init__(self) -> None:
-        for name in ("fault_time_s", "restart_after_s", "step_timeout_s"):
+        for name in ("fault_time_s", "restart_after_s", "step_timeout_s", "delay_s"):
             value = getattr(self, name)
+            if name == "delay_s" and value is None:
+                continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(f"{name} = {value!r}: must be a finite number of seconds > 0")
         if not self.fault_time_s < self.scenario.duration_s:
@@ -169,7 +175,9 @@ def run_case(config, settings: CampaignSettings, architecture: str, case: FaultC
     if case_dir.exists():
         shutil.rmtree(case_dir)
     run_dir, bag = case_dir / "run", case_dir / "bag"
-    spec = case.spec.format(t=f"{settings.fault_time_s:g}", r=f"{settings.restart_after_s:g}") if case.spec else None
+    delay = f"+{settings.delay_s:g}" if settings.delay_s is not None else ""
+    spec = case.spec.format(t=f"{settings.fault_time_s:g}", r=f"{settings.restart_after_s:g}", d=delay) \
+        if case.spec else None
     period = config.simulation.control_period_s
     out: dict[str, Any] = {"case": case.name, "architecture": architecture, "description": case.description,
                            "fault": spec, "run_dir": str(run_dir)}
@@ -289,7 +297,7 @@ def run_campaign(config, settings: CampaignSettings, work_dir: Path,
             results.append(entry)
     return {"scenario": settings.scenario.name, "duration_s": settings.scenario.duration_s,
             "fault_time_s": settings.fault_time_s, "restart_after_s": settings.restart_after_s,
-            "step_timeout_s": settings.step_timeout_s, "cases": results}
+            "step_timeout_s": settings.step_timeout_s, "delay_s": settings.delay_s, "cases": results}
 
 
 def _plural(count: int, one: str, many: str) -> str:

@@ -2,8 +2,8 @@
 
 A spec is ``KIND:TARGET@TIME`` with TIME in simulated seconds:
 
-- ``kill:l1@2.0``      SIGKILL corner l1's controller process at t = 2.0 s (``restart`` restarts it
-                       after ``+D`` seconds of wall time, while the plant runs on: ``kill:l1@2.0+1.0``)
+- ``kill:l1@2.0``      SIGKILL corner l1's controller process at t = 2.0 s; ``kill:l1@2.0+1.0``
+                       restarts it ``+R`` = 1.0 simulated seconds later (:func:`restart_step`)
 - ``kill:mpid@2.0``    the central M-PID node; ``kill:logger@2.0`` the recorder; ``kill:plant@2.0``
 - ``nan:l1@2.0``       from t on, corner l1's cap pressure is published as NaN
 - ``inf:l1@2.0``       ... as +inf
@@ -23,6 +23,17 @@ In lockstep the plant holds before it sends step K's samples until the orchestra
 kill out, so the killed node answered step K - 1 and never sees step K: the same step on every
 machine and at any load (docs/reliability.md, "Where a kill lands"). In real time nothing can hold;
 the kill lands when the orchestrator sees the time, and its event names the step it saw.
+
+A restart (``+R``) is simulated time too: the new process starts before the samples of step
+R_step = max(K + 1, ceil((TIME + R) / period)) (:func:`restart_step`), so the outage is the R the spec
+names, on every machine. In lockstep the plant holds before R_step as it does for a kill, and the
+orchestrator says it is carried out only once the new process is up: built, in the graph with its
+subscriptions, and (a corner) answering the plant's re-sent samples, (the central node) sending
+references again. So the killed node is absent from step K through R_step - 1 exactly, and present
+from R_step on. When its answers count again is the plant's: a lost corner is back once an answer
+reaches the plant while that step is still open (plant_sim: it does not wait for a lost corner), so
+at R_step or, under load, a few steps later; every step from then on is answered by its law. In real
+time nothing holds: the process starts when the orchestrator sees R_step, and is up when it is up.
 """
 from __future__ import annotations
 
@@ -97,6 +108,15 @@ def fault_step(time_s: float, period_s: float) -> int:
     is at or after it, and not before step 1. The 1e-9 absorbs the binary rounding of TIME / period
     (0.8 / 0.004 is 200.00000000000003): a time given on a step lands on that step."""
     return max(1, int(math.ceil(time_s / period_s - 1e-9)))
+
+
+def restart_step(spec: FaultSpec, period_s: float) -> int | None:
+    """The step before whose samples a killed process is started again (module docstring): R simulated
+    seconds after the kill's time, and at least the step after the kill's, so every restart has an outage.
+    None for a fault without a restart."""
+    if spec.kind != "kill" or spec.restart_after_s is None:
+        return None
+    return max(fault_step(spec.time_s, period_s) + 1, fault_step(spec.time_s + spec.restart_after_s, period_s))
 
 
 def parse_faults(specs: list[str] | tuple[str, ...], axles: int) -> tuple[FaultSpec, ...]:

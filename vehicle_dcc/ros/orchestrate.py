@@ -37,14 +37,14 @@ from .. import topics
 from ..bus.secoc import KEY_ENV, new_run_key
 from ..errors import ConfigError, GraphError
 from ..params import ProjectConfig
-from ..reliability.faults import fault_step, parse_faults
+from ..reliability.faults import fault_step, parse_faults, restart_step
 from ..sim.engine import RunRecord, RunResult, check_controller, recover_record
 from . import rt_sched
 from .env import PROFILES_ENV, DomainClaim, fastdds_profile, isolated_environment
 from .launch import (ORCHESTRATOR_NODE, CpuMeter, NodeProcess, Terminated, bus_params, plan_nodes, stop_nodes,
                      write_scenario_file)
 from .watch import (GRAPH_READ_WINDOW_S, GraphWatcher, graph_shows, let_restarted_nodes_come_up, merge_graphs,
-                    wait_for_central_answer, wait_for_nodes, watch_plant_loss)
+                    wait_for_central_answer, wait_for_nodes, wait_for_restarted, watch_plant_loss)
 
 
 def load_record(path: Path) -> RunRecord:
@@ -172,8 +172,12 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
     period_s = config.simulation.control_period_s
     period_ns = round(period_s * 1e9)
     kill_faults = sorted(((fault_step(s.time_s, period_s), s) for s in specs if s.kind == "kill"), key=lambda f: f[0])
+    # A restart lands before the samples of its own step too, R simulated seconds after the kill
+    # (reliability.faults.restart_step); in lockstep the plant holds there until the new process is up.
+    restart_steps = {id(s): restart_step(s, period_s) for s in specs if restart_step(s, period_s) is not None}
     lockstep = timing == "lockstep"
-    hold_steps = sorted({k for k, _ in kill_faults}) if lockstep else []
+    hold_steps = sorted({k for k, _ in kill_faults} | set(restart_steps.values())) if lockstep else []
+    holds_open = list(hold_steps)
     # A kill of the central node waits, in its hold, until the node has answered the IMU sample of the step
     # before: it computes off the plant's critical path, so whether those references were out when the plant
     # stopped is a race of the load; the corners apply them at the kill's step (the CAN timing).
@@ -213,7 +217,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
             plant.start(env)
             graph_due = True
             graph_read_since = 0.0
-            pending_restarts: list[tuple[float, NodeProcess]] = []
+            pending_restarts: list[tuple[int, NodeProcess]] = []  # (step, process), by restart_step
             next_progress = time.monotonic() + 1.0
             sim_t_seen = 0.0
             first_progress: tuple[float, float] | None = None  # (wall, sim) of the plant's first progress report
@@ -233,10 +237,8 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     # a node that never shows all it should (killed early) is not read for all the run
                     graph_due = not graph_shows(graph, nodes) and now - graph_read_since < GRAPH_READ_WINDOW_S
                 step_seen = watcher.sim_time_ns // period_ns
-                carried_out = False
                 while kill_faults and step_seen >= kill_faults[0][0]:
                     _, spec = kill_faults.pop(0)
-                    carried_out = True
                     victim = by_target[spec.target] if spec.target in by_target else None
                     if victim is None or not victim.alive:
                         events.append({"kind": "fault_skipped", "where": spec.target, "time_s": sim_t,
@@ -253,21 +255,34 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                     # held: the plant held before this step (lockstep), so the victim answered step - 1 and never
                     # saw step; not held (real time): the plant was at this step or later when the kill landed
                     events.append({"kind": "killed", "where": spec.target, "time_s": sim_t, "step": step_seen,
-                                   "held": lockstep, "detail": detail, "wall_monotonic_s": time.monotonic()})
-                    if spec.restart_after_s is not None:
-                        # wall seconds while the plant runs on (docs/reliability.md, "Where a kill lands")
-                        pending_restarts.append((time.monotonic() + spec.restart_after_s, victim))
-                if carried_out and lockstep:
-                    watcher.say_carried_out(step_seen)
+                                   "held": lockstep, "detail": detail, "wall_monotonic_s": time.monotonic(),
+                                   "pid": victim.process.pid, "returncode": victim.process.returncode})
+                    if id(spec) in restart_steps:
+                        # simulated time, like the kill (docs/reliability.md, "Where a restart lands")
+                        pending_restarts.append((restart_steps[id(spec)], victim))
                 for due, victim in list(pending_restarts):
-                    if now >= due:
+                    if step_seen >= due:
                         pending_restarts.remove((due, victim))
                         victim.restarts += 1
                         victim.killed_by_fault = False
                         victim.start(control_env if victim.kind in ("corner", "mpid") else env)
-                        events.append({"kind": "restarted", "where": victim.target, "time_s": watcher.sim_time_s,
-                                       "step": watcher.sim_time_ns // period_ns,
-                                       "detail": f"{victim.name} started again", "wall_monotonic_s": time.monotonic()})
+                        detail = f"{victim.name} started again"
+                        if lockstep:  # the plant holds before step `due` until the new process is up
+                            answer_topic = answer_type = None
+                            if victim.kind == "corner":
+                                from vehicle_dcc_msgs.msg import ValveCommand  # noqa: PLC0415
+
+                                answer_topic, answer_type = topics.corner_valve_current(victim.target), ValveCommand
+                            late = wait_for_restarted(watcher, victim, due, answer_topic=answer_topic,
+                                                      answer_type=answer_type)
+                            detail += f"; up before step {due}" if late is None else f"; {late}"
+                        events.append({"kind": "restarted", "where": victim.target, "time_s": sim_t, "step": step_seen,
+                                       "held": lockstep, "detail": detail, "wall_monotonic_s": time.monotonic(),
+                                       "pid": victim.process.pid})
+                if lockstep and holds_open and step_seen >= holds_open[0]:
+                    while holds_open and holds_open[0] <= step_seen:
+                        holds_open.pop(0)
+                    watcher.say_carried_out(step_seen)
                 for n in nodes[:-1]:
                     if n.process is not None and not n.alive and not n.killed_by_fault and \
                             not any(v is n for _, v in pending_restarts) and \

@@ -22,6 +22,9 @@ PLANT_LOSS_WATCH_S = 2.0
 GRAPH_TIMEOUT_S = 120.0
 
 GRAPH_READ_WINDOW_S = 10.0  # wall time the orchestrator keeps reading an incomplete graph
+# A restart in a lockstep hold waits at most this long for the new process to come up; the plant's hold gives
+# up after its startup_timeout_s (120 s), so the orchestrator reports a slow restart and lets the run go on first.
+RESTART_WAIT_S = 60.0
 
 
 @dataclass
@@ -114,6 +117,21 @@ class GraphWatcher:
             return
         self.reference_step = max(self.reference_step, step)
 
+    def count_samples(self, topic: str, msg_type) -> tuple[object, list[int]]:
+        """A raw best-effort reader of ``topic`` (a restarted node's output) and the one-element list it counts
+        the samples it got in; :meth:`drop_reader` removes it again."""
+        from .nodes.common import CONTROL_READER_QOS  # noqa: PLC0415
+
+        count = [0]
+
+        def on_sample(_data: bytes) -> None:
+            count[0] += 1
+
+        return self.node.create_subscription(msg_type, topic, on_sample, CONTROL_READER_QOS, raw=True), count
+
+    def drop_reader(self, reader) -> None:
+        self.node.destroy_subscription(reader)
+
     def say_carried_out(self, step: int) -> None:
         """Tell a holding plant that every process fault up to ``step`` is carried out."""
         from std_msgs.msg import Int64  # noqa: PLC0415
@@ -179,6 +197,39 @@ def wait_for_central_answer(watcher: GraphWatcher, step: int, timeout_s: float, 
             return False
         watcher.spin(0.01)
     return True
+
+
+def wait_for_restarted(watcher: GraphWatcher, node: NodeProcess, step: int, *, answer_topic: str | None = None,
+                       answer_type=None, timeout_s: float = RESTART_WAIT_S) -> str | None:
+    """In a lockstep hold before ``step``: wait until the just restarted ``node`` is up (its ready line, in the
+    graph with its expected subscriptions) and answering the samples the holding plant re-sends: a sample on
+    ``answer_topic`` (a corner's valve current), or, for the central node, its references of ``step - 1`` on
+    ``watcher.reference_topic``. None once it is; otherwise what it had not done when it died or ``timeout_s``
+    ran out (the run then goes on, and the event says so)."""
+    reader, answers = watcher.count_samples(answer_topic, answer_type) if answer_topic is not None else (None, [1])
+    deadline = time.monotonic() + timeout_s
+    try:
+        while True:
+            missing = []
+            if not node.ready:
+                missing.append("its ready line")
+            elif node.name not in watcher.node_names() or \
+                    not set(node.expected_subscriptions) <= set(watcher.subscriptions_of(node.name)):
+                missing.append("its subscriptions in the graph")
+            if answers[0] == 0:
+                missing.append(f"an answer on {answer_topic}")
+            if node.kind == "mpid" and watcher.reference_topic is not None and watcher.reference_step < step - 1:
+                missing.append(f"its references of step {step - 1}")
+            if not missing:
+                return None
+            if not node.alive:
+                return f"{node.name} exited (code {node.process.returncode}) before {', '.join(missing)}"
+            if time.monotonic() > deadline:
+                return f"{node.name} showed no {', '.join(missing)} within {timeout_s:g} s"
+            watcher.spin(0.02)
+    finally:
+        if reader is not None:
+            watcher.drop_reader(reader)
 
 
 def watch_plant_loss(watcher: GraphWatcher, nodes: Sequence[NodeProcess], run_path: Path, *, killed_at: float) -> None:
