@@ -2,9 +2,11 @@
 a process that used no CPU for ``idle_s`` is hung; one that is only starved on a busy machine is not."""
 from __future__ import annotations
 
+import os
 import subprocess
 import time
 from pathlib import Path
+from typing import Mapping
 
 from proc_guard import _cpu_s
 
@@ -45,3 +47,14 @@ def wait_guarded(proc: subprocess.Popen) -> tuple[int, str | None]:
             proc.kill()
             proc.communicate()
             raise AssertionError(f"{proc.args[:3]} used no CPU for {idle.idle_s:g} s (hung)")
+
+
+FAST_ACKS_PROFILE = Path(__file__).with_name("fastdds_test_writers.xml")
+
+
+def fast_ack_environment(base: Mapping[str, str] = os.environ) -> dict[str, str]:
+    """The environment of a test's own writer process that waits for acknowledgements: heartbeats every 50 ms,
+    not 3 s (fastdds_test_writers.xml says why), under both Fast DDS variable names."""
+    env = dict(base)
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(FAST_ACKS_PROFILE)
+    return env

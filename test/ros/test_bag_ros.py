@@ -16,7 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 from vehicle_dcc.recording import BagReader
 
 from proc_guard import run_guarded
-from proc_wait import wait_for_file, wait_guarded
+from proc_wait import fast_ack_environment, wait_for_file, wait_guarded
 
 # The recorder's reader exists before this writer, so it is volatile (recording.subscription_qos: no offer
 # yet) and loses what is sent before it has matched the writer. The writer's own match
@@ -63,7 +63,7 @@ def test_recorder_writes_every_published_message_and_sigterm_finishes(tmp_path):
                                  "--ready-file", str(ready)])
     try:
         wait_for_file(ready, recorder)
-        published = run_guarded([sys.executable, "-c", PUBLISHER, "750", "250"])
+        published = run_guarded([sys.executable, "-c", PUBLISHER, "750", "250"], env=fast_ack_environment())
         assert published.returncode == 0, published.stderr
         assert int(published.stdout.split()[-1]) == 750
     finally:

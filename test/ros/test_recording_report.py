@@ -10,7 +10,7 @@ from std_msgs.msg import Int64MultiArray, MultiArrayDimension, MultiArrayLayout
 from vehicle_dcc.ros.nodes.recording import pack_written, read_written, step_topics
 
 from proc_guard import run_guarded
-from proc_wait import CpuIdle, wait_guarded
+from proc_wait import CpuIdle, fast_ack_environment, wait_guarded
 
 REPORTS = [[-1], [0, 1, 2], [-1] * 26, list(range(26)), [2**62, -(2**62), 0, 7], [-1] * 50]
 
@@ -138,7 +138,8 @@ def test_the_logger_loop_records_every_message_and_reports_it(tmp_path, paced):
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     try:
-        publisher = subprocess.Popen([sys.executable, "-c", LOGGER_PUBLISHER, str(count), "1" if paced else "0"])
+        publisher = subprocess.Popen([sys.executable, "-c", LOGGER_PUBLISHER, str(count), "1" if paced else "0"],
+                                     env=fast_ack_environment())
         # Hang guards on CPU time, not on the wall clock: the logger hangs if it uses no CPU for a minute, or
         # spins through 5 s of CPU without its report moving on.
         idle, progress = CpuIdle(logger), (None, 0.0)
