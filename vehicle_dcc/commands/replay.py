@@ -24,6 +24,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import BagError
+
+HANDOVER_TIMEOUT_S = 30.0  # how long the replay waits, at its end, for its readers' acknowledgements
 from ..recording import BagReader, bag_topic, load_run_config
 
 NAME = "replay"
@@ -86,6 +88,7 @@ def replay(args: argparse.Namespace) -> int:
     if args.clock and clock_topic in topics:
         topics.remove(clock_topic)  # our clock replaces the recorded one; two clock sources would fight
     import rclpy  # noqa: PLC0415
+    from rclpy.duration import Duration  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rosgraph_msgs.msg import Clock  # noqa: PLC0415
 
@@ -133,7 +136,13 @@ def replay(args: argparse.Namespace) -> int:
             if not args.loop:
                 break
         print(f"replayed {published} messages on {len(topics)} topics from {args.path}")
-        time.sleep(0.2)  # let reliable writers hand over the last samples before the node goes away
+        # Every reliable reader has acknowledged every sample before the writers go: a writer destroyed with
+        # samples still unacknowledged drops them. (A 0.2 s sleep here lost the tail on a loaded machine: a
+        # listener heard 171 of 750 replayed samples.) Best-effort writers have nothing to wait for.
+        for topic, pub in publishers.items():
+            if not pub.wait_for_all_acked(Duration(seconds=HANDOVER_TIMEOUT_S)):
+                print(f"warning: {topic}: not every sample was acknowledged within {HANDOVER_TIMEOUT_S:g} s "
+                      "(a reader that stopped reading)", file=sys.stderr)
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f"replay stopped after {published} messages", file=sys.stderr)
     finally:
