@@ -43,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fault-time", type=seconds, default=1.5, dest="fault_time",
                         help="simulated time of the fault (default 1.5 s, before the front axle reaches the bump)")
     parser.add_argument("--restart-after", type=seconds, default=1.0, dest="restart_after",
-                        help="wall seconds before a killed node is started again (default 1.0)")
+                        help="simulated seconds before a killed node is started again (default 1.0)")
     parser.add_argument("--step-timeout", type=seconds, default=1.0, dest="step_timeout",
                         help="the plant's lockstep timeout per answer (default 1.0 s wall)")
     parser.add_argument("--architectures", nargs="+", choices=tuple(ARCHITECTURES), default=list(ARCHITECTURES),
