@@ -219,6 +219,9 @@ def test_the_real_time_loop_applies_the_newest_answer_and_accounts_for_every_ste
     from vehicle_dcc.ros.nodes.wire import ValveAnswer
 
     plant = plant_factory(timing="realtime")
+    # Only the answers below: the stand-ins' own answers over DDS come a step or more late and would
+    # overwrite the newest current with an older one (this test failed 1 run in 4 on a loaded machine).
+    plant.policy = lambda corner, step, times_seen: None
     node = plant.node
     send = node._publish_step
     sent: list[int] = []
@@ -259,3 +262,61 @@ def test_a_dropped_corner_gets_no_samples_from_its_time_on_and_is_held_at_null(p
     l2 = plant.node.corners.index("l2")
     assert record["fallback"][:, l2].tolist() == [k >= 5 for k in range(STEPS)]
     assert np.all(record["current_a"][5:, l2] == 0.0)
+
+
+def test_a_real_time_corner_silent_for_step_timeout_s_is_held_at_null_until_it_answers_in_time_again(
+        plant_factory, tmp_path):
+    """l1 leaves one step unanswered (forgiven by its next answer), then lost_after + 2 in a row, then
+    answers again. Until it has left lost_after_steps sent steps unanswered (step_timeout_s of simulated
+    time) the plant applies its last current, without fallback; then its valve is at null with fallback,
+    and no longer a deadline miss, until its answer to the step in progress comes. Only steps whose
+    samples went out count: the plant stalls once in l1's silence (the clock then skips steps), and a
+    loaded machine skips more. So l1's silence is counted in the steps it was sent (the n-th sample), and
+    the assertions hold on the steps of the run however many the clock skipped. The corners answer inside
+    the plant's send, as in the test above; a 20 ms period keeps most steps sent on a loaded machine."""
+    import time
+
+    from vehicle_dcc.ros.nodes.wire import ValveAnswer
+
+    steps, period_s, lost_after = 80, 0.02, 5
+    missed_once, silent = 2, range(4, 4 + lost_after + 2)  # in samples sent: the n-th step that went out
+    scenario = tmp_path / "still_long.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "still", "speed_m_s": 0.0, "duration_s": steps * period_s,
+                                        "road": {"components": []}}))
+    plant = plant_factory(timing="realtime", step_timeout_s=lost_after * period_s, scenario=str(scenario),
+                          **{"simulation.control_period_s": period_s})
+    plant.policy = lambda corner, step, times_seen: None  # only the answers below (see the test above)
+    node = plant.node
+    assert node.lost_after_steps == lost_after
+    l1 = node.corners.index("l1")
+    send, advance = node._publish_step, node.plant.advance
+    sent: list[int] = []
+    applied: list[np.ndarray] = []  # what went into the truck, step by step
+
+    def send_and_answer() -> None:
+        send()
+        n, k = len(sent), node.plant.step
+        sent.append(k)
+        for i in range(len(node.corners)):
+            if not (i == l1 and (n == missed_once or n in silent)):
+                node._on_valve(i, ValveAnswer(k, 1e-5 * (k + 1), False, False, 0))
+        if n == silent.start + 1:
+            time.sleep(2.5 * period_s)  # a stalled plant (the fault under test, not a wait for anything)
+
+    node._publish_step = send_and_answer
+    node.plant.advance = lambda currents: (applied.append(np.array(currents)), advance(currents))[1]
+    summary, record = plant.run()
+    rt = summary["realtime"]
+    assert summary["completed"] and summary["steps"] == steps
+    assert len(sent) > silent.stop, sent  # enough steps went out to see l1 lost and back
+    assert sent[silent.start + 2] - sent[silent.start + 1] > 1 and rt["skipped_steps"] >= 2  # the stall skipped
+    last, lost, back = sent[silent.start - 1], sent[silent.start + lost_after - 1], sent[silent.stop]
+    assert _faults(summary, "timeout") == [("l1", lost)] and _faults(summary, "recovered") == [("l1", back)]
+    assert len(summary["faults"]) == 2 and rt["lost_after_steps"] == lost_after
+    assert record["fallback"][:, l1].tolist() == [lost <= k < back for k in range(steps)]
+    assert np.all(record["current_a"][last:lost, l1] == 1e-5 * (last + 1))  # its last current, until lost
+    assert np.all(record["current_a"][lost:back, l1] == 0.0) and record["current_a"][back, l1] == 1e-5 * (back + 1)
+    assert np.array_equal(np.array(applied), record["current_a"])  # the record is what the truck got
+    assert not np.delete(record["fallback"], l1, axis=1).any()
+    # a miss: a step the clock skipped, or one without an answer the plant still counted on (l1's until lost)
+    assert rt["missed_answer_steps"] == rt["skipped_steps"] + 1 + (lost_after - 1)

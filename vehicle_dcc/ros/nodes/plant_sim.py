@@ -14,7 +14,10 @@ Timing modes:
   (0 A: the critically-centred spool blocks both chambers, the actuator holds its stroke) and the
   plant stops waiting for it until it answers again.
 - ``realtime``: step every control period on the wall clock with whatever current each corner
-  last sent; reports deadline misses and sensor-to-command latency percentiles.
+  last sent; reports deadline misses and sensor-to-command latency percentiles. A corner that sent
+  no answer at all (in time or late) to the last ``lost_after_steps`` steps whose samples went out
+  (``step_timeout_s`` of simulated time, in steps) is a fault as in lockstep: its valve is held at
+  null, and not waited for, until it answers a step in time again.
 
 While it runs, the run record goes to disk in blocks of RECORD_BLOCK_STEPS steps (``result_path``
 + ``.rows.f64``, ``.commands.f64``, ``.layout.json``), so memory stays flat however long the run and
@@ -186,6 +189,10 @@ class PlantSimNode(Node):
         self.sensor_faults = SensorFaults(parse_faults([f for f in fault_specs if f], self.config.axles),
                                           self.corners)
         self.period_ns = period_ns(self.config)
+        # Real time: sent steps a corner may leave unanswered before it is lost (its last current is applied
+        # meanwhile): step_timeout_s as simulated time, since the clock cannot wait for it. Only steps whose
+        # samples went out count: a plant that stalled and skipped steps gave its corners nothing to answer.
+        self.lost_after_steps = max(1, math.ceil(round(self.step_timeout_s * 1e9 / self.period_ns, 6)))
         # The record goes to disk block by block (result_path + .rows.f64/.commands.f64/.layout.json): memory
         # stays flat on a long run, and a killed plant leaves its steps readable (engine.recover_record).
         # Without result_path nothing is kept: there is nowhere to write it.
@@ -243,6 +250,7 @@ class PlantSimNode(Node):
         self._answer_wall: list[float] = [math.nan] * len(self.corners)
         self._latest_current = np.zeros(len(self.corners))
         self._lost = [False] * len(self.corners)
+        self._silent_steps = [0] * len(self.corners)  # real time: sent steps since each corner's newest answer
         self._foreign_reported = [False] * len(self.corners)
         self._foreign_steps = [0] * len(self.corners)
         self._published_at = 0.0
@@ -324,8 +332,10 @@ class PlantSimNode(Node):
                 self._fault("recovered", self.corners[index], "answered again; its law is back in control")
         elif 0 < step < self.plant.step and self.timing == "realtime":
             self.late_answers += 1
-        if self.timing == "realtime" and math.isfinite(msg.current):
-            self._latest_current[index] = msg.current
+        if self.timing == "realtime":
+            self._silent_steps[index] = 0  # alive, even if late
+            if math.isfinite(msg.current):
+                self._latest_current[index] = msg.current
 
     def _fault(self, kind: str, where: str, detail: str) -> None:
         entry = {"kind": kind, "where": where, "step": self.plant.step, "time_s": self.plant.time_s,
@@ -707,21 +717,25 @@ class PlantSimNode(Node):
                     if self._trace is not None:
                         self._trace.add("sent", self.plant.step)
                     self.rt.lower_after_sending()
+            sent = not started_late
             while rclpy.ok() and self.plant.step > 0 and not started_late:
                 remaining = step_deadline - time.monotonic()
                 if remaining <= 0.0 or (self.expects_answers and not self._pending()):
                     break
                 executor.spin_once(timeout_sec=remaining)
             if self.expects_answers:
-                missed = any(a is None for a in self._answers) and self.plant.step > 0
+                if sent:
+                    self._lose_silent_corners()
+                # a lost corner is not waited for (_pending), and its missing answer is no deadline miss
+                missed = bool(self._pending()) and self.plant.step > 0
                 self.missed_answer_steps += missed
                 started_late = started_late or missed
+                currents = np.where(self._lost, 0.0, self._latest_current)
                 commands = [command_from_valve(a) if a is not None else
-                            replace(null_command(self.plant.step), current_a=float(self._latest_current[i]),
-                                    fallback=False)
+                            null_command(self.plant.step) if self._lost[i] else
+                            replace(null_command(self.plant.step), current_a=float(currents[i]), fallback=False)
                             for i, a in enumerate(self._answers)]
                 self._record(commands)
-                currents = self._latest_current.copy()
             else:
                 self._record(None)
                 currents = np.zeros(len(self.corners))
@@ -744,6 +758,21 @@ class PlantSimNode(Node):
         self._wait_for_logger(executor, final=True)
         if self.observers:
             self._wait_for_acks()
+
+    def _lose_silent_corners(self) -> None:
+        """Real time, after a step whose samples went out: a corner that has answered none of the last
+        lost_after_steps such steps (late answers count as answers) is lost, as a lockstep corner is after
+        step_timeout_s: its valve at null, with fallback, until it answers a step in time again (_on_valve
+        reports it recovered)."""
+        for i, answer in enumerate(self._answers):
+            if answer is not None or self._lost[i]:
+                continue
+            self._silent_steps[i] += 1
+            if self._silent_steps[i] >= self.lost_after_steps:
+                self._lost[i] = True
+                self._fault("timeout", self.corners[i],
+                            f"no answer to {self.lost_after_steps} steps sent (step_timeout_s = "
+                            f"{self.step_timeout_s} s of simulated time); valve held at null")
 
     def _record(self, commands: list[CornerCommand] | None) -> None:
         """Keep step k's log row and applied commands; with a recorder attached, publish them too."""
@@ -827,6 +856,7 @@ class PlantSimNode(Node):
                 "clock_start_monotonic_s": self.clock_start_s,
                 "skipped_steps": self.skipped_steps,
                 "missed_steps": self.missed_steps,
+                "lost_after_steps": self.lost_after_steps,
                 # misses per second of simulated time (250 steps): where in the run they fell
                 "misses_per_second": np.bincount(
                     np.array(self.missed_steps, dtype=np.int64) // max(1, round(1e9 / self.period_ns)),
