@@ -190,7 +190,10 @@ def test_killing_the_central_node_is_reported_as_loss_of_the_centralized_scheme(
 
 def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_which(config, tmp_path):
     period_s = config.simulation.control_period_s
-    result = run_ros(config, rough_road(1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"], timing="realtime")
+    # step_timeout_s: in real time, l1 is lost once it left that much simulated time of steps unanswered, counted
+    # in steps whose samples went out (a loaded machine skips many: 185 of 250 in one run, so 0.25 s was too long)
+    result = run_ros(config, rough_road(1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"], timing="realtime",
+                     step_timeout_s=0.1)
     assert result.extra["completed"] is True
     killed = _killed(result, "l1")
     # nothing holds in real time: the plant was at this step or later, and it steps on
@@ -203,6 +206,17 @@ def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_
     assert _died_without_shutdown(tmp_path, "l1")
     assert not any(_died_without_shutdown(tmp_path, c) for c in others)
     signals = result.record.signals
+    # the plant lost l1 at a step after the kill and held its valve at null from then to the end (before,
+    # it applied l1's last current for the rest of the run, without fallback)
+    rt = result.extra["realtime"]
+    assert rt["lost_after_steps"] == 25  # 0.1 s of 4 ms steps
+    lost = [f for f in result.extra["faults"] if f["kind"] in ("timeout", "corner_lost", "recovered")]
+    assert [(f["kind"], f["where"]) for f in lost] == [("timeout", "l1")], (result.extra["faults"], killed, rt)
+    lost_step = lost[0]["step"]
+    assert killed["step"] <= lost_step < result.steps
+    l1 = corners.index("l1")
+    assert not np.any(signals["fallback"][:lost_step, l1])
+    assert np.all(signals["fallback"][lost_step:, l1]) and np.all(signals["current_a"][lost_step:, l1] == 0.0)
     # the other corners never fell back, and their valves kept moving after the kill
     other_cols = [corners.index(c) for c in others]
     assert not np.any(signals["fallback"][:, other_cols])
