@@ -390,10 +390,10 @@ class ForceLoopParams:
     """
 
     dcc_corner_loop: str = _param(
-        "stroke_servo", "DCC corners' force loop: stroke_servo (impedance rule + stroke servo) | "
+        "velocity_compensated", "DCC corners' force loop: stroke_servo (impedance rule + stroke servo) | "
         "velocity_compensated (control/force_loop.py)", choices=FORCE_LOOPS)
     servo_corner_loop: str = _param(
-        "stroke_servo", "M-PID (servo-mode) corners' loop: stroke_servo (the stroke servo on the central "
+        "velocity_compensated", "M-PID (servo-mode) corners' loop: stroke_servo (the stroke servo on the central "
         "reference + base impedance) | velocity_compensated (the force loop realising servo.compliance_* "
         "offset by the central reference)", choices=FORCE_LOOPS)
     crossover_rad_s: float = _param(

@@ -7,12 +7,15 @@ import pytest
 
 from vehicle_dcc.control import CornerController, MpidController
 from vehicle_dcc.errors import ConfigError
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import builtin_overlay, ideal_actuator_config, load_config
 from vehicle_dcc.signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED,
                                  FAULT_STALE_INPUT, CornerMeasurement, ImuSample, StrokeReferenceSample,
                                  quaternion_from_pitch_roll)
 
-CFG = load_config()
+# The stroke-servo cascade's unit (impedance rule -> stroke servo); the velocity-compensated corner's are
+# test_force_loop.py and the two at the end of this file.
+CFG = ideal_actuator_config(builtin_overlay("stroke_servo_corners"))
+SHIPPED = load_config()
 A1, A2 = CFG.actuator.cap_area_m2, CFG.actuator.rod_area_m2
 
 
@@ -196,3 +199,31 @@ def test_implausible_servo_reference_is_rejected():
     c = CornerController("l2", CFG, "servo")
     cmd = c.update(measurement(0), StrokeReferenceSample(0, 0.0, 1e308, 0.0))
     assert cmd.current_a == 0.0 and cmd.faults == FAULT_REFERENCE_REJECTED
+
+
+def test_shipped_dcc_corner_retracts_on_a_force_rise():
+    """The velocity-compensated corner (the shipped one): more force than m_s g retracts the actuator."""
+    c = CornerController("l1", SHIPPED, "dcc")
+    cmds = [c.update(measurement(k, force_n=60000.0)) for k in range(20)]
+    assert all(cmd.current_a < 0.0 for cmd in cmds[1:])
+    assert all(not cmd.fallback and cmd.faults == 0 for cmd in cmds)
+
+
+def test_shipped_corner_holds_the_valve_when_its_law_returns_non_finite():
+    c = CornerController("l1", SHIPPED, "dcc")
+    c.update(measurement(0))
+    law = c.force_loop
+
+    class Overflowing:
+        def __getattr__(self, name):
+            return getattr(law, name)
+
+        def update(self, *args, **kwargs):
+            return math.nan
+
+    c.force_loop = Overflowing()
+    cmd = c.update(measurement(1))
+    assert cmd.current_a == 0.0 and cmd.fallback and cmd.faults & FAULT_NONFINITE_INPUT
+    c.force_loop = law
+    recovered = c.update(measurement(2))
+    assert not recovered.fallback and math.isfinite(recovered.current_a)

@@ -11,7 +11,15 @@ import pytest
 from vehicle_dcc.control import CornerController
 from vehicle_dcc.model.plant import Plant
 from vehicle_dcc.model.scenarios import load_scenario, scenario_from_mapping
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import builtin_overlay, ideal_actuator_config
+
+
+def load_config(*paths, **kwargs):
+    """Issue 11's subject: the stroke-servo corners on the ideal actuator (config/ideal_actuator.yaml +
+    config/stroke_servo_corners.yaml), with ``paths`` on top; the realistic plant's targets are
+    test_realistic_targets.py."""
+    return ideal_actuator_config(builtin_overlay("stroke_servo_corners"), *paths, **kwargs)
+
 from vehicle_dcc.signals import StrokeReferenceSample
 from vehicle_dcc.sim.engine import run_inproc
 

@@ -13,7 +13,15 @@ import numpy as np
 import pytest
 
 from vehicle_dcc.model.scenarios import load_scenario
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import builtin_overlay, ideal_actuator_config
+
+
+def load_config(*paths, **kwargs):
+    """Issue 11's subject: the stroke-servo corners on the ideal actuator (config/ideal_actuator.yaml +
+    config/stroke_servo_corners.yaml), with ``paths`` on top; the realistic plant's targets are
+    test_realistic_targets.py."""
+    return ideal_actuator_config(builtin_overlay("stroke_servo_corners"), *paths, **kwargs)
+
 from vehicle_dcc.sim import servo_bench
 from vehicle_dcc.sim.engine import run_ideal, run_inproc
 

@@ -10,7 +10,15 @@ from vehicle_dcc import cli
 from vehicle_dcc.commands import design_impedance as di
 from vehicle_dcc.control.ideal import emulated_impedance
 from vehicle_dcc.model.scenarios import list_scenarios, load_scenario
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import builtin_overlay, ideal_actuator_config
+
+
+def load_config(*paths, **kwargs):
+    """Issue 11's subject: the stroke-servo corners on the ideal actuator (config/ideal_actuator.yaml +
+    config/stroke_servo_corners.yaml), with ``paths`` on top; the realistic plant's targets are
+    test_realistic_targets.py."""
+    return ideal_actuator_config(builtin_overlay("stroke_servo_corners"), *paths, **kwargs)
+
 from vehicle_dcc.sim import impedance_design as design
 
 
@@ -67,8 +75,9 @@ def test_design_roads_are_not_test_scenarios():
 
 def test_tiny_grid_rejects_the_too_soft_point_and_writes_an_overlay_that_loads(tmp_path, config, capsys):
     out, js = tmp_path / "designed.yaml", tmp_path / "design.json"
-    code = cli.main(["design-impedance", "--stiffness", "3e4,1.5e5", "--damping", "2e4", "--candidates", "1",
-                     "--output", str(out), "--json", str(js)])
+    code = cli.main(["design-impedance", "--params", str(builtin_overlay("ideal_actuator")), "--params",
+                     str(builtin_overlay("stroke_servo_corners")), "--stiffness", "3e4,1.5e5", "--damping", "2e4",
+                     "--candidates", "1", "--output", str(out), "--json", str(js)])
     assert code == 0
     doc = json.loads(js.read_text())
     soft, chosen_point = doc["grid"]

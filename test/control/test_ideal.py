@@ -16,7 +16,15 @@ from vehicle_dcc.control.ideal import IdealImpedance, emulated_impedance, impeda
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.model.plant import Plant
 from vehicle_dcc.model.scenarios import load_scenario, scenario_from_mapping
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import builtin_overlay, ideal_actuator_config
+
+
+def load_config(*paths, **kwargs):
+    """Issue 11's subject: the stroke-servo corners on the ideal actuator (config/ideal_actuator.yaml +
+    config/stroke_servo_corners.yaml), with ``paths`` on top; the realistic plant's targets are
+    test_realistic_targets.py."""
+    return ideal_actuator_config(builtin_overlay("stroke_servo_corners"), *paths, **kwargs)
+
 from vehicle_dcc.sim.engine import CONTROLLERS, run_ideal, run_inproc
 
 # The paper's simulation set in N and mm (reading.md §2.4): k_eff 6e5 N/m, b_eff 1.6e4 N s/m, K_I/K_f 0.2/s.
