@@ -722,6 +722,30 @@ def ideal_actuator_config(*paths: Path | str, axles: int | None = None) -> "Proj
     return load_config(builtin_overlay("ideal_actuator"), *paths, axles=axles)
 
 
+# The parameters that make the plant realistic or ideal (docs/physics.md "Hardware imperfections").
+IMPERFECTION_PARAMETERS = (
+    "actuator.spool_model", "actuator.spool_time_constant_s", "actuator.spool_natural_frequency_hz",
+    "actuator.spool_damping_ratio", "actuator.friction_coulomb_n", "actuator.friction_smoothing_m_s",
+    "actuator.friction_viscous_n_s_m", "simulation.command_delay_samples", "passive.model",
+    *(f"sensors.{f.name}" for f in fields(SensorParams)), *(f"tolerances.{f.name}" for f in fields(ToleranceParams)))
+
+
+def plant_profile(config: "ProjectConfig") -> dict[str, Any]:
+    """Which plant ``config`` describes, for a run's JSON: ``name`` "realistic" (the built-in imperfections),
+    "ideal_actuator" (config/ideal_actuator.yaml's) or "custom", and every imperfection parameter's value."""
+    values = {name: config.to_flat()[name] for name in IMPERFECTION_PARAMETERS}
+    name = "custom"
+    for candidate, reference in (("realistic", lambda: load_config(axles=config.axles)),
+                                 ("ideal_actuator", lambda: ideal_actuator_config(axles=config.axles))):
+        flat = reference().to_flat()
+        if all(flat[key] == value for key, value in values.items()):
+            name = candidate
+            break
+    return {"name": name, "control_period_s": config.simulation.control_period_s,
+            "dcc_corner_loop": config.force_loop.dcc_corner_loop,
+            "servo_corner_loop": config.force_loop.servo_corner_loop, "parameters": values}
+
+
 class _Yaml12FloatLoader(yaml.SafeLoader):
     """SafeLoader that reads ``1.9e6`` and ``1e-3`` as floats, as YAML 1.2 and ROS 2's parser do.
 
@@ -820,6 +844,6 @@ def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
 __all__ = [
     "ActuatorParams", "ConfigError", "ForceLoopParams", "SensorParams", "ToleranceParams", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
     "ServoParams", "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
-    "NODE_PARAMETERS", "ParameterSpec", "builtin_overlay", "ideal_actuator_config", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
+    "NODE_PARAMETERS", "ParameterSpec", "builtin_overlay", "ideal_actuator_config", "plant_profile", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
     "node_parameter_names", "parameter_schema", "parameter_specs",
 ]

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import ConfigError
+from ..params import plant_profile
 from ..report.plots import FORMATS
 from ..sim.engine import CONTROLLERS, run_ideal
 from ._runner import (ENGINES, Progress, add_namespace_argument, add_run_options, apply_duration, load_run_inputs,
@@ -155,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(scenario.name, results))
     print()
     print(format_engineering_table(scenario.name, {c: r.metrics for c, r in results.items()}))
-    write_json(args.json, {"scenario": scenario.name, "engine": args.engine,
+    write_json(args.json, {"scenario": scenario.name, "engine": args.engine, "plant_profile": plant_profile(config),
                            "results": {c: r.to_json() for c, r in results.items()}})
     if args.plots:
         from ..report.plots import write_comparison_plots  # noqa: PLC0415

@@ -38,7 +38,19 @@ from ..params import ProjectConfig
 
 
 def emulated_impedance(config: ProjectConfig) -> tuple[float, float, float]:
-    """(k_eff [N/m], b_eff [N s/m], K_I/K_f [1/s]) the impedance rule of ``config.dcc`` emulates."""
+    """(k_eff [N/m], b_eff [N s/m], integral rate [1/s]) the DCC corner of ``config`` emulates.
+
+    The stroke-servo cascade: the impedance rule of ``config.dcc`` (K_d / (K_f unit), B_d / (K_f unit),
+    K_I / K_f). The velocity-compensated corner (``force_loop.dcc_corner_loop``): its spring k and force
+    integral rate r_I, and its damper b plus what the loop itself adds below its crossover,
+    K_h (1 - alpha) / w_f (from F' = K_h (alpha - 1) x' + w_f (F_d - F): control/force_loop.py).
+    """
+    fl = config.force_loop
+    if fl.dcc_corner_loop == "velocity_compensated":
+        from .force_loop import oil_column_stiffness_n_m  # noqa: PLC0415
+
+        residual = oil_column_stiffness_n_m(config) * (1.0 - fl.rate_feedforward) / fl.crossover_rad_s
+        return fl.stiffness_n_m, fl.damping_n_s_m + residual, fl.integral_rate_1_s
     dcc = config.dcc
     if not dcc.force_gain > 0.0:
         raise ConfigError(f"dcc.force_gain = {dcc.force_gain!r}: the ideal impedance needs K_f > 0 "
