@@ -25,18 +25,30 @@ IDEAL = _config()
 # The study's case: today's stroke-servo corner behind a 5 ms first-order spool and one sample of delay.
 SPOOL_AND_DELAY = _config(actuator={"spool_model": "first_order", "spool_time_constant_s": 0.005},
                           simulation={"command_delay_samples": 1})
+# The shipped (realistic) plant: with the velocity-compensated corners it ships (stable), and with the old
+# stroke-servo corners (config/stroke_servo_corners.yaml: they limit-cycle at 22-24 Hz).
+REALISTIC = load_config()
+REALISTIC_STROKE_SERVO = load_config(default_config_dir() / "stroke_servo_corners.yaml")
 
 
 @pytest.mark.parametrize("mode", ["dcc", "servo"])
-def test_the_identified_law_reproduces_the_law_on_a_fresh_random_sequence(mode):
-    law = margins.identify_law(SPOOL_AND_DELAY, mode, seed=0)
+@pytest.mark.parametrize("design", [SPOOL_AND_DELAY, REALISTIC], ids=["stroke-servo", "velocity-compensated"])
+def test_the_identified_law_reproduces_the_law_on_a_fresh_random_sequence(design, mode):
+    law = margins.identify_law(design, mode, seed=0)
     # A handful of states (filters, impedance, integral, rate estimate), not the search's ceiling.
     assert 2 <= law.order < margins.ARX_MAX_ORDER
     assert law.relative_residual < margins.ARX_RELATIVE_RESIDUAL
-    y = margins.random_perturbation(SPOOL_AND_DELAY, 400, seed=7)
-    actual = margins.law_response(SPOOL_AND_DELAY, mode, y)
+    y = margins.random_perturbation(design, 400, seed=7)
+    actual = margins.law_response(design, mode, y, stroke_offset_m=law.stroke_offset_m)
     predicted = law.simulate(y)
     assert np.max(np.abs(predicted - actual)) < 1e-6 * np.max(np.abs(actual))
+
+
+def test_a_stroke_offset_too_small_to_hold_the_branch_is_refused():
+    """The velocity-compensated law's rate feed-forward swings its command across zero at the old 2 um offset."""
+    y = margins.random_perturbation(REALISTIC, 100, seed=7)
+    with pytest.raises(margins.BranchSwitched):
+        margins.law_response(REALISTIC, "dcc", y, stroke_offset_m=2.0e-7)
 
 
 def test_the_law_response_is_linear_in_the_perturbation():
@@ -65,6 +77,30 @@ def test_the_linear_loop_and_the_simulation_agree_on_stability(controller, desig
     assert linear["closed_loop_stable"] is stable
     assert (linear["phase_margin_deg"] > 0.0) is stable
     assert _simulated_limit_cycle(design, controller) is (not stable)
+
+
+@pytest.mark.parametrize("design, stable", [(REALISTIC, True), (REALISTIC_STROKE_SERVO, False)],
+                         ids=["velocity-compensated", "stroke-servo"])
+def test_on_the_realistic_plant_the_two_methods_agree_on_the_dcc(design, stable):
+    linear = _linear(design, "dcc")
+    assert linear["closed_loop_stable"] is stable
+    # The loop's own (highest-frequency) crossover, and a delay margin of the phase margin's sign.
+    assert linear["crossover_rad_s"] == max(c["rad_s"] for c in linear["gain_crossovers"])
+    assert (linear["phase_margin_deg"] > 0.0) is stable
+    assert (linear["delay_margin_samples"] > 0.0) is stable
+    assert _simulated_limit_cycle(design, "dcc") is (not stable)
+
+
+def test_the_rough_road_judges_self_sustained_oscillation_not_road_content():
+    """The shipped DCC passes > 0.3 mm of road above 20 Hz on the rough road (its wheel/oil mode), yet is no
+    limit cycle there; the stroke-servo DCC's 24 Hz line is one."""
+    from vehicle_dcc.sim.margin_search import judge  # noqa: PLC0415
+
+    shipped = judge(REALISTIC, "dcc", "rough", duration_s=4.0)
+    assert shipped["stroke_hf_rms_m"] > margins.HF_STROKE_LIMIT_M
+    assert shipped["limit_cycle"] is False
+    old = judge(REALISTIC_STROKE_SERVO, "dcc", "rough", duration_s=4.0, reference=shipped)
+    assert old["spectral_line"] is True and old["limit_cycle"] is True
 
 
 def test_the_linear_delay_margin_predicts_the_simulated_one():
@@ -97,6 +133,20 @@ def test_a_sustained_oscillation_below_20_hz_counts_as_a_limit_cycle_and_a_decay
     assert judged["valve_current_hf_rms_fraction"] < margins.HF_CURRENT_FRACTION_LIMIT
     assert judged["limit_cycle"] is True
     assert margins.limit_cycle(_record(decaying, zeros), rated, "flat")["limit_cycle"] is False
+
+
+def test_on_the_rough_road_a_narrow_line_is_a_limit_cycle_and_broadband_content_is_not():
+    rated, period = 0.010, 0.004
+    t = np.arange(int(6.0 / period)) * period
+    rng = np.random.default_rng(1)
+    broadband = 0.02 * rated * rng.standard_normal((t.size, 2))
+    line = broadband + 0.05 * rated * np.sin(2.0 * math.pi * 12.0 * t)[:, None]
+    zeros = np.zeros((t.size, 2))
+    noisy = margins.limit_cycle(_record(broadband, zeros), rated, "rough")
+    assert noisy["limit_cycle"] is False
+    tonal = margins.limit_cycle(_record(line, zeros), rated, "rough")
+    assert tonal["spectral_line"] is True and tonal["limit_cycle"] is True
+    assert tonal["line_frequency_hz"] == pytest.approx(12.0, abs=1.0)
 
 
 def test_the_command_writes_the_linear_margins_and_refuses_a_bad_controller(tmp_path, capsys):

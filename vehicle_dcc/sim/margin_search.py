@@ -4,7 +4,7 @@ Short in-process runs (:func:`vehicle_dcc.sim.engine.run_inproc`) on a flat road
 wheel l1 and on an ISO 8608 class C road at 50 km/h find the largest extra command delay, valve-gain
 factor (``tolerances.flow_gain_factor``, plant only) and force-loop-gain factor (the DCC's, through
 :func:`vehicle_dcc.control.force_loop.scale_force_loop_gain`) with no limit cycle (:func:`limit_cycle`),
-by bisection: integers for the delay, a doubling then bisection in log space for the gains. The
+by an upward scan for the delay (the last extra sample before the first limit cycle), a doubling then bisection in log space for the gains. The
 linearised counterpart is vehicle_dcc/sim/margins.py; docs/margins.md has the definitions.
 """
 from __future__ import annotations
@@ -26,6 +26,15 @@ DECAY_WINDOW_S = 1.0                # flat road: the current's r.m.s. in the las
 NOT_DECAYING_RATIO = 0.5            # ... after the step: a late r.m.s. at least this fraction = not decaying
 NOT_DECAYING_FLOOR_FRACTION = 0.02  # ... and above this fraction of the rated current (over sensor noise)
 GROWTH_RATIO = 3.0                  # rough road: last window's current r.m.s. over an early window's
+ROUGH_SETTLE_S = 1.5                # rough road: the road has faded in; windows start here
+GROWN_OVER_NOMINAL = 3.0            # rough road: an absolute detector over its limit counts only when its value
+                                    # is also this many times the nominal design's own on the same road
+LINE_LOWEST_HZ = 2.0                # rough road: the valve current's strongest spectral line above this ...
+LINE_SEGMENT_S = 1.0                # ... in a Welch spectrum of this segment length (1 Hz bins, Hann, 50 %) ...
+LINE_PROMINENCE = 100.0             # ... counts as a limit cycle when its bin is this many times the median of
+LINE_NEIGHBOUR_BINS = (3, 8)        # ... the bins 3..8 away on either side (a resonance with zeta >~ 0.03 of
+                                    # road content stays below ~50) ...
+LINE_AMPLITUDE_FRACTION = 0.02      # ... and its r.m.s. (3 bins) is over this fraction of the rated current
 STEP_TIME_S = 0.5                   # flat road: the 10 mm step rises under l1 here
 STEP_HEIGHT_M = 0.010
 STEP_RAMP_S = 0.02
@@ -67,17 +76,52 @@ def _window_rms(current: np.ndarray, period_s: float, start_s: float, length_s: 
     return float(np.max(np.sqrt(np.mean(window * window, axis=0))))
 
 
-def limit_cycle(record, rated_current_a: float, road: str) -> dict[str, Any]:
-    """Whether a run's record shows a limit cycle (docs/margins.md), and the numbers it is judged on.
+def spectral_line(current: np.ndarray, period_s: float, start_s: float, rated_current_a: float) -> dict[str, float]:
+    """The strongest narrow line of the valve current after ``start_s`` over every corner: its
+    frequency [Hz], prominence (its Welch bin over the median of the bins LINE_NEIGHBOUR_BINS away on
+    both sides) and r.m.s. over the rated current (the bin and its two neighbours)."""
+    from scipy.signal import welch  # noqa: PLC0415
 
-    A limit cycle is either detector of :func:`vehicle_dcc.sim.metrics.limit_cycle_metrics` over its
-    limit (current above 20 Hz > 10 % rated, stroke above 20 Hz > 0.3 mm), or a non-finite signal / a
-    fallback, or, below 20 Hz, an oscillation that does not die out:
-    - flat road (``road="flat"``): the current's r.m.s. over the last DECAY_WINDOW_S is at least
-      NOT_DECAYING_RATIO of its r.m.s. over the DECAY_WINDOW_S after the step, and above
-      NOT_DECAYING_FLOOR_FRACTION of the rated current (a decaying response falls far below both);
-    - rough road: the last window's r.m.s. exceeds GROWTH_RATIO x that of the window starting at 1.5 s
-      (a stationary ride keeps the ratio near 1).
+    a = int(round(start_s / period_s))
+    window = np.asarray(current[a:], dtype=np.float64)
+    best = {"line_frequency_hz": math.nan, "line_prominence": 0.0, "line_rms_fraction": 0.0}
+    segment = int(round(LINE_SEGMENT_S / period_s))
+    if window.shape[0] < 2 * segment or not np.all(np.isfinite(window)):
+        return best
+    near, far = LINE_NEIGHBOUR_BINS
+    for j in range(window.shape[1]):
+        freq, power = welch(window[:, j] - window[:, j].mean(), fs=1.0 / period_s, nperseg=segment, window="hann")
+        band = np.nonzero(freq >= LINE_LOWEST_HZ)[0]
+        band = band[(band >= far) & (band < freq.size - far)]
+        if band.size == 0:
+            continue
+        k = int(band[np.argmax(power[band])])
+        neighbours = np.concatenate([power[k - far:k - near + 1], power[k + near:k + far + 1]])
+        floor = float(np.median(neighbours))
+        prominence = float(power[k] / floor) if floor > 0.0 else (math.inf if power[k] > 0.0 else 0.0)
+        rms = float(math.sqrt(np.sum(power[k - 1:k + 2]) * (freq[1] - freq[0]))) / rated_current_a
+        if prominence > best["line_prominence"]:
+            best = {"line_frequency_hz": float(freq[k]), "line_prominence": prominence, "line_rms_fraction": rms}
+    return best
+
+
+def limit_cycle(record, rated_current_a: float, road: str, reference: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Whether a run's record shows a limit cycle (a self-sustained oscillation; docs/margins.md), and
+    the numbers it is judged on.
+
+    Either road: a non-finite current or a fallback is one.
+    - Flat road (``road="flat"``; only the step and sensor noise excite it): either detector of
+      :func:`vehicle_dcc.sim.metrics.limit_cycle_metrics` over its limit (current above 20 Hz > 10 %
+      rated, stroke above 20 Hz > 0.3 mm), or an oscillation that does not die out: the current's r.m.s.
+      over the last DECAY_WINDOW_S is at least NOT_DECAYING_RATIO of its r.m.s. over the DECAY_WINDOW_S
+      after the step, and above NOT_DECAYING_FLOOR_FRACTION of the rated current.
+    - Rough road: the road's own content above 20 Hz, driven through the lightly damped wheel/oil
+      mode, can put the stroke detector over 0.3 mm on a design that is fine, so a detector over its
+      limit counts only when its value is also GROWN_OVER_NOMINAL x that of ``reference`` (the nominal
+      design's own result on this road; without one it does not count). A limit cycle is also a narrow
+      line in the valve current (:func:`spectral_line`: prominence >= LINE_PROMINENCE, r.m.s. >=
+      LINE_AMPLITUDE_FRACTION of rated), or growth: the last window's r.m.s. over GROWTH_RATIO x that of
+      the window starting at ROUGH_SETTLE_S.
     """
     from .metrics import limit_cycle_metrics  # noqa: PLC0415
 
@@ -87,19 +131,31 @@ def limit_cycle(record, rated_current_a: float, road: str) -> dict[str, Any]:
     out: dict[str, Any] = dict(limit_cycle_metrics(record, rated_current_a))
     end = record.steps * period
     late = _window_rms(current, period, end - DECAY_WINDOW_S, DECAY_WINDOW_S)
-    if road == "flat":
-        early = _window_rms(current, period, STEP_TIME_S, DECAY_WINDOW_S)
-        out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
-        oscillating = (late >= NOT_DECAYING_RATIO * early and late > NOT_DECAYING_FLOOR_FRACTION * rated_current_a)
-    else:
-        early = _window_rms(current, period, 1.5, DECAY_WINDOW_S)
-        out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
-        oscillating = late > GROWTH_RATIO * early
     broken = (not np.all(np.isfinite(current)) or bool(np.any(signals["fallback"])))
     hf = out["valve_current_hf_rms_fraction"]
     stroke = out["stroke_hf_rms_m"]
-    out["limit_cycle"] = bool(broken or oscillating or not (hf <= HF_CURRENT_FRACTION_LIMIT)
-                              or not (stroke <= HF_STROKE_LIMIT_M))
+    over = not (hf <= HF_CURRENT_FRACTION_LIMIT) or not (stroke <= HF_STROKE_LIMIT_M)
+    if road == "flat":
+        early = _window_rms(current, period, STEP_TIME_S, DECAY_WINDOW_S)
+        out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
+        oscillating = over or (late >= NOT_DECAYING_RATIO * early
+                               and late > NOT_DECAYING_FLOOR_FRACTION * rated_current_a)
+    else:
+        early = _window_rms(current, period, ROUGH_SETTLE_S, DECAY_WINDOW_S)
+        out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
+        out.update(spectral_line(current, period, ROUGH_SETTLE_S, rated_current_a))
+        grown = False
+        if over and reference is not None:
+            grown = (not (hf <= GROWN_OVER_NOMINAL * reference["valve_current_hf_rms_fraction"])
+                     and not (hf <= HF_CURRENT_FRACTION_LIMIT)) or \
+                    (not (stroke <= GROWN_OVER_NOMINAL * reference["stroke_hf_rms_m"])
+                     and not (stroke <= HF_STROKE_LIMIT_M))
+        line = (out["line_prominence"] >= LINE_PROMINENCE
+                and out["line_rms_fraction"] >= LINE_AMPLITUDE_FRACTION)
+        out["hf_detector_grown_over_nominal"] = bool(grown)
+        out["spectral_line"] = bool(line)
+        oscillating = late > GROWTH_RATIO * early or line or grown
+    out["limit_cycle"] = bool(broken or oscillating)
     return out
 
 
@@ -111,31 +167,30 @@ def scale_force_gain(config: ProjectConfig, factor: float) -> ProjectConfig:
     return scale_force_loop_gain(config, factor)
 
 
-def _unstable(config: ProjectConfig, controller: str, road: str, duration_s: float) -> bool:
+def judge(config: ProjectConfig, controller: str, road: str, duration_s: float = SIM_DURATION_S,
+          reference: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One run of ``controller`` on ``road`` ("flat" | "rough") judged by :func:`limit_cycle`
+    (``reference``: the nominal design's judgement on that road)."""
     from .engine import run_inproc  # noqa: PLC0415
 
     scenario = flat_step_scenario(duration_s) if road == "flat" else rough_scenario(duration_s)
     try:
         result = run_inproc(config, scenario, controller)
-    except (ValueError, FloatingPointError, OverflowError):
-        return True
-    return limit_cycle(result.record, config.actuator.rated_current_a, road)["limit_cycle"]
+    except (ValueError, FloatingPointError, OverflowError) as err:
+        return {"limit_cycle": True, "error": str(err)}
+    return limit_cycle(result.record, config.actuator.rated_current_a, road, reference)
 
 
 def _largest_delay(stable: Callable[[int], bool], high: int) -> int | None:
-    """Largest k in [0, high] with stable(k) (assumed monotone); None if stable(0) is False."""
+    """Largest k in [0, high] with stable(j) for every j <= k, by scanning up from 0 (at most high + 1 runs;
+    a bisection trusted monotonicity, and a slow oscillation at a large delay can pass the rough road's
+    criterion); None if stable(0) is False."""
     if not stable(0):
         return None
-    if stable(high):
-        return high
-    lo, hi = 0, high
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    k = 0
+    while k < high and stable(k + 1):
+        k += 1
+    return k
 
 
 def _largest_factor_db(stable: Callable[[float], bool]) -> float:
@@ -192,13 +247,20 @@ def simulated_margins(config: ProjectConfig, controller: str, *, duration_s: flo
             progress(f"{controller}: {text} (run {runs[0]})")
 
     for road in roads:
+        runs[0] += 1
+        tell(f"{road} road, nominal")
+        nominal = judge(config, controller, road, duration_s)
+        # The nominal run is the rough road's reference for the absolute detectors (None: it limit-cycles).
+        reference = None if nominal["limit_cycle"] else nominal
+
         def check(cfg: ProjectConfig, what: str) -> bool:
             runs[0] += 1
             tell(f"{road} road, {what}")
-            return not _unstable(cfg, controller, road, duration_s)
+            return not judge(cfg, controller, road, duration_s, reference)["limit_cycle"]
 
         entry: dict[str, Any] = {}
-        entry["nominal_limit_cycle"] = not check(config, "nominal")
+        entry["nominal_limit_cycle"] = bool(nominal["limit_cycle"])
+        entry["nominal"] = {k: v for k, v in nominal.items() if isinstance(v, (bool, int, float, str))}
         entry["delay_margin_samples"] = _largest_delay(
             lambda k: check(config.replace(simulation={"command_delay_samples": base_delay + k}), f"delay +{k}"),
             max_extra)
@@ -221,4 +283,5 @@ def simulated_margins(config: ProjectConfig, controller: str, *, duration_s: flo
     return out
 
 
-__all__ = ["flat_step_scenario", "limit_cycle", "rough_scenario", "scale_force_gain", "simulated_margins"]
+__all__ = ["flat_step_scenario", "judge", "limit_cycle", "rough_scenario", "scale_force_gain", "simulated_margins",
+           "spectral_line"]

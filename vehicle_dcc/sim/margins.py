@@ -47,6 +47,11 @@ WARMUP_STEPS = 50                 # static samples first (the law initialises fr
 # holds the law on one branch: small enough to stay linear, large against rounding at the static point.
 PERTURBATION = {"cap_pressure_pa": 10.0, "rod_pressure_pa": 10.0, "stroke_m": 1.0e-7, "stroke_rate_m_s": 1.0e-6}
 BRANCH_STROKE_OFFSET_M = 2.0e-6
+# The offset is raised by this factor (at most BRANCH_OFFSET_TRIES times) until the law's rate command keeps
+# the branch's sign on every step: the velocity-compensated loop's rate feed-forward alpha (x[k] - x[k-1]) / T
+# moves the command far more per micrometre of stroke noise than the impedance's k x_offset holds it.
+BRANCH_OFFSET_GROWTH = 4.0
+BRANCH_OFFSET_TRIES = 8
 MEASURED = ("cap_pressure_pa", "rod_pressure_pa", "stroke_m", "stroke_rate_m_s")
 MODES = {"dcc": "dcc", "mpid": "servo"}   # controller name -> the corners' mode
 
@@ -164,8 +169,22 @@ def corner_plant(config: ProjectConfig, branch: int = 1):
 # --------------------------------------------------------------------------------------------------
 # Controller: identified from the corner's own code
 # --------------------------------------------------------------------------------------------------
+class BranchSwitched(ConfigError):
+    """The law's rate command changed sign during an identification run: it left the valve branch."""
+
+
+def _branch_command(law) -> float | None:
+    """The rate command whose sign picks the flow-law inversion's branch, or None if the law has none
+    (the velocity-compensated loop's v, the flow-linearised stroke servo's v)."""
+    if getattr(law, "force_loop", None) is not None:
+        return law.force_loop.rate_command_m_s
+    if getattr(law, "servo", None) is not None:
+        return law.servo.rate_command
+    return None
+
+
 def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, branch: int = 1,
-                 warmup: int = WARMUP_STEPS) -> np.ndarray:
+                 warmup: int = WARMUP_STEPS, stroke_offset_m: float = BRANCH_STROKE_OFFSET_M) -> np.ndarray:
     """The corner law's linear current response [A] to ``perturbation`` (steps x channels of
     :func:`measured_channels`, SI deviations from the static measurement).
 
@@ -174,8 +193,9 @@ def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, 
     linear to third order in the perturbation.
 
     Runs :class:`vehicle_dcc.control.CornerController` (corner l1) itself: ``warmup`` static samples
-    first, the stroke offset by ``-branch * BRANCH_STROKE_OFFSET_M`` throughout (the law's branch),
-    servo mode with a constant zero stroke reference.
+    first, the stroke offset by ``-branch * stroke_offset_m`` throughout (the law's branch), servo mode
+    with a constant zero stroke reference. Raises :class:`BranchSwitched` if the law's rate command
+    takes the other branch's sign on any step (the response would not be linear).
     """
     from ..control import CornerController  # noqa: PLC0415
     from ..signals import StrokeReferenceSample  # noqa: PLC0415
@@ -185,7 +205,7 @@ def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, 
     if perturbation.ndim != 2 or perturbation.shape[1] != len(channels):
         raise ConfigError(f"perturbation has shape {perturbation.shape}: expected (steps, {len(channels)})")
     rest = static_measurement(config)
-    rest["stroke_m"] -= branch * BRANCH_STROKE_OFFSET_M
+    rest["stroke_m"] -= branch * stroke_offset_m
     steps = warmup + perturbation.shape[0]
     full = np.zeros((steps, len(MEASURED)))
     full[warmup:, :len(channels)] = perturbation
@@ -200,6 +220,10 @@ def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, 
             if law.fallback:
                 raise ConfigError(f"the {mode} corner fell back to the valve null at identification step {k} "
                                   f"(faults {law.faults})")
+            command = _branch_command(law)
+            if command is not None and not command * branch > 0.0:
+                raise BranchSwitched(f"the {mode} corner's rate command {command!r} m/s left branch {branch} at "
+                                     f"step {k} (stroke offset {stroke_offset_m!r} m)")
         out.append(currents)
     return 0.5 * (out[0] - out[1])[warmup:]
 
@@ -217,6 +241,7 @@ class IdentifiedLaw:
     numerators: np.ndarray
     relative_residual: float
     period_s: float
+    stroke_offset_m: float = BRANCH_STROKE_OFFSET_M   # the branch-holding stroke offset it was identified at
 
     @property
     def order(self) -> int:
@@ -279,7 +304,15 @@ def identify_law(config: ProjectConfig, mode: str, *, branch: int = 1, seed: int
                  steps: int = IDENTIFICATION_STEPS) -> IdentifiedLaw:
     """Fit the corner law's discrete linear response (see the module docstring)."""
     y = random_perturbation(config, steps, seed)
-    u = law_response(config, mode, y, branch=branch)
+    offset = BRANCH_STROKE_OFFSET_M
+    for attempt in range(BRANCH_OFFSET_TRIES + 1):
+        try:
+            u = law_response(config, mode, y, branch=branch, stroke_offset_m=offset)
+            break
+        except BranchSwitched:
+            if attempt == BRANCH_OFFSET_TRIES:
+                raise
+            offset *= BRANCH_OFFSET_GROWTH
     if not np.any(u):
         raise ConfigError(f"the {mode} corner's current does not respond to its measurements")
     # Inputs and output in units of their own size: the least squares sees numbers near 1.
@@ -297,7 +330,7 @@ def identify_law(config: ProjectConfig, mode: str, *, branch: int = 1, seed: int
     num = num * u_scale / y_scale[:, None]
     return IdentifiedLaw(mode=mode, branch=branch, channels=measured_channels(config), denominator=den,
                          numerators=num, relative_residual=relative,
-                         period_s=config.simulation.control_period_s)
+                         period_s=config.simulation.control_period_s, stroke_offset_m=offset)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -331,13 +364,22 @@ def loop_response(loop, period_s: float):
 
 def margins_of_loop(loop, period_s: float) -> dict[str, Any]:
     """Gain margin [dB], phase margin [deg], crossover [rad/s], delay margin [samples] of the return
-    ratio ``loop`` (negative feedback), and whether its unity feedback is stable.
+    ratio ``loop`` (negative feedback), and whether its unity feedback is stable (docs/margins.md).
 
-    The margins come from control.stability_margins on the loop's frequency response (not on its
-    transfer-function polynomials: at this order, with poles at and near z = 1, their roots are not
-    accurate). The gain margin is the phase crossover's closest to 0 dB (negative: the loop tolerates
-    only a gain reduction); the phase margin and crossover are those of the gain crossover whose margin
-    is smallest in size; the delay margin is min over every gain crossover of PM_i / (w_i T).
+    Every gain crossover (|L| = 1) and phase crossover (phase -180 deg) comes from
+    control.stability_margins on the loop's frequency response (not on its transfer-function
+    polynomials: at this order, with poles at and near z = 1, their roots are not accurate). |L| crosses
+    1 several times on a corner loop (the realised spring through the valve's integration at a few rad/s,
+    the body and wheel modes, the force loop); all are listed under ``gain_crossovers``.
+
+    * ``phase_margin_deg``, ``crossover_rad_s``: the highest-frequency gain crossover (the loop's own).
+    * ``delay_margin_samples``: the worst over every gain crossover. For a stable closed loop the delay
+      that takes crossover i to -180 deg is (PM_i mod 360 deg) / (w_i T) >= 0 (a crossover whose phase is
+      already below -180 deg, PM_i < 0, of a conditionally stable loop needs 360 + PM_i more); for an
+      unstable one it is min PM_i / (w_i T) (negative).
+    * ``gain_margin_db``: stable closed loop: the smallest gain increase that reaches -1, min of 1/|L|
+      over the phase crossovers with |L| < 1, and ``gain_reduction_margin_db`` the largest with |L| > 1
+      (negative dB); None where there is no such crossover (that side is unbounded); unstable: the phase crossover closest to 0 dB.
     """
     control = _control()
     response = loop_response(loop, period_s)
@@ -347,27 +389,44 @@ def margins_of_loop(loop, period_s: float) -> dict[str, Any]:
     if at_nyquist.real < 0.0 and abs(at_nyquist.imag) <= 1e-9 * abs(at_nyquist):
         gms.append(1.0 / abs(at_nyquist))   # the phase is -180 deg exactly at Nyquist
         wpcs.append(math.pi / period_s)
-    gain_db = [20.0 * math.log10(g) for g in gms if g > 0.0 and math.isfinite(g)]
-    gain_margin = min(gain_db, key=abs) if gain_db else None
-    pms, wcs = np.atleast_1d(pms), np.atleast_1d(wcs)
-    if pms.size:
-        i = int(np.argmin(np.abs(pms)))
-        phase_margin, crossover = float(pms[i]), float(wcs[i])
-        delay = min(math.radians(p) / (w * period_s) for p, w in zip(pms, wcs))
-    else:
-        phase_margin = crossover = delay = None
     closed = control.feedback(loop, 1.0, sign=-1)
     poles = closed.poles()
     radius = float(np.max(np.abs(poles))) if poles.size else 0.0
     neutral = int(np.count_nonzero(np.abs(np.abs(poles) - 1.0) <= NEUTRAL_POLE_TOLERANCE))
+    stable = bool(radius < 1.0 + NEUTRAL_POLE_TOLERANCE)
+    phase_crossings = sorted((float(w), 20.0 * math.log10(g)) for g, w in zip(gms, wpcs)
+                             if g > 0.0 and math.isfinite(g) and math.isfinite(w))
+    gain_db = [g for _, g in phase_crossings]
+    if stable:
+        up = [g for g in gain_db if g > 0.0]
+        down = [g for g in gain_db if g < 0.0]
+        gain_margin = min(up) if up else None      # None: no phase crossover on that side (unbounded)
+        reduction = max(down) if down else None
+    else:
+        gain_margin = min(gain_db, key=abs) if gain_db else None
+        reduction = None
+    crossings = sorted((float(w), float(p)) for p, w in zip(np.atleast_1d(pms), np.atleast_1d(wcs))
+                       if math.isfinite(p) and math.isfinite(w) and w > 0.0)
+    listed = []
+    for w, p in crossings:
+        lag = (p % 360.0) if stable else p
+        listed.append({"rad_s": w, "phase_margin_deg": p, "delay_margin_samples": math.radians(lag) / (w * period_s)})
+    if listed:
+        phase_margin, crossover = listed[-1]["phase_margin_deg"], listed[-1]["rad_s"]
+        delay = min(c["delay_margin_samples"] for c in listed)
+    else:
+        phase_margin = crossover = delay = None
     return {
         "gain_margin_db": gain_margin,
+        "gain_reduction_margin_db": reduction,
         "phase_margin_deg": phase_margin,
         "crossover_rad_s": crossover,
         "delay_margin_samples": float(delay) if delay is not None else None,
-        "closed_loop_stable": bool(radius < 1.0 + NEUTRAL_POLE_TOLERANCE),
+        "closed_loop_stable": stable,
         "closed_loop_spectral_radius": radius,
         "neutral_closed_loop_poles": neutral,
+        "gain_crossovers": listed,
+        "phase_crossovers": [{"rad_s": w, "gain_margin_db": g} for w, g in phase_crossings],
     }
 
 
@@ -384,10 +443,14 @@ def linear_margins(config: ProjectConfig, controller: str) -> dict[str, Any]:
         entry["identification_relative_residual"] = law.relative_residual
         branches[name] = entry
     worst = dict(min(branches.values(), key=lambda e: (e["closed_loop_stable"], _key(e["phase_margin_deg"]))))
+    stable = all(e["closed_loop_stable"] for e in branches.values())
     for key in ("gain_margin_db", "delay_margin_samples"):
         values = [e[key] for e in branches.values() if e[key] is not None]
-        worst[key] = min(values, key=abs if key == "gain_margin_db" else float) if values else None
-    worst["closed_loop_stable"] = all(e["closed_loop_stable"] for e in branches.values())
+        worst[key] = min(values, key=abs if (key == "gain_margin_db" and not stable) else float) if values else None
+    if stable:
+        reductions = [e["gain_reduction_margin_db"] for e in branches.values() if e["gain_reduction_margin_db"] is not None]
+        worst["gain_reduction_margin_db"] = max(reductions) if reductions else None
+    worst["closed_loop_stable"] = stable
     worst["measured_channels"] = list(measured_channels(config))
     worst["branches"] = branches
     return worst
@@ -446,6 +509,6 @@ def margins_report(config: ProjectConfig, controllers: tuple[str, ...] = ("dcc",
     return out
 
 
-__all__ = ["IdentifiedLaw", "corner_plant", "corner_plant_continuous", "flat_step_scenario", "identify_law",
+__all__ = ["BranchSwitched", "IdentifiedLaw", "corner_plant", "corner_plant_continuous", "flat_step_scenario", "identify_law",
            "law_response", "limit_cycle", "linear_margins", "loop_transfer", "margins_of_loop", "margins_report",
            "measured_channels", "rough_scenario", "simulated_margins", "static_measurement"]
