@@ -99,8 +99,10 @@ def test_recorder_writes_every_published_message_and_sigterm_finishes(tmp_path):
     finally:
         if listener.poll() is None:
             listener.kill()
-    heard = json.loads((tmp_path / "heard.json").read_text())
-    assert heard == [m.data.hex() for m in stored]
+    listened = json.loads((tmp_path / "heard.json").read_text())
+    # (the replay's output and when the listener saw its writer go: what a failure needs to be told apart)
+    assert listened["heard"] == [m.data.hex() for m in stored], (
+        {k: v for k, v in listened.items() if k != "heard"}, len(listened["heard"]), played.stdout, played.stderr)
 
 
 LISTENER = """
@@ -119,12 +121,14 @@ seen = False  # until every sample came, or the replay was seen and has gone (or
 while len(heard) < expected and not ((seen or done.exists()) and sub.get_publisher_count() == 0):
     seen = seen or sub.get_publisher_count() > 0
     rclpy.spin_once(node, timeout_sec=0.05)
-while len(heard) < expected:  # what arrived before the writer left, still queued
-    before = len(heard)
-    rclpy.spin_once(node, timeout_sec=0.05)  # the writer is gone: an empty wait is an empty queue
-    if len(heard) == before:
-        break
-pathlib.Path(out).write_text(json.dumps(heard))
+when_gone = len(heard)
+# What arrived before the writer left (the replay leaves once every sample is acknowledged, so all of it is in
+# the reader's queue), taken until the queue is empty: a take that finds nothing is an empty queue, where a spin
+# that brings nothing may only have woken for something else.
+with sub.handle:
+    while len(heard) < expected and (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+        heard.append(bytes(taken[0]).hex())
+pathlib.Path(out).write_text(json.dumps({"heard": heard, "seen_writer": seen, "heard_when_writer_gone": when_gone}))
 node.destroy_node()
 rclpy.shutdown()
 """
