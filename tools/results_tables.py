@@ -1,105 +1,332 @@
-"""Print the comparison tables of docs/results.md and the README from fresh in-process runs.
+"""The published comparison numbers: run them, pin them, and write the tables of README.md and docs/results.md.
 
-Run from the repository root: ``.venv/bin/python tools/results_tables.py > /tmp/tables.md``. Every
-number comes from ``vehicle-dcc compare``'s code path (vehicle_dcc.sim.engine.run_inproc / run_ideal), 20 s
-per scenario, with the built-in defaults and with the paper's literal reading
-(config/paper_simulation.yaml); the graph engine gives the same numbers bit for bit. The paper's
-numbers are its experiments (Tables 2 and 3: HPS / M-PID / DCC), quoted, not computed.
+Run from the repository root:
+
+    .venv/bin/python tools/results_tables.py --run      # fresh in-process runs -> docs/data/results.json
+    .venv/bin/python tools/results_tables.py --run-sweep   # the ISO 8608 A-D x 10-60 km/h sweep into it
+    .venv/bin/python tools/results_tables.py --write    # the tables between the results markers in the docs
+    .venv/bin/python tools/results_tables.py --check    # exit 1 if a table in the docs differs from the JSON
+
+A figure lives in one place: docs/data/results.json holds every number the tables print (and more metrics
+per run); the tables are generated from it, and test/control/test_results_pins.py checks both directions:
+that fresh runs give the JSON's numbers (relative 1e-9) and that the docs' tables are the JSON's. A change in
+behaviour therefore shows as a diff in one file. The margins beside the ratios come from
+docs/data/margins.json (``vehicle-dcc margins --json docs/data/margins.json``, and with
+``--params config/ideal_actuator.yaml`` into docs/data/margins_ideal.json).
+
+Profiles (every run 20 s, in process; the ROS graph gives the same numbers bit for bit):
+- ``realistic``: the built-in defaults, the realistic plant (docs/physics.md "Hardware imperfections");
+- ``ideal``: the same controllers on the ideal actuator (config/ideal_actuator.yaml, the paper's assumption);
+- ``ideal_stroke_servo``: the ideal actuator with the stroke-servo corners (config/stroke_servo_corners.yaml):
+  the numbers of the ideal-actuator releases, which this profile reproduces bit for bit.
+The paper's numbers are its experiments (Tables 2 and 3: HPS / M-PID / DCC), quoted, not computed.
 """
 from __future__ import annotations
 
-from vehicle_dcc.sim.engine import CONTROLLERS, run_ideal, run_inproc
-from vehicle_dcc.params import load_config
-from vehicle_dcc.model.scenarios import load_scenario
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS_JSON = ROOT / "docs" / "data" / "results.json"
+MARGINS_JSON = {"realistic": ROOT / "docs" / "data" / "margins.json",
+                "ideal": ROOT / "docs" / "data" / "margins_ideal.json"}
+DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md")
 
 SCENARIOS = ("convex7", "convex10", "unpaved30", "bump10")
+CONTROLLERS = ("hps", "mpid", "dcc")
+PROFILES = {"realistic": (), "ideal": ("ideal_actuator",), "ideal_stroke_servo": ("ideal_actuator", "stroke_servo_corners")}
 PAPER = {  # (HPS, M-PID, DCC) body vertical acceleration, experiments
     "convex7": {"ptp": (2.747, 2.649, 2.435), "rms": (0.452, 0.396, 0.387), "where": "Table 2, 7 km/h"},
     "convex10": {"ptp": (6.94, 6.04, 5.85), "rms": (0.81, 0.77, 0.64), "where": "Table 2, 10 km/h"},
     "unpaved30": {"ptp": (7.17, 6.26, 5.95), "rms": (0.897, 0.816, 0.739), "where": "Table 3"},
 }
-NAMES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC", "ideal": "ideal (DCC target)"}
+# The metrics pinned per run (scalars of vehicle_dcc.sim.metrics.compute_metrics), and two per-corner ones.
+PINNED = ("body_accel_ptp", "body_accel_rms", "body_accel_wk_rms", "body_accel_vdv", "pitch_ptp_deg", "roll_ptp_deg",
+          "heave_ptp_m", "max_abs_current_a", "saturation_fraction", "tire_load_rms_ratio_worst", "stroke_rms_m_worst",
+          "stroke_max_excursion_m_worst", "supply_power_kw_total", "valve_power_kw_total", "supply_energy_kj_per_km",
+          "valve_current_hf_rms_fraction", "stroke_hf_rms_m")
+PINNED_CORNER = ("actuator_force_ptp_n",)
+NAMES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC"}
 
 
-def _pct(value: float, base: float) -> str:
-    return f" ({100.0 * (value - base) / base:+.1f} %)"
+def profile_config(profile: str):
+    from vehicle_dcc.params import builtin_overlay, load_config  # noqa: PLC0415
+
+    return load_config(*(builtin_overlay(name) for name in PROFILES[profile]))
 
 
-def runs(config, scenario):
-    out = {c: run_inproc(config, scenario, c).metrics for c in CONTROLLERS}
-    out["ideal"] = run_ideal(config, scenario).metrics
+def run_metrics(profile: str, scenario: str, controller: str) -> dict:
+    """The pinned metrics of one in-process run."""
+    from vehicle_dcc.model.scenarios import load_scenario  # noqa: PLC0415
+    from vehicle_dcc.sim.engine import run_inproc  # noqa: PLC0415
+
+    metrics = run_inproc(profile_config(profile), load_scenario(scenario), controller).metrics
+    out = {key: float(metrics[key]) for key in PINNED}
+    for key in PINNED_CORNER:
+        out[key] = {corner: float(value) for corner, value in metrics[key].items()}
     return out
 
 
-def table(metrics: dict) -> list[str]:
-    names = list(metrics)
-    base = metrics["hps"]
-    rows = [("accel PTP [m/s²]", "body_accel_ptp", "{:.3f}", True), ("accel RMS [m/s²]", "body_accel_rms", "{:.3f}", True),
-            ("accel W_k RMS [m/s²]", "body_accel_wk_rms", "{:.3f}", True),
-            ("accel VDV [m/s^1.75]", "body_accel_vdv", "{:.3f}", True),
-            ("pitch PTP [deg]", "pitch_ptp_deg", "{:.3f}", True), ("roll PTP [deg]", "roll_ptp_deg", "{:.3f}", False)]
-    lines = ["| quantity | " + " | ".join(NAMES[n] for n in names) + " |", "|---" * (len(names) + 1) + "|"]
-    for label, key, fmt, pct in rows:
-        cells = []
-        for n in names:
-            cell = fmt.format(metrics[n][key])
-            if pct and n != "hps" and base[key] > 1e-9:
-                cell += _pct(metrics[n][key], base[key])
-            cells.append(cell)
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    for corner in ("l1", "r1"):
-        cells = [f"{metrics[n]['actuator_force_ptp_n'][corner] / 1e3:.1f}" for n in names]
-        lines.append(f"| actuator force PTP {corner} [kN] | " + " | ".join(cells) + " |")
-    lines.append("| valve saturated [fraction] | " + " | ".join(
-        "–" if n in ("hps", "ideal") else f"{metrics[n]['saturation_fraction']:.3f}" for n in names) + " |")
+def sweep_roads():
+    from vehicle_dcc.sim.road_families import iso_sweep  # noqa: PLC0415
+
+    return iso_sweep()
+
+
+def run_sweep_metrics(road, controller: str) -> dict:
+    """The pinned metrics of one realistic-plant run on a generated ISO sweep road."""
+    from vehicle_dcc.sim.engine import run_inproc  # noqa: PLC0415
+
+    metrics = run_inproc(profile_config("realistic"), road, controller).metrics
+    return {key: float(metrics[key]) for key in PINNED}
+
+
+def run_sweep(progress=None) -> dict:
+    out = {}
+    for road in sweep_roads():
+        for controller in ("hps", "dcc"):
+            if progress:
+                progress(f"sweep {road.name} {controller}")
+            out.setdefault(road.name, {})[controller] = run_sweep_metrics(road, controller)
+    return out
+
+
+def run_all(progress=None) -> dict:
+    results = {}
+    for profile in PROFILES:
+        for scenario in SCENARIOS:
+            for controller in CONTROLLERS:
+                if progress:
+                    progress(f"{profile} {scenario} {controller}")
+                results.setdefault(profile, {}).setdefault(scenario, {})[controller] = \
+                    run_metrics(profile, scenario, controller)
+    return {"what": "tools/results_tables.py --run: 20 s in-process runs of the test scenarios", "profiles":
+            {p: [f"config/{o}.yaml" for o in PROFILES[p]] for p in PROFILES}, "metrics": results}
+
+
+# --- tables -----------------------------------------------------------------------------------------------
+def _pct(value: float, base: float) -> str:
+    return f"{100.0 * (value / base - 1.0):+.0f} %"
+
+
+def _pair(m: dict, h: dict | None = None) -> str:
+    text = f"{m['body_accel_ptp']:.2f} / {m['body_accel_rms']:.3f}"
+    if h is not None:
+        text += f" ({_pct(m['body_accel_ptp'], h['body_accel_ptp'])}, {_pct(m['body_accel_rms'], h['body_accel_rms'])})"
+    return text
+
+
+def summary_table(data: dict) -> list[str]:
+    real, ideal = data["metrics"]["realistic"], data["metrics"]["ideal"]
+    lines = ["| scenario | HPS | M-PID | DCC | ideal actuator: HPS | M-PID | DCC | paper HPS / M-PID / DCC (experiment) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in SCENARIOS:
+        r, i = real[name], ideal[name]
+        p = PAPER.get(name)
+        paper = (f"{' / '.join(map(str, p['ptp']))}; {' / '.join(map(str, p['rms']))}" if p else "no table")
+        lines.append(f"| {name} | {_pair(r['hps'])} | {_pair(r['mpid'], r['hps'])} | {_pair(r['dcc'], r['hps'])} | "
+                     f"{_pair(i['hps'])} | {_pair(i['mpid'], i['hps'])} | {_pair(i['dcc'], i['hps'])} | {paper} |")
     return lines
 
 
-def summary_table(title: str, summary) -> None:
-    print(f"### {title}\n")
-    print("| scenario | HPS | M-PID | DCC | ideal | paper: HPS / M-PID / DCC (PTP; RMS) |")
-    print("|---|---|---|---|---|---|")
-    for name, d in summary:
-        h = d["hps"]
-        cells = [f"{h['body_accel_ptp']:.2f} / {h['body_accel_rms']:.3f}"]
-        for c in ("mpid", "dcc", "ideal"):
-            m = d[c]
-            cells.append(f"{m['body_accel_ptp']:.2f} / {m['body_accel_rms']:.3f} "
-                         f"({100 * (m['body_accel_ptp'] / h['body_accel_ptp'] - 1):+.0f} %, "
-                         f"{100 * (m['body_accel_rms'] / h['body_accel_rms'] - 1):+.0f} %)")
-        p = PAPER.get(name)
-        paper_cell = (f"{' / '.join(map(str, p['ptp']))}; {' / '.join(map(str, p['rms']))}" if p else "–")
-        print(f"| {name} | " + " | ".join(cells) + f" | {paper_cell} |")
-    print()
-
-
-def main() -> None:
-    default = load_config()
-    paper = load_config("config/paper_simulation.yaml")
-    # The paper's impedance (K_d 3000, B_d 80: k_eff 6e5, b_eff 1.6e4) on the recommended servo and DCC path.
-    paper_impedance = default.replace(dcc={"stiffness": 3000.0, "damping": 80.0})
-    summary = []
+def engineering_table(data: dict, profile: str = "realistic") -> list[str]:
+    rows = data["metrics"][profile]
+    lines = ["| scenario | controller | W_k RMS [m/s²] | pitch PTP [°] | tire load RMS / static (worst) | stroke RMS / max [mm] "
+             "| supply power [kW] | energy [kJ/km] | valve HF / rated | stroke HF [mm] | valve saturated |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in SCENARIOS:
-        scenario = load_scenario(name)
-        print(f"### {name}\n")
-        if name in PAPER:
-            p = PAPER[name]
-            print(f"Paper ({p['where']}, experiment): PTP {p['ptp'][0]} / {p['ptp'][1]}{_pct(p['ptp'][1], p['ptp'][0])} / "
-                  f"{p['ptp'][2]}{_pct(p['ptp'][2], p['ptp'][0])}; RMS {p['rms'][0]} / {p['rms'][1]}"
-                  f"{_pct(p['rms'][1], p['rms'][0])} / {p['rms'][2]}{_pct(p['rms'][2], p['rms'][0])} (HPS / M-PID / DCC)\n")
-        else:
-            print("Paper: no table (Section 4 simulation, Figs. 6-7 only)\n")
-        d = runs(default, scenario)
-        print("Built-in defaults (recommended):\n")
-        print("\n".join(table(d)) + "\n")
-        print("Paper's literal reading (`--params config/paper_simulation.yaml`):\n")
-        print("\n".join(table(runs(paper, scenario))) + "\n")
-        summary.append((name, d))
-    summary_table("Summary: built-in defaults (body acceleration PTP / RMS [m/s²], change against HPS)", summary)
-    summary_table("Summary: the paper's impedance (6e5 N/m, 1.6e4 N s/m) on the recommended servo and DCC path",
-                  [(name, runs(paper_impedance, load_scenario(name))) for name in SCENARIOS])
-    summary_table("Summary: the paper's literal reading (config/paper_simulation.yaml)",
-                  [(name, runs(paper, load_scenario(name))) for name in SCENARIOS])
+        for c in CONTROLLERS:
+            m = rows[name][c]
+            lines.append(
+                f"| {name} | {NAMES[c]} | {m['body_accel_wk_rms']:.3f} | {m['pitch_ptp_deg']:.3f} | "
+                f"{m['tire_load_rms_ratio_worst']:.3f} | {1e3 * m['stroke_rms_m_worst']:.1f} / "
+                f"{1e3 * m['stroke_max_excursion_m_worst']:.1f} | {m['supply_power_kw_total']:.2f} | "
+                f"{m['supply_energy_kj_per_km']:.0f} | "
+                + ("–" if c == "hps" else f"{m['valve_current_hf_rms_fraction']:.3f}") + " | "
+                f"{1e3 * m['stroke_hf_rms_m']:.3f} | " + ("–" if c == "hps" else f"{m['saturation_fraction']:.3f}") + " |")
+    return lines
+
+
+def anchor_table(data: dict) -> list[str]:
+    rows = data["metrics"]["ideal_stroke_servo"]
+    lines = ["| scenario | HPS | M-PID | DCC |", "|---|---|---|---|"]
+    for name in SCENARIOS:
+        r = rows[name]
+        lines.append(f"| {name} | {_pair(r['hps'])} | {_pair(r['mpid'], r['hps'])} | {_pair(r['dcc'], r['hps'])} |")
+    return lines
+
+
+def sweep_table(data: dict) -> list[str]:
+    """The ISO 8608 sweep (realistic plant): DCC / HPS of PTP, RMS and W_k RMS per class and speed."""
+    sweep = data.get("sweep", {})
+    if not sweep:
+        return ["(no sweep in docs/data/results.json: tools/results_tables.py --run-sweep)"]
+    from vehicle_dcc.sim.road_families import ISO_CLASSES, SPEEDS_KM_H  # noqa: PLC0415
+
+    lines = ["| class | " + " | ".join(f"{v:g} km/h" for v in SPEEDS_KM_H) + " |", "|---|" + "---|" * len(SPEEDS_KM_H)]
+    for iso in ISO_CLASSES:
+        cells = []
+        for v in SPEEDS_KM_H:
+            name = next(n for n in sweep if n.startswith(f"iso_{iso}_{v:g}kmh_"))
+            d, h = sweep[name]["dcc"], sweep[name]["hps"]
+            ratios = [d[k] / h[k] for k in ("body_accel_ptp", "body_accel_rms", "body_accel_wk_rms")]
+            text = " / ".join(f"{r:.2f}" for r in ratios)
+            cells.append(f"**{text}**" if max(ratios) >= 1.0 else text)
+        lines.append(f"| {iso} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _margin_cell(value, fmt: str) -> str:
+    return "–" if value is None or (isinstance(value, float) and not math.isfinite(value)) else fmt.format(value)
+
+
+def margins_table(margins: dict[str, dict]) -> list[str]:
+    lines = ["| plant | controller | linear GM [dB] | linear PM [°] | linear delay margin [samples] | "
+             "simulated delay margin [extra samples] | simulated valve-gain margin [dB] | simulated force-gain margin [dB] |",
+             "|---|---|---|---|---|---|---|---|"]
+    for profile, report in margins.items():
+        for c in ("dcc", "mpid"):
+            entry = report.get("controllers", {}).get(c)
+            if entry is None:
+                continue
+            lin, sim = entry.get("linear", {}), entry.get("simulated", {})
+            lines.append(f"| {profile} | {NAMES[c]} | {_margin_cell(lin.get('gain_margin_db'), '{:.1f}')} | "
+                         f"{_margin_cell(lin.get('phase_margin_deg'), '{:.0f}')} | "
+                         f"{_margin_cell(lin.get('delay_margin_samples'), '{:.2f}')} | "
+                         f"{_margin_cell(sim.get('delay_margin_samples'), '{}')} | "
+                         f"{_margin_cell(sim.get('valve_gain_margin_db'), '{:.1f}')} | "
+                         f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')} |")
+    return lines
+
+
+DATA = ROOT / "docs" / "data"
+ABLATION_NAMES = {"design": "the shipped loop", "no_force_lowpass": "no force low-pass (w_F = 0)",
+                  "alpha_0": "no rate feed-forward (alpha = 0)", "alpha_1": "full rate feed-forward (alpha = 1)",
+                  "no_lead": "no lead (as shipped)", "study_lead": "lead 8.2 ms, N 3.18",
+                  "stroke_servo": "the stroke-servo cascade"}
+
+
+def ablation_table(ablation: dict) -> list[str]:
+    """docs/data/ablation.json (bench/ablate_force_loop.py): each variant's worst and best road."""
+    lines = ["| plant | variant | PTP / HPS (4 roads) | RMS / HPS (4 roads) | valve HF / rated, worst | saturated, worst |",
+             "|---|---|---|---|---|---|"]
+    for plant, data in ablation.get("plants", {}).items():
+        for name, roads in data["variants"].items():
+            ptp = [r["ptp_ratio"] for r in roads.values()]
+            rms = [r["rms_ratio"] for r in roads.values()]
+            lines.append(f"| {plant} | {ABLATION_NAMES.get(name, name)} | {min(ptp):.2f}–{max(ptp):.2f} | "
+                         f"{min(rms):.2f}–{max(rms):.2f} | {max(r['valve_current_hf_rms_fraction'] for r in roads.values()):.3f} | "
+                         f"{max(r['saturation_fraction'] for r in roads.values()):.3f} |")
+    return lines
+
+
+def period_table(period: dict) -> list[str]:
+    """docs/data/corner_period.json (bench/corner_period.py): the shipped DCC at 4, 2 and 1 ms."""
+    periods = list(period.get("periods", {}))
+    if not periods:
+        return ["(no docs/data/corner_period.json)"]
+    roads = list(period["periods"][periods[0]])
+    lines = ["| road | " + " | ".join(f"{p}: PTP / RMS / W_k vs HPS, valve HF" for p in periods) + " |",
+             "|---|" + "---|" * len(periods)]
+    for road in roads:
+        cells = []
+        for p in periods:
+            r = period["periods"][p][road]
+            cells.append(f"{r['ptp_ratio']:.2f} / {r['rms_ratio']:.2f} / {r['wk_rms_ratio']:.2f}, "
+                         f"{r['valve_current_hf_rms_fraction']:.3f}")
+        lines.append(f"| {road} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def spread_table(spread: dict) -> list[str]:
+    """docs/data/spread.json (vehicle-dcc spread): the parameter-spread campaign's summary."""
+    if not spread:
+        return ["(no docs/data/spread.json)"]
+    return ["| draws | with a limit cycle | DCC/HPS PTP median / worst | RMS median / worst | valve HF worst | "
+            "stroke HF worst [mm] | saturated worst |", "|---|---|---|---|---|---|---|",
+            f"| {spread['draws']} | {spread['limit_cycles']} | {spread['ptp_ratio']['median']:.2f} / "
+            f"{spread['ptp_ratio']['worst']:.2f} | {spread['rms_ratio']['median']:.2f} / {spread['rms_ratio']['worst']:.2f} | "
+            f"{spread['valve_current_hf_rms_fraction']['worst']:.3f} | {1e3 * spread['stroke_hf_rms_m']['worst']:.3f} | "
+            f"{spread['saturation_fraction']['worst']:.3f} |"]
+
+
+def _load(name: str) -> dict:
+    path = DATA / name
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def load_margins() -> dict[str, dict]:
+    return {p: json.loads(path.read_text()) for p, path in MARGINS_JSON.items() if path.is_file()}
+
+
+def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
+    return {"summary": summary_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
+            "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
+            "period": period_table(_load("corner_period.json")), "spread": spread_table(_load("spread.json"))}
+
+
+def replace_blocks(text: str, generated: dict[str, list[str]]) -> str:
+    """``text`` with every ``<!-- results:NAME -->`` ... ``<!-- /results:NAME -->`` block regenerated."""
+    out, pos = [], 0
+    while True:
+        start = text.find("<!-- results:", pos)
+        if start < 0:
+            out.append(text[pos:])
+            return "".join(out)
+        head_end = text.index("-->", start) + 3
+        name = text[start + len("<!-- results:"):head_end - 3].strip()
+        end_marker = f"<!-- /results:{name} -->"
+        end = text.index(end_marker, head_end)
+        if name not in generated:
+            raise SystemExit(f"unknown results block {name!r}")
+        out.append(text[pos:head_end] + "\n" + "\n".join(generated[name]) + "\n")
+        pos = end
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--run", action="store_true", help="fresh runs into docs/data/results.json")
+    parser.add_argument("--run-sweep", action="store_true", help="fresh ISO sweep runs into the JSON's sweep part")
+    parser.add_argument("--write", action="store_true", help="regenerate the tables in README.md and docs/results.md")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a table in the docs differs from the JSON")
+    args = parser.parse_args(argv)
+    if args.run:
+        data = run_all(progress=lambda text: print(f"\r{text:60s}", end="", file=sys.stderr, flush=True))
+        print(file=sys.stderr)
+        RESULTS_JSON.parent.mkdir(parents=True, exist_ok=True)
+        if RESULTS_JSON.is_file():   # --run-sweep's part is kept (test_results_pins checks both against fresh runs)
+            data["sweep"] = json.loads(RESULTS_JSON.read_text()).get("sweep", {})
+        RESULTS_JSON.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {RESULTS_JSON.relative_to(ROOT)}")
+    if args.run_sweep:
+        data = json.loads(RESULTS_JSON.read_text())
+        data["sweep"] = run_sweep(progress=lambda text: print(f"\r{text:60s}", end="", file=sys.stderr, flush=True))
+        print(file=sys.stderr)
+        RESULTS_JSON.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        print(f"wrote the sweep into {RESULTS_JSON.relative_to(ROOT)}")
+    data = json.loads(RESULTS_JSON.read_text())
+    generated = blocks(data, load_margins())
+    stale = []
+    for path in DOCS:
+        text = path.read_text()
+        new = replace_blocks(text, generated)
+        if new != text:
+            if args.write:
+                path.write_text(new)
+                print(f"wrote the tables of {path.relative_to(ROOT)}")
+            else:
+                stale.append(str(path.relative_to(ROOT)))
+    if args.check and stale:
+        print("out of date (run tools/results_tables.py --write): " + ", ".join(stale), file=sys.stderr)
+        return 1
+    if not (args.run or args.run_sweep or args.write or args.check):
+        for name, lines in generated.items():
+            print(f"### {name}\n\n" + "\n".join(lines) + "\n")
+    return 0
+
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -15,12 +15,15 @@ Procedure
    two obstacles (a 0.10 m x 1.0 m raised-cosine bump at 10 km/h, a 0.08 m x 0.8 m triangle at 30 km/h). None is a test scenario, none is in the ISO sweep the tests use (other seeds).
 2. Candidates: the centre design (the configured ``force_loop`` gains), then ``samples`` log-uniform draws
    around the best design so far (each gain x/÷ ``SPREAD``; alpha drawn on 1 - alpha), seeded.
-3. Objective: the worst ratio to HPS over the design roads of body-acceleration PTP, RMS and W_k RMS (the
-   largest of the three, on the worst road): a design must not buy comfort on one road with discomfort on
-   another.
+3. Objective: the worst ratio to HPS over the design roads at up to 30 km/h of body-acceleration PTP, RMS
+   and W_k RMS (the largest of the three, on the worst road): a design must not buy comfort on one road
+   with discomfort on another. The 60 km/h roads are the envelope: constraints only, at most
+   ``ENVELOPE_RATIO_LIMIT`` x HPS (why: the comment at OBJECTIVE_MAX_SPEED_KM_H).
 4. Constraints on every design road (``LIMITS``): no limit cycle (valve current above 20 Hz at most
-   ``HF_CURRENT_DESIGN`` of the rated current and stroke above 20 Hz at most ``HF_STROKE_DESIGN_M``: 80 % of
-   the detectors' thresholds, so there is room left for the test roads), valve saturated at most
+   ``HF_CURRENT_DESIGN`` of the rated current (80 % of the detector's threshold, room left for the test
+   roads) and stroke above 20 Hz at most ``HF_STROKE_DESIGN_M`` (the threshold); the stroke detector only where the
+   HPS's own stroke above 20 Hz stays under ``ROAD_HF_STROKE_M``, since on rough roads at speed it reads the
+   road, not the loop), valve saturated at most
    ``SATURATION_DESIGN`` of the steps, and the stroke inside the travel minus the set-point margin.
 5. The feasible candidates are checked for their margins in objective order (vehicle_dcc.sim.margins):
    simulated extra-delay margin >= 2 samples, valve-gain margin >= 6 dB, force-gain margin >= 4 dB, linear
@@ -38,9 +41,16 @@ import numpy as np
 from ..errors import ConfigError
 from .road_families import DESIGN_SEEDS, iso_road, obstacle_road
 
-ISO_DESIGN_PAIRS = (("A", 60.0), ("B", 20.0), ("C", 60.0), ("D", 20.0), ("D", 60.0))
+ISO_DESIGN_PAIRS = (("B", 20.0), ("C", 30.0), ("D", 20.0), ("A", 60.0), ("C", 60.0), ("D", 60.0))
 OBSTACLES = (("bump", 0.10, 1.0, 10.0), ("triangle", 0.08, 0.8, 30.0))
 DESIGN_DURATION_S = 5.0
+# Roads above this speed are the envelope: constraints only (limit cycles, saturation, stroke, and a ratio to
+# HPS of at most ENVELOPE_RATIO_LIMIT), not in the objective. At a 4 ms loop with a 5 ms spool and a sample of
+# delay the corner cannot damp the ~25 Hz wheel/oil-column mode the way the HPS's 1e5 N s/m damper does, so a
+# min-max objective over 60 km/h roads only buys an HPS-like corner (worst ratio 1.12, 0.9 on the bumps;
+# docs/corner-design.md); the objective is the ride at the speeds the paper's tests drive.
+OBJECTIVE_MAX_SPEED_KM_H = 30.0
+ENVELOPE_RATIO_LIMIT = 1.4
 
 # The gains the search moves (section force_loop), with their bounds.
 GAINS: dict[str, tuple[float, float]] = {
@@ -56,7 +66,8 @@ GAINS: dict[str, tuple[float, float]] = {
 SPREAD = 2.0
 
 HF_CURRENT_DESIGN = 0.08
-HF_STROKE_DESIGN_M = 0.25e-3
+HF_STROKE_DESIGN_M = 0.3e-3
+ROAD_HF_STROKE_M = 0.1e-3
 SATURATION_DESIGN = 0.02
 DELAY_MARGIN_SAMPLES = 2
 VALVE_GAIN_MARGIN_DB = 6.0
@@ -139,11 +150,19 @@ def evaluate(config, gains: dict[str, float], roads, hps: dict[str, dict[str, fl
         value = max(ratios.values())
         if not math.isfinite(value):
             value = math.inf
-        if value > worst:
+        if road.speed_m_s * 3.6 > OBJECTIVE_MAX_SPEED_KM_H + 1e-9:
+            if value > ENVELOPE_RATIO_LIMIT:
+                violations.append(f"{road.name}: {value:.2f} x HPS, over the envelope's {ENVELOPE_RATIO_LIMIT}")
+                excess = max(excess, value / ENVELOPE_RATIO_LIMIT - 1.0)
+        elif value > worst:
             worst, worst_road = value, road.name
+        # The stroke detector also reads what the road itself drives above 20 Hz: it binds only where the
+        # HPS's own stroke there stays below ROAD_HF_STROKE_M (on rough roads at speed the road, not the loop,
+        # moves the wheel at 20-30 Hz: 0.26 mm under the HPS on ISO D at 60 km/h).
+        stroke_limit = HF_STROKE_DESIGN_M if hps[road.name]["stroke_hf_rms_m"] < ROAD_HF_STROKE_M else math.inf
         excess = max(excess, lc["valve_current_hf_rms_fraction"] / HF_CURRENT_DESIGN - 1.0,
-                     lc["stroke_hf_rms_m"] / HF_STROKE_DESIGN_M - 1.0, m["saturation_fraction"] / SATURATION_DESIGN - 1.0)
-        if lc["valve_current_hf_rms_fraction"] > HF_CURRENT_DESIGN or lc["stroke_hf_rms_m"] > HF_STROKE_DESIGN_M:
+                     lc["stroke_hf_rms_m"] / stroke_limit - 1.0, m["saturation_fraction"] / SATURATION_DESIGN - 1.0)
+        if lc["valve_current_hf_rms_fraction"] > HF_CURRENT_DESIGN or lc["stroke_hf_rms_m"] > stroke_limit:
             violations.append(f"{road.name}: limit cycle (valve HF {lc['valve_current_hf_rms_fraction']:.3f}, "
                               f"stroke HF {lc['stroke_hf_rms_m'] * 1e3:.3f} mm)")
         if m["saturation_fraction"] > SATURATION_DESIGN:
@@ -189,8 +208,9 @@ def margins_check(config, gains: dict[str, float], *, progress: Callable[[str], 
     pm = linear.get("phase_margin_deg")
     if pm is None or pm < PHASE_MARGIN_DEG:
         misses.append(f"linear phase margin {pm}")
-    if simulated["delay_margin_samples"] < DELAY_MARGIN_SAMPLES:
-        misses.append(f"delay margin {simulated['delay_margin_samples']} samples")
+    delay = simulated["delay_margin_samples"]   # None: a limit cycle at the nominal delay already
+    if delay is None or delay < DELAY_MARGIN_SAMPLES:
+        misses.append(f"delay margin {delay} samples")
     if simulated["valve_gain_margin_db"] < VALVE_GAIN_MARGIN_DB:
         misses.append(f"valve-gain margin {simulated['valve_gain_margin_db']:.1f} dB")
     if simulated.get("force_gain_margin_db", math.inf) < FORCE_GAIN_MARGIN_DB:

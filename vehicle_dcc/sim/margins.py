@@ -349,7 +349,7 @@ def _finite(value: float) -> float | None:
 
 FREQUENCY_POINTS = 6000           # log-spaced frequency grid of the loop's response, up to Nyquist
 LOWEST_FREQUENCY_RAD_S = 1.0e-2
-NEUTRAL_POLE_TOLERANCE = 1.0e-9   # |z| - 1 below this counts as the neutral pressure-level mode (docs)
+NEUTRAL_POLE_TOLERANCE = 1.0e-7   # |z| - 1 below this counts as the neutral pressure-level mode (docs)
 
 
 def loop_response(loop, period_s: float):
