@@ -29,13 +29,42 @@
       end_stop_stiffness_n_m: 5.0e7
       end_stop_damping_n_s_m: 2.0e5
       min_pressure_pa: 1.0e5
+      # Hardware imperfections (docs/physics.md "Hardware imperfections"; config/ideal_actuator.yaml turns
+      # them all off, the paper's simulation assumption).
+      spool_model: first_order                        # a proportional / servo valve of this flow class
+      spool_time_constant_s: 0.005                    # tau_v: 3-8 ms for this class; 5 ms mid-range
+      spool_natural_frequency_hz: 60.0                # used with spool_model second_order
+      spool_damping_ratio: 0.7
+      friction_coulomb_n: 500.0                       # seals + guide band of an ~85 mm bore (estimate)
+      friction_smoothing_m_s: 0.002
+      friction_viscous_n_s_m: 2000.0
     passive:
       spring_stiffness_n_m: 1.5e5                     # k_si
       damping_n_s_m: 1.0e5                            # b_si
+      model: linear                                   # or hydropneumatic: gas spring + bleed + orifice
+      strut_area_m2: 5.67e-3
+      polytropic_index: 1.3
+      orifice_reference_speed_m_s: 0.1
+      orifice_fraction: 0.5
     simulation:
       control_period_s: 0.004
       substeps: 10                                    # RK4 step 0.4 ms; convergence in docs/physics.md
-      command_delay_samples: 0                        # u[k] held over [k, k+1], the prototype's timing
+      command_delay_samples: 1                        # a board applies u[k] at the next tick (0: the paper's timing)
+    sensors:
+      seed: 1
+      pressure_noise_pa: 2.5e4                        # 0.1 % of a 25 MPa transducer, RMS
+      pressure_adc_bits: 12                           # STM32-class ADC: 6.1 kPa a count
+      pressure_full_scale_pa: 2.5e7
+      stroke_noise_m: 5.0e-5                          # LVDT / draw-wire class, RMS
+      stroke_adc_bits: 12                             # 0.066 mm a count over the 270 mm range
+      stroke_rate_output: false                       # no rate sensor: each corner differentiates its stroke
+      imu_accel_noise_density: 5.9e-4                 # 60 ug/sqrt(Hz) (MTi-300 class)
+      imu_gyro_noise_density: 1.75e-4                 # 0.01 deg/s/sqrt(Hz)
+      imu_attitude_error_rad: 8.7e-4                  # 0.05 deg RMS drift (assumed)
+      imu_attitude_correlation_s: 1.0
+    tolerances:                                       # the true hardware over the nominal values (plant only)
+      flow_gain_factor: 1.0
+      bulk_modulus_factor: 1.0
     dcc:
       # Designed impedance (vehicle-dcc design-impedance on design roads that are not test scenarios;
       # docs/impedance-design.md): k_eff = K_d / (K_f * 1 mm) and b_eff = B_d / (K_f * 1 mm).
@@ -74,6 +103,23 @@
       # the central PI offsets its stroke reference. compliance_damping_n_s_m: 0 = rigid position servo.
       compliance_stiffness_n_m: 1.5e5
       compliance_damping_n_s_m: 1.0e5
+    force_loop:
+      # Every corner runs the velocity-compensated force loop (vehicle_dcc/control/force_loop.py,
+      # docs/controllers.md): the stroke-servo cascade of the ideal-actuator releases limit-cycles on this
+      # plant (config/stroke_servo_corners.yaml selects it again). The DCC gains: docs/corner-design.md.
+      dcc_corner_loop: velocity_compensated
+      servo_corner_loop: velocity_compensated
+      crossover_rad_s: 100.0       # w_f: the force loop's crossover, chosen apart from b (K_h / b ~ 400 rad/s)
+      rate_feedforward: 0.744      # alpha: share of the oil column's stroke-rate reaction the valve cancels
+      rate_filter_rad_s: 1000.0    # low-pass of the stroke's backward difference (the board's rate estimate)
+      force_filter_rad_s: 80.0     # keeps the ~25 Hz wheel/oil-column mode out of the force loop
+      lead_time_s: 0.0             # no lead: with one sample of delay it limit-cycles at ~30 Hz
+      lead_ratio: 3.18
+      stiffness_n_m: 1.8e5         # the impedance realised: k, b, and the force integral's rate
+      damping_n_s_m: 1.2e4
+      integral_rate_1_s: 0.2
+      servo_crossover_rad_s: 40.0  # the M-PID corners (their impedance: servo.compliance_*)
+      servo_rate_feedforward: 0.96
     mpid:
       kp_pitch: 0.2
       ki_pitch: 0.01

@@ -77,8 +77,11 @@ def valve_rate_limit_m_s(config: ProjectConfig) -> float:
 
 
 def bench_config(config: ProjectConfig) -> ProjectConfig:
-    """The controller configuration the bench runs: servo mode without the base impedance."""
-    return config.replace(servo={"compliance_damping_n_s_m": 0.0})
+    """The controller configuration the bench runs: the stroke servo (``force_loop.servo_corner_loop``
+    stroke_servo) in servo mode without the base impedance. The velocity-compensated corner is a force loop
+    with no stroke set-point to track, so the bench always measures the stroke servo, on whatever plant
+    ``config`` describes (the realistic built-in one, or the ideal actuator)."""
+    return config.replace(servo={"compliance_damping_n_s_m": 0.0}, force_loop={"servo_corner_loop": "stroke_servo"})
 
 
 def plant_variant(config: ProjectConfig, variant: str | None) -> tuple[ProjectConfig, int]:
