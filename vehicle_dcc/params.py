@@ -292,7 +292,7 @@ class DccParams:
         30.0, "bandwidth of the critically damped prefilter of the M-PID's stroke references, and of the DCC's "
         "x_d with the nfitsmc inner loop [rad/s]", low=0.0, low_open=True)
     force_filter_rad_s: float = _param(
-        80.0, "first-order low-pass of the measured force before the impedance rule (DCC and the servo-mode "
+        62.0, "first-order low-pass of the measured force before the impedance rule (DCC and the servo-mode "
         "base impedance); 0 = unfiltered [rad/s]", low=0.0, high=1.0e4)
     observer_lipschitz: float = _param(10.0, "FDO Lipschitz bound L of f'' [m/s^4]", low=0.0, low_open=True)
     observer_gains: tuple[float, ...] = _param((4.0, 8.0, 12.0), "FDO gains (lambda0, lambda1, lambda2)")
@@ -397,17 +397,17 @@ class ForceLoopParams:
         "reference + base impedance) | velocity_compensated (the force loop realising servo.compliance_* "
         "offset by the central reference)", choices=FORCE_LOOPS)
     crossover_rad_s: float = _param(
-        100.0, "DCC: force-loop crossover w_f [rad/s]; well below K_h / b so the spool lag and the sample "
+        128.0, "DCC: force-loop crossover w_f [rad/s]; well below K_h / b so the spool lag and the sample "
         "leave it phase margin", low=0.0, high=1.0e4, low_open=True)
     rate_feedforward: float = _param(
-        0.744, "DCC: stroke-rate feed-forward alpha [-]: the fraction of the oil column's reaction to the "
+        0.7, "DCC: stroke-rate feed-forward alpha [-]: the fraction of the oil column's reaction to the "
         "stroke rate cancelled; the rest, K_h (1 - alpha) / w_f, acts as extra damping", low=0.0, high=1.5)
     rate_filter_rad_s: float = _param(
         1000.0, "bandwidth of the first-order low-pass on the stroke's backward difference (the board's rate "
         "estimate v_hat; every corner loop's when sensors.stroke_rate_output is false); 0 = raw difference "
         "[rad/s]", low=0.0, high=1.0e5)
     force_filter_rad_s: float = _param(
-        80.0, "first-order low-pass of the measured force in the force loop, keeping the ~22 Hz wheel/oil-"
+        62.0, "first-order low-pass of the measured force in the force loop, keeping the ~22 Hz wheel/oil-"
         "column mode out of it; 0 = unfiltered [rad/s]", low=0.0, high=1.0e4)
     lead_time_s: float = _param(
         0.0, "lead (1 + s tau_L) / (1 + s tau_L / N) on the force error against the spool lag: tau_L [s]; "
@@ -418,9 +418,9 @@ class ForceLoopParams:
         3.18, "lead ratio N (zero-to-pole distance; the high-frequency gain) [-]; used when lead_time_s > 0",
         low=1.0, high=100.0)
     stiffness_n_m: float = _param(
-        1.8e5, "DCC: stiffness k of the impedance the loop realises [N/m]", low=0.0, high=1.0e8)
+        2.25e5, "DCC: stiffness k of the impedance the loop realises [N/m]", low=0.0, high=1.0e8)
     damping_n_s_m: float = _param(
-        1.2e4, "DCC: damping b of the realised impedance, on v_hat [N s/m] (the loop adds "
+        1.77e4, "DCC: damping b of the realised impedance, on v_hat [N s/m] (the loop adds "
         "K_h (1 - alpha) / w_f to it)", low=0.0, high=1.0e8)
     integral_rate_1_s: float = _param(
         0.2, "DCC: force-integral rate r_I [1/s]: the realised impedance is (k + b s) s / (s + r_I), so each "
