@@ -109,14 +109,14 @@
       # plant (config/stroke_servo_corners.yaml selects it again). The DCC gains: docs/corner-design.md.
       dcc_corner_loop: velocity_compensated
       servo_corner_loop: velocity_compensated
-      crossover_rad_s: 100.0       # w_f: the force loop's crossover, chosen apart from b (K_h / b ~ 400 rad/s)
-      rate_feedforward: 0.744      # alpha: share of the oil column's stroke-rate reaction the valve cancels
+      crossover_rad_s: 128.0       # w_f: the force loop's crossover, chosen apart from b (K_h / b ~ 400 rad/s)
+      rate_feedforward: 0.7        # alpha: share of the oil column's stroke-rate reaction the valve cancels
       rate_filter_rad_s: 1000.0    # low-pass of the stroke's backward difference (the board's rate estimate)
-      force_filter_rad_s: 80.0     # keeps the ~25 Hz wheel/oil-column mode out of the force loop
+      force_filter_rad_s: 62.0     # keeps the ~25 Hz wheel/oil-column mode out of the force loop
       lead_time_s: 0.0             # no lead: with one sample of delay it limit-cycles at ~30 Hz
       lead_ratio: 3.18
-      stiffness_n_m: 1.8e5         # the impedance realised: k, b, and the force integral's rate
-      damping_n_s_m: 1.2e4
+      stiffness_n_m: 2.25e5        # the impedance realised: k, b, and the force integral's rate
+      damping_n_s_m: 1.77e4
       integral_rate_1_s: 0.2
       servo_crossover_rad_s: 40.0  # the M-PID corners (their impedance: servo.compliance_*)
       servo_rate_feedforward: 0.96
