@@ -84,6 +84,9 @@ def test_recorder_writes_every_published_message_and_sigterm_finishes(tmp_path):
     assert "reliability: reliable" in qos and "durability: transient_local" in qos  # offered, from the graph
     stored = list(reader.messages())
     assert all(m.publish_time_ns <= m.log_time_ns for m in stored)  # source timestamp before reception
+    # real reception times (no simulated clock here: the wall clock), in the order they came in
+    log_times = [m.log_time_ns for m in stored]
+    assert min(log_times) > 0 and log_times == sorted(log_times)
     # replay: the same bytes arrive at a subscriber in another process, in order. The replay offers what the
     # bag says was offered (transient-local), so the listener gets every sample whichever side matched first:
     # no --delay for the readers to match.
