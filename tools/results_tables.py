@@ -245,9 +245,11 @@ def spread_table(spread: dict) -> list[str]:
     """docs/data/spread.json (vehicle-dcc spread): the parameter-spread campaign's summary."""
     if not spread:
         return ["(no docs/data/spread.json)"]
-    return ["| draws | with a limit cycle | DCC/HPS PTP median / worst | RMS median / worst | valve HF worst | "
-            "stroke HF worst [mm] | saturated worst |", "|---|---|---|---|---|---|---|",
-            f"| {spread['draws']} | {spread['limit_cycles']} | {spread['ptp_ratio']['median']:.2f} / "
+    return ["| draws | with a limit cycle | over a detector's absolute threshold | DCC/HPS PTP median / worst | "
+            "RMS median / worst | valve HF worst | stroke HF worst [mm] | saturated worst |",
+            "|---|---|---|---|---|---|---|---|",
+            f"| {spread['draws']} | {spread['limit_cycles']} | {spread['over_detector']} | "
+            f"{spread['ptp_ratio']['median']:.2f} / "
             f"{spread['ptp_ratio']['worst']:.2f} | {spread['rms_ratio']['median']:.2f} / {spread['rms_ratio']['worst']:.2f} | "
             f"{spread['valve_current_hf_rms_fraction']['worst']:.3f} | {1e3 * spread['stroke_hf_rms_m']['worst']:.3f} | "
             f"{spread['saturation_fraction']['worst']:.3f} |"]

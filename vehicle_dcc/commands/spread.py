@@ -44,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     result = campaign(config, args.draws, seed=args.seed, progress=progress)
     if interactive:
         print(file=sys.stderr)
-    print(f"spread: {result['draws']} draws, {result['limit_cycles']} with a limit cycle; DCC/HPS PTP median "
+    print(f"spread: {result['draws']} draws, {result['limit_cycles']} with a limit cycle ({result['over_detector']} "
+          f"over a detector's absolute threshold); DCC/HPS PTP median "
           f"{result['ptp_ratio']['median']:.3f} worst {result['ptp_ratio']['worst']:.3f}, RMS median "
           f"{result['rms_ratio']['median']:.3f} worst {result['rms_ratio']['worst']:.3f}; valve HF worst "
           f"{result['valve_current_hf_rms_fraction']['worst']:.3f}, stroke HF worst "

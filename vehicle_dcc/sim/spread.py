@@ -13,8 +13,15 @@ What is drawn, per draw, uniformly and independently (``SPREAD``):
 Each draw runs the campaign roads (``campaign_roads``: an ISO 8608 class C road at 40 km/h and a 0.1 m
 bump at 20 km/h, 6 s each, seeds not used elsewhere) with the DCC and the HPS of the same draw.
 Outcome per draw: the DCC/HPS ratios of body-acceleration PTP and RMS (worst road) and the two
-limit-cycle detectors (worst road); a draw with a limit cycle is one whose detectors exceed the
-thresholds of the realism issue (valve current above 20 Hz > 0.10 of rated, stroke above 20 Hz > 0.3 mm).
+limit-cycle detectors (worst road). Two verdicts are counted:
+- ``over_detector``: a detector over the realism issue's threshold (valve current above 20 Hz > 0.10 of
+  rated, stroke above 20 Hz > 0.3 mm);
+- ``limit_cycle``: the valve current's detector over its threshold, or the stroke's over its threshold AND
+  GROWN_OVER_NOMINAL x the nominal (undrawn) design's own value on the same road. Why: on the ISO C road at
+  40 km/h the stroke above 20 Hz is mostly the road's own content through the lightly damped ~25 Hz
+  wheel/oil mode (0.28 mm for the nominal design, 0.24-0.34 mm over the draws, with the valve current's
+  detector at a few % of rated), so the absolute stroke threshold alone reads the road, not the loop. The
+  rule is the margins' (vehicle_dcc.sim.margin_search.limit_cycle, docs/margins.md).
 """
 from __future__ import annotations
 
@@ -31,6 +38,7 @@ SPREAD = {"bulk_modulus": 0.30, "flow_gain": 0.30, "sprung_mass": 0.30, "unsprun
 NOISE_FRICTION_RANGE = (0.5, 2.0)
 HF_CURRENT_LIMIT = 0.10
 HF_STROKE_LIMIT_M = 0.3e-3
+GROWN_OVER_NOMINAL = 3.0
 CAMPAIGN_SEED = 9000
 
 
@@ -64,7 +72,14 @@ def draw_config(config, factors: dict[str, float]):
         dcc={"force_target_n": corner_mass * v.gravity_m_s2})
 
 
-def run_draw(config, factors: dict[str, float], roads) -> dict[str, Any]:
+def nominal_stroke_hf(config, roads) -> dict[str, float]:
+    """The undrawn design's stroke RMS above 20 Hz on each campaign road [m]."""
+    from .engine import run_inproc  # noqa: PLC0415
+
+    return {road.name: run_inproc(config, road, "dcc").metrics["stroke_hf_rms_m"] for road in roads}
+
+
+def run_draw(config, factors: dict[str, float], roads, nominal: dict[str, float]) -> dict[str, Any]:
     from .engine import run_inproc  # noqa: PLC0415
     from .metrics import limit_cycle_metrics  # noqa: PLC0415
 
@@ -72,6 +87,7 @@ def run_draw(config, factors: dict[str, float], roads) -> dict[str, Any]:
     rated = drawn.actuator.rated_current_a
     worst = {"ptp_ratio": 0.0, "rms_ratio": 0.0, "valve_current_hf_rms_fraction": 0.0, "stroke_hf_rms_m": 0.0,
              "saturation_fraction": 0.0}
+    grown = False
     for road in roads:
         hps = run_inproc(drawn, road, "hps").metrics
         result = run_inproc(drawn, road, "dcc")
@@ -81,8 +97,10 @@ def run_draw(config, factors: dict[str, float], roads) -> dict[str, Any]:
                   "rms_ratio": m["body_accel_rms"] / hps["body_accel_rms"],
                   "saturation_fraction": m["saturation_fraction"], **lc}
         worst = {key: max(worst[key], values[key]) for key in worst}
-    worst["limit_cycle"] = (worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT
-                            or worst["stroke_hf_rms_m"] > HF_STROKE_LIMIT_M)
+        grown |= lc["stroke_hf_rms_m"] > max(HF_STROKE_LIMIT_M, GROWN_OVER_NOMINAL * nominal[road.name])
+    worst["over_detector"] = (worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT
+                              or worst["stroke_hf_rms_m"] > HF_STROKE_LIMIT_M)
+    worst["limit_cycle"] = worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT or grown
     return {"factors": factors, **worst}
 
 
@@ -93,9 +111,10 @@ def campaign(config, draws: int = 100, *, seed: int = 1,
         raise ConfigError(f"draws = {draws!r}: must be a whole number >= 1")
     rng = np.random.Generator(np.random.PCG64(seed))
     roads = campaign_roads()
+    nominal = nominal_stroke_hf(config, roads)
     rows = []
     for i in range(draws):
-        rows.append(run_draw(config, draw_factors(rng), roads))
+        rows.append(run_draw(config, draw_factors(rng), roads, nominal))
         if progress:
             progress(i + 1, draws)
 
@@ -103,8 +122,9 @@ def campaign(config, draws: int = 100, *, seed: int = 1,
         values = np.array([r[key] for r in rows])
         return {"median": float(np.median(values)), "worst": float(values.max())}
 
-    return {"draws": draws, "seed": seed, "roads": [r.name for r in roads],
+    return {"draws": draws, "seed": seed, "roads": [r.name for r in roads], "nominal_stroke_hf_rms_m": nominal,
             "limit_cycles": sum(r["limit_cycle"] for r in rows),
+            "over_detector": sum(r["over_detector"] for r in rows),
             "ptp_ratio": stats("ptp_ratio"), "rms_ratio": stats("rms_ratio"),
             "valve_current_hf_rms_fraction": stats("valve_current_hf_rms_fraction"),
             "stroke_hf_rms_m": stats("stroke_hf_rms_m"), "saturation_fraction": stats("saturation_fraction"),
