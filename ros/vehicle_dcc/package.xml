@@ -27,6 +27,7 @@
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
   <exec_depend>python3-zstandard-pip</exec_depend>
   <exec_depend>python3-cantools-pip</exec_depend>
+  <exec_depend>python3-control-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -98,8 +98,9 @@ def test_a_point_the_dcc_cannot_realise_is_rejected(tmp_path):
     """Constraint (5): b_eff 1e4 is a fine ideal suspension, but the real DCC lands more than 25 % above
     its ideal PTP on the design roads (the force loop's per-sample gain grows as K_h T / b_eff)."""
     js = tmp_path / "design.json"
-    code = cli.main(["design-impedance", "--stiffness", "1.5e5", "--damping", "1e4", "--candidates", "1",
-                     "--output", str(tmp_path / "never.yaml"), "--json", str(js)])
+    code = cli.main(["design-impedance", "--params", str(builtin_overlay("ideal_actuator")), "--params",
+                     str(builtin_overlay("stroke_servo_corners")), "--stiffness", "1.5e5", "--damping", "1e4",
+                     "--candidates", "1", "--output", str(tmp_path / "never.yaml"), "--json", str(js)])
     assert code == 2
     (check,) = json.loads(js.read_text())["dcc_checks"]
     assert not check["passed"] and any("DCC/ideal body_accel_ptp" in v for v in check["violations"])

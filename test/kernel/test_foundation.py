@@ -37,7 +37,7 @@ ROSDEP_KEYS = {
     "vehicle_dcc_msgs": "vehicle_dcc_msgs", "ament_index_python": "ament_index_python", "numpy": "python3-numpy", "scipy": "python3-scipy",
     "yaml": "python3-yaml", "numba": "python3-numba", "matplotlib": "python3-matplotlib",
     "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
-    "zstandard": "python3-zstandard-pip", "cantools": "python3-cantools-pip",
+    "zstandard": "python3-zstandard-pip", "cantools": "python3-cantools-pip", "control": "python3-control-pip",
 }
 
 

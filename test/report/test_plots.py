@@ -7,14 +7,14 @@ import pytest
 
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.model.scenarios import load_scenario
-from vehicle_dcc.params import load_config
+from vehicle_dcc.params import ideal_actuator_config
 from vehicle_dcc.report import plots
 from vehicle_dcc.sim.engine import run_inproc
 
 
 @pytest.fixture(scope="module")
 def records():
-    config = load_config()
+    config = ideal_actuator_config()   # exact sensors: the symmetric road gives an exactly symmetric truck
     scenario = dataclasses.replace(load_scenario("convex10"), duration_s=12.0)
     return {c: run_inproc(config, scenario, c).record for c in ("hps", "dcc")}
 

@@ -77,12 +77,13 @@ def traced_reads() -> dict[str, set[str]]:
             p.log_vector()
             p.advance(np.zeros(len(base.vehicle.geometry.ids)))
     corner: set[str] = set()
+    stroke_servo = base.replace(force_loop={"dcc_corner_loop": "stroke_servo", "servo_corner_loop": "stroke_servo"})
     for loop in INNER_LOOPS:
-        config = base.replace(servo={"inner_loop": loop})
+        config = stroke_servo.replace(servo={"inner_loop": loop})
         for mode in ("dcc", "servo"):
             corner |= _corner_reads(config, mode)
     for damping in (0.0,):  # servo mode without the base impedance (the rigid position servo)
-        corner |= _corner_reads(base.replace(servo={"compliance_damping_n_s_m": damping}), "servo")
+        corner |= _corner_reads(stroke_servo.replace(servo={"compliance_damping_n_s_m": damping}), "servo")
     # the velocity-compensated corners (control/force_loop.py), DCC and M-PID
     vc = base.replace(force_loop={"dcc_corner_loop": "velocity_compensated",
                                   "servo_corner_loop": "velocity_compensated"})

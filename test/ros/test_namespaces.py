@@ -70,7 +70,7 @@ def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_d
 
     scenario = rough_road(0.8)  # every wheel on a rough road from step 0
     base = load_config()
-    configs = {"/truck1": base, "/truck2": base.replace(dcc={"stiffness": 3.0 * base.dcc.stiffness})}
+    configs = {"/truck1": base, "/truck2": base.replace(force_loop={"stiffness_n_m": 3.0 * base.force_loop.stiffness_n_m})}
     with ThreadPoolExecutor(max_workers=2) as pool:
         futures = {ns: pool.submit(_run, ns, cfg, scenario, "dcc", tmp_path) for ns, cfg in configs.items()}
         results = {ns: f.result() for ns, f in futures.items()}

@@ -24,6 +24,7 @@ from vehicle_dcc.params import RUNTIME_PARAMETERS, load_config, node_parameter_n
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "config" / "vehicle_dcc.yaml"
+STROKE_SERVO = ROOT / "config" / "stroke_servo_corners.yaml"
 WAIT_S = 120.0  # a node's start on a loaded 2-core machine (imports, the compiled kernels of the plant)
 
 
@@ -116,8 +117,10 @@ class Client:
 
 @pytest.fixture(scope="module")
 def corner():
-    """A DCC corner l1 process started with the project's parameter file, and a client."""
-    proc = _start("corner_controller", "-r", "__node:=corner_controller_l1", "-p", "corner:=l1")
+    """A DCC corner l1 process started with the project's parameter file and the stroke-servo corners (whose
+    impedance rule takes live gains, RUNTIME_PARAMETERS), and a client."""
+    proc = _start("corner_controller", "-r", "__node:=corner_controller_l1", "-p", "corner:=l1",
+                  "--params-file", str(STROKE_SERVO))
     client = Client("/" + topics.node_name_corner("l1"))
     try:
         client.wait_for_node(proc)
@@ -200,7 +203,7 @@ def test_a_good_impedance_gain_is_applied_from_the_next_step(corner):
     from vehicle_dcc.signals import CornerMeasurement
 
     proc, client = corner
-    config = load_config(PARAMS_FILE)
+    config = load_config(PARAMS_FILE, STROKE_SERVO)
     plant = rclpy.create_node(topics.PLANT_NODE, context=client.context)  # named as the plant the corner expects
     telemetry: dict[int, CornerTelemetry] = {}
     plant.create_subscription(CornerTelemetry, topics.corner_telemetry("l1"),
@@ -290,3 +293,20 @@ def test_a_node_stopped_while_it_is_being_built_exits_cleanly():
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "Traceback" not in out.stderr and "stopped while starting" in out.stderr
+
+
+def test_the_shipped_velocity_compensated_corner_refuses_live_impedance_gains():
+    """Its impedance is force_loop.*, fixed for the run: a dcc.* change is refused with that reason, not
+    taken and ignored (mutation: drop check_change in the corner node -> the change succeeds)."""
+    proc = _start("corner_controller", "-r", "__node:=corner_controller_r2", "-p", "corner:=r2")
+    client = Client("/" + topics.node_name_corner("r2"))
+    try:
+        client.wait_for_node(proc)
+        before = client.get("dcc.stiffness")
+        result = client.set("dcc.stiffness", 2.0 * before)
+        assert not result.successful and "velocity-compensated" in result.reason, result.reason
+        assert client.get("dcc.stiffness") == before
+    finally:
+        client.close()
+        proc.terminate()
+        proc.wait()

@@ -141,9 +141,13 @@ class CornerController:
         """A DCC corner takes ``dcc``'s (DccParams) impedance gains from its next step on (a run-time
         parameter change); the rule's state carries over. Only the DCC runs the ``dcc`` impedance. With
         ``force_loop.dcc_corner_loop`` velocity_compensated the rule is not in the loop (the realised
-        impedance is ``force_loop.stiffness_n_m`` / ``damping_n_s_m``), so the change has no effect there."""
+        impedance is ``force_loop.stiffness_n_m`` / ``damping_n_s_m``, fixed for the run), so the change is
+        refused with that reason rather than accepted and ignored."""
         if not self._dcc:
             raise ConfigError(f"corner {self.corner} runs in {self.mode} mode: the dcc impedance gains are not its own")
+        if self.force_loop is not None:
+            raise ConfigError(f"corner {self.corner} runs the velocity-compensated loop: the dcc impedance gains are "
+                              "not in it (its impedance is force_loop.stiffness_n_m / damping_n_s_m, set at start)")
         self.impedance.set_gains(dcc.stiffness, dcc.damping, dcc.force_gain, dcc.force_integral_gain)
 
     def update(self, m: CornerMeasurement, reference: StrokeReferenceSample | None = None) -> CornerCommand:

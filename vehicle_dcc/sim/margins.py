@@ -27,7 +27,6 @@ runs with a limit-cycle detector; :func:`margins_report` puts both together for 
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -466,38 +465,12 @@ def _mode(controller: str) -> str:
     return MODES[controller]
 
 
-def plant_profile(config: ProjectConfig) -> dict[str, Any]:
-    """The plant imperfections a margin was measured with (for the JSON)."""
-    a, s = config.actuator, config.simulation
-    sensors = getattr(config, "sensors", None)
-    tol = getattr(config, "tolerances", None)
-    out = {
-        "spool_model": getattr(a, "spool_model", "none"),
-        "spool_time_constant_s": getattr(a, "spool_time_constant_s", None),
-        "spool_natural_frequency_hz": getattr(a, "spool_natural_frequency_hz", None),
-        "spool_damping_ratio": getattr(a, "spool_damping_ratio", None),
-        "command_delay_samples": s.command_delay_samples,
-        "control_period_s": s.control_period_s,
-        "friction_coulomb_n": getattr(a, "friction_coulomb_n", 0.0),
-        "friction_viscous_n_s_m": getattr(a, "friction_viscous_n_s_m", 0.0),
-        "stroke_rate_output": measured_channels(config) == MEASURED,
-        "inner_loop": config.servo.inner_loop,
-    }
-    if sensors is not None:
-        out.update({f"sensors.{f.name}": getattr(sensors, f.name) for f in dataclasses.fields(sensors)})
-    if tol is not None:
-        out.update({f"tolerances.{f.name}": getattr(tol, f.name) for f in dataclasses.fields(tol)})
-    loops = getattr(config, "force_loop", None)
-    if loops is not None:
-        out["dcc_corner_loop"] = loops.dcc_corner_loop
-        out["servo_corner_loop"] = loops.servo_corner_loop
-    return out
-
-
 def margins_report(config: ProjectConfig, controllers: tuple[str, ...] = ("dcc", "mpid"), *,
                    linear_only: bool = False, duration_s: float = SIM_DURATION_S,
                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Everything ``vehicle-dcc margins --json`` writes: per controller, linear and simulated margins."""
+    from ..params import plant_profile  # noqa: PLC0415  (the one description of a plant profile)
+
     out: dict[str, Any] = {"plant": plant_profile(config), "controllers": {}}
     for controller in controllers:
         if progress is not None:

@@ -86,7 +86,8 @@ def _descriptor(spec: ParameterSpec, *, read_only: bool) -> ParameterDescriptor:
 
 
 def declare_project_parameters(node: Node, role: str,
-                               on_change: Callable[[ProjectConfig, list[str]], None] | None = None) -> ProjectConfig:
+                               on_change: Callable[[ProjectConfig, list[str]], None] | None = None,
+                               check_change: Callable[[ProjectConfig], None] | None = None) -> ProjectConfig:
     """Declare on ``node`` the schema parameters node ``role`` reads and return the validated
     configuration they resolve to.
 
@@ -94,7 +95,8 @@ def declare_project_parameters(node: Node, role: str,
     every change (of any project parameter) is validated by the one loader before rclpy takes it and
     refused with the loader's reason otherwise; after a change was taken, ``on_change(config, names)``
     gets the new configuration. The callbacks run in the node's executor, so between two messages,
-    never inside a control step. Every other project parameter is read-only.
+    never inside a control step. Every other project parameter is read-only. ``check_change(config)``, if
+    given, may refuse a change the loader accepts by raising ConfigError (the node's own reason).
     """
     builtin = load_config().to_flat()
     specs = parameter_specs()
@@ -122,7 +124,7 @@ def declare_project_parameters(node: Node, role: str,
             on_change(config_for_node({n: _plain(node.get_parameter(n).value) for n in names}, source=where), changed)
 
     node.add_pre_set_parameters_callback(lambda params: [_as_float(specs, p) for p in params])
-    node.add_on_set_parameters_callback(lambda params: _refuse_if_invalid(node, names, params, where))
+    node.add_on_set_parameters_callback(lambda params: _refuse_if_invalid(node, names, params, where, check_change))
     node.add_post_set_parameters_callback(applied)
     return config
 
@@ -142,7 +144,8 @@ def _as_float(specs: dict[str, ParameterSpec], param):
     return param
 
 
-def _refuse_if_invalid(node: Node, names: tuple[str, ...], params, where: str) -> SetParametersResult:
+def _refuse_if_invalid(node: Node, names: tuple[str, ...], params, where: str,
+                       check: Callable[[ProjectConfig], None] | None = None) -> SetParametersResult:
     """On-set callback: the candidate values (the node's, with ``params`` over them) through the loader."""
     mine = [p for p in params if p.name in names]
     if not mine:
@@ -150,7 +153,9 @@ def _refuse_if_invalid(node: Node, names: tuple[str, ...], params, where: str) -
     values = {n: _plain(node.get_parameter(n).value) for n in names}
     values.update({p.name: _plain(p.value) for p in mine})
     try:
-        config_for_node(values, source=where)
+        candidate = config_for_node(values, source=where)
+        if check is not None:
+            check(candidate)
     except ConfigError as err:
         # rclpy's dynamic typing has already set the stored descriptor's type to the refused value's:
         # put back the type of the value the parameter keeps.

@@ -97,7 +97,8 @@ class CornerControllerNode(Node):
         # A DCC corner takes new impedance gains while it runs (params.RUNTIME_PARAMETERS); in servo mode
         # the dcc impedance is not its law, so every project parameter is read-only there.
         self.config = declare_project_parameters(self, "corner_controller",
-                                                 self._on_parameters if self.mode == "dcc" else None)
+                                                 self._on_parameters if self.mode == "dcc" else None,
+                                                 check_change=self._check_parameters)
         self.reference_timeout_s = declare(
             self, "reference_timeout_s", 2.0,
             "[s] wall time a servo-mode step waits for its stroke reference before holding the valve at null")
@@ -213,6 +214,13 @@ class CornerControllerNode(Node):
         if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
             self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
+
+    @staticmethod
+    def _check_parameters(config) -> None:
+        """The velocity-compensated corner has no live gains: refuse a change rather than take and ignore it."""
+        if config.force_loop.dcc_corner_loop == "velocity_compensated":
+            raise ConfigError("this corner runs the velocity-compensated loop: the dcc impedance gains are not in "
+                              "it (its impedance, force_loop.stiffness_n_m / damping_n_s_m, is fixed for the run)")
 
     def _on_parameters(self, config, changed: list[str]) -> None:
         """A validated run-time change (common.declare_project_parameters): applied from the next step on."""
