@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS_JSON = ROOT / "docs" / "data" / "results.json"
 MARGINS_JSON = {"realistic": ROOT / "docs" / "data" / "margins.json",
                 "ideal": ROOT / "docs" / "data" / "margins_ideal.json"}
-DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md")
+DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md", ROOT / "docs" / "margins.md")
 
 SCENARIOS = ("convex7", "convex10", "unpaved30", "bump10")
 CONTROLLERS = ("hps", "mpid", "dcc")
