@@ -1,0 +1,65 @@
+"""The corner design procedure and the spread campaign's pieces: roads, draws, the constraint check."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vehicle_dcc.model.scenarios import list_scenarios, load_scenario
+from vehicle_dcc.params import load_config
+from vehicle_dcc.sim import corner_design, spread
+from vehicle_dcc.sim.road_families import iso_road, iso_sweep, obstacle_road
+
+CONFIG = load_config()
+
+
+def _seeds(roads):
+    return {c.seed for r in roads for c in r.road.components if c.kind == "iso8608"}
+
+
+def test_design_roads_are_neither_test_scenarios_nor_sweep_roads():
+    design = corner_design.design_set()
+    tests = [load_scenario(n) for n in list_scenarios()]
+    assert _seeds(design) and _seeds(design).isdisjoint(_seeds(tests) | _seeds(iso_sweep()))
+    assert {r.name for r in design}.isdisjoint({r.name for r in tests})
+    speeds = sorted({round(r.speed_m_s * 3.6) for r in design if r.name.startswith("iso_")})
+    assert speeds[0] <= 20 and speeds[-1] == 60          # the set spans the issue's 10-60 km/h range
+
+
+def test_draws_are_seeded_and_stay_inside_the_bounds():
+    centre = corner_design.centre_gains(CONFIG)
+    a = [corner_design.draw_gains(np.random.Generator(np.random.PCG64(3)), centre) for _ in range(1)]
+    b = [corner_design.draw_gains(np.random.Generator(np.random.PCG64(3)), centre) for _ in range(1)]
+    assert a == b
+    rng = np.random.Generator(np.random.PCG64(4))
+    for _ in range(200):
+        gains = corner_design.draw_gains(rng, centre)
+        for key, (low, high) in corner_design.GAINS.items():
+            assert low <= gains[key] <= high, key
+
+
+def test_a_design_that_limit_cycles_is_infeasible_and_the_shipped_one_is_not():
+    road = obstacle_road("bump", 0.05, 1.0, 20.0, duration_s=3.0)
+    hps = corner_design.hps_baselines(CONFIG, [road])
+    shipped = corner_design.evaluate(CONFIG, corner_design.centre_gains(CONFIG), [road], hps)
+    assert shipped.feasible, shipped.violations
+    wild = corner_design.evaluate(CONFIG, {**corner_design.centre_gains(CONFIG), "force_filter_rad_s": 0.0},
+                                  [road], hps)   # no force low-pass: the ablation's limit cycle
+    assert not wild.feasible and any("limit cycle" in v for v in wild.violations)
+    assert wild.score > 10.0 > shipped.score
+
+
+def test_a_spread_draw_changes_the_plant_and_calibrates_the_force_target():
+    factors = {"bulk_modulus": 1.2, "flow_gain": 0.8, "sprung_mass": 1.3, "unsprung_mass": 0.9,
+               "tire_stiffness": 1.1, "friction": 2.0, "noise": 0.5}
+    drawn = spread.draw_config(CONFIG, factors)
+    assert drawn.tolerances.flow_gain_factor == 0.8 and drawn.tolerances.bulk_modulus_factor == 1.2
+    assert drawn.actuator.flow_gain_m3_s_a_sqrt_pa == CONFIG.actuator.flow_gain_m3_s_a_sqrt_pa  # the corner's datasheet
+    assert drawn.vehicle.body_mass_kg == pytest.approx(1.3 * CONFIG.vehicle.body_mass_kg)
+    assert drawn.dcc.force_target_n == pytest.approx(drawn.vehicle.corner_static_force_n)
+    assert drawn.actuator.friction_coulomb_n == pytest.approx(2.0 * CONFIG.actuator.friction_coulomb_n)
+    assert drawn.sensors.stroke_noise_m == pytest.approx(0.5 * CONFIG.sensors.stroke_noise_m)
+
+
+def test_generated_roads_name_what_they_are():
+    assert iso_road("C", 40.0, 12).name == "iso_C_40kmh_s12"
+    assert len(iso_sweep()) == 24 and len(_seeds(iso_sweep())) == 24
