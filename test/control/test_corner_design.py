@@ -31,10 +31,12 @@ def test_draws_are_seeded_and_stay_inside_the_bounds():
     b = [corner_design.draw_gains(np.random.Generator(np.random.PCG64(3)), centre) for _ in range(1)]
     assert a == b
     rng = np.random.Generator(np.random.PCG64(4))
-    for _ in range(200):
-        gains = corner_design.draw_gains(rng, centre)
-        for key, (low, high) in corner_design.GAINS.items():
-            assert low <= gains[key] <= high, key
+    edges = [{key: bound[side] for key, bound in corner_design.GAINS.items()} for side in (0, 1)]
+    for start in (centre, *edges):     # from a design on a bound, half the draws would leave it unclamped
+        for _ in range(100):
+            gains = corner_design.draw_gains(rng, start)
+            for key, (low, high) in corner_design.GAINS.items():
+                assert low <= gains[key] <= high, key
 
 
 def test_a_design_that_limit_cycles_is_infeasible_and_the_shipped_one_is_not():
