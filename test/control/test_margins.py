@@ -161,7 +161,9 @@ def test_the_command_writes_the_linear_margins_and_refuses_a_bad_controller(tmp_
     assert set(linear) >= {"gain_margin_db", "phase_margin_deg", "delay_margin_samples", "crossover_rad_s",
                            "closed_loop_stable"}
     assert linear["closed_loop_stable"] is True
-    assert report["plant"]["spool_model"] == "none"
+    assert report["plant"]["name"] == "ideal_actuator"            # params.plant_profile
+    assert report["plant"]["parameters"]["actuator.spool_model"] == "none"
+    assert report["plant"]["dcc_corner_loop"] == "stroke_servo"
     capsys.readouterr()
     assert main(["margins", "--controllers", "dcc,hps"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
