@@ -10,20 +10,20 @@ together, on the realistic plant, with the margins as constraints.
 
 Procedure
 ---------
-1. Design roads (``design_set``): ISO 8608 classes A to D at 10 to 60 km/h (five class x speed pairs
-   spanning the corners of that range, each with its own seed from road_families.DESIGN_SEEDS, 5 s) and
-   two obstacles (a 0.10 m x 1.0 m raised-cosine bump at 10 km/h, a 0.08 m x 0.8 m triangle at 30 km/h). None is a test scenario, none is in the ISO sweep the tests use (other seeds).
+1. Design roads (``design_set``): ISO 8608 B at 20, C at 30 and D at 20 km/h (the objective roads), A, C and
+   D at 60 km/h (the envelope), each with its own seed from road_families.DESIGN_SEEDS, 5 s; and two
+   obstacles (a 0.10 m x 1.0 m raised-cosine bump at 10 km/h, a 0.08 m x 0.8 m triangle at 30 km/h). None
+   is a test scenario, none is in the ISO sweep the tests use (other seeds).
 2. Candidates: the centre design (the configured ``force_loop`` gains), then ``samples`` log-uniform draws
    around the best design so far (each gain x/÷ ``SPREAD``; alpha drawn on 1 - alpha), seeded.
 3. Objective: the worst ratio to HPS over the design roads at up to 30 km/h of body-acceleration PTP, RMS
    and W_k RMS (the largest of the three, on the worst road): a design must not buy comfort on one road
    with discomfort on another. The 60 km/h roads are the envelope: constraints only, at most
    ``ENVELOPE_RATIO_LIMIT`` x HPS (why: the comment at OBJECTIVE_MAX_SPEED_KM_H).
-4. Constraints on every design road (``LIMITS``): no limit cycle (valve current above 20 Hz at most
-   ``HF_CURRENT_DESIGN`` of the rated current (80 % of the detector's threshold, room left for the test
-   roads) and stroke above 20 Hz at most ``HF_STROKE_DESIGN_M`` (the threshold); the stroke detector only where the
-   HPS's own stroke above 20 Hz stays under ``ROAD_HF_STROKE_M``, since on rough roads at speed it reads the
-   road, not the loop), valve saturated at most
+4. Constraints on every design road: no limit cycle (valve current above 20 Hz at most
+   ``HF_CURRENT_DESIGN`` of the rated current, 80 % of the detector's threshold; stroke above 20 Hz at most
+   ``HF_STROKE_DESIGN_M``, the threshold, but only where the HPS's own stroke above 20 Hz stays under
+   ``ROAD_HF_STROKE_M``: on rough roads at speed it reads the road, not the loop), valve saturated at most
    ``SATURATION_DESIGN`` of the steps, and the stroke inside the travel minus the set-point margin.
 5. The feasible candidates are checked for their margins in objective order (vehicle_dcc.sim.margins):
    simulated extra-delay margin >= 2 samples, valve-gain margin >= 6 dB, force-gain margin >= 4 dB, linear
