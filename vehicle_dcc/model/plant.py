@@ -37,7 +37,7 @@ zero-order-hold currents; deterministic (no adaptive steps, no randomness).
 
 Why numba: the model is ~30 states with per-corner branches (valve sign, tire lift-off, end stops,
 pressure bounds). Vectorised numpy costs ~113 us per RK4 step at this size (per-call overhead of
-small arrays), a numba ``@njit`` kernel ~0.3 us (../shared/notes/performance.md); with 10-40
+small arrays), a numba ``@njit`` kernel ~0.3 us (measured when the kernel was written); with 10-40
 sub-steps per 4 ms period only the compiled kernel runs hundreds of times faster than real time.
 ``cache=True`` keeps the compiled kernel on disk, so only the first import compiles (~seconds).
 
