@@ -56,10 +56,10 @@ import numpy as np
 from numba import njit
 
 from ..params import ActuatorParams, ProjectConfig
-from ..signals import CornerMeasurement, ImuSample, quaternion_from_pitch_roll
+from ..signals import CornerMeasurement, ImuSample
 from .road import Road
 from .scenarios import Scenario
-from .sensors import SensorModel
+from .sensors import IMU_VALUES, SensorModel, imu_values
 
 SUSPENSIONS = ("active", "passive", "ideal")
 
@@ -692,9 +692,11 @@ class Plant:
         self._aux_step = self._row_step = -1   # evaluate afresh on first use (a caller may set the state)
         self.sensors = SensorModel(config, n)
         self.sensors.draw(0)
-        imu = config.sensors
-        self._imu_noisy = (imu.imu_accel_noise_density > 0.0 or imu.imu_gyro_noise_density > 0.0
-                           or imu.imu_attitude_error_rad > 0.0)
+        base = len(LOG_SCALARS)
+        self._sensor_offsets = tuple(base + ROW_ARRAY_INDEX[name] * n for name in
+                                     ("cap_pressure_pa", "rod_pressure_pa", "stroke_m", "stroke_rate_m_s"))
+        self._samples = np.zeros((4, n))
+        self._imu = np.zeros(IMU_VALUES)
 
     # --- time ---------------------------------------------------------------------------------------
     @property
@@ -773,13 +775,10 @@ class Plant:
         self._signal_row()
         if self._sensor_step == self.step:
             return self._sensor_lists
-        values, n = self._row_list, self.corners
-        cap = len(LOG_SCALARS) + ROW_ARRAY_INDEX["cap_pressure_pa"] * n
-        rod = len(LOG_SCALARS) + ROW_ARRAY_INDEX["rod_pressure_pa"] * n
-        stroke = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_m"] * n
-        rate = len(LOG_SCALARS) + ROW_ARRAY_INDEX["stroke_rate_m_s"] * n
-        self._sensor_lists = self.sensors.corner_samples(values[cap:cap + n], values[rod:rod + n],
-                                                         values[stroke:stroke + n], values[rate:rate + n])
+        n = self.corners
+        self.sensors.corner_samples_array(self._row, *self._sensor_offsets, self._samples)
+        cap, rod, stroke, rate = self._samples.tolist()
+        self._sensor_lists = (cap, rod, stroke, rate)
         self._sensor_step = self.step
         return self._sensor_lists
 
@@ -799,29 +798,14 @@ class Plant:
         world acceleration (0, 0, Z'') rotated into body axes.
         """
         rates, _ = self._evaluate()
-        pitch = float(self.state[ST_PITCH])
-        roll = float(self.state[ST_ROLL])
-        pitch_rate = float(self.state[ST_PITCH_RATE])
-        roll_rate = float(self.state[ST_ROLL_RATE])
-        heave_accel = float(rates[ST_HEAVE_RATE])
-        ry = -pitch   # REP 103 rotation about +y (nose down positive)
-        omega = (roll_rate, -pitch_rate * math.cos(roll), pitch_rate * math.sin(roll))
-        # a_body = R^T a_world, R = R_y(ry) R_x(roll), a_world = (0, 0, a).
-        cy_, sy_ = math.cos(ry), math.sin(ry)
-        cr, sr = math.cos(roll), math.sin(roll)
-        ax = -sy_ * heave_accel
-        ay = cy_ * sr * heave_accel
-        az = cy_ * cr * heave_accel
-        if self._imu_noisy:
-            # config.sensors: the attitude filter's drifting pitch/roll error and the white rate and
-            # acceleration noise (vehicle_dcc.model.sensors); the true motion stays in the record.
-            attitude, gyro, accel = self.sensors.imu_noise()
-            pitch += float(attitude[0])
-            roll += float(attitude[1])
-            omega = (omega[0] + float(gyro[0]), omega[1] + float(gyro[1]), omega[2] + float(gyro[2]))
-            ax, ay, az = ax + float(accel[0]), ay + float(accel[1]), az + float(accel[2])
-        return ImuSample(step=self.step, orientation_xyzw=quaternion_from_pitch_roll(pitch, roll),
-                         angular_velocity_rad_s=omega, linear_acceleration_m_s2=(ax, ay, az))
+        state, out = self.state, self._imu
+        # config.sensors: the attitude filter's drifting pitch/roll error and the white rate and acceleration
+        # noise (vehicle_dcc.model.sensors, compiled); the true motion stays in the record.
+        imu_values(state[ST_PITCH], state[ST_ROLL], state[ST_PITCH_RATE], state[ST_ROLL_RATE], rates[ST_HEAVE_RATE],
+                   self.sensors.attitude_error_rad, self.sensors.draws, self.corners, self.sensors.params_vector, out)
+        values = out.tolist()
+        return ImuSample(step=self.step, orientation_xyzw=tuple(values[0:4]),
+                         angular_velocity_rad_s=tuple(values[4:7]), linear_acceleration_m_s2=tuple(values[7:10]))
 
     def log_vector(self) -> np.ndarray:
         """The logged signals of step k as one vector laid out by ``row_layout`` (a view: copy to keep)."""
