@@ -20,6 +20,7 @@ from vehicle_dcc.reliability.campaign import CampaignSettings, campaign_table, r
 from vehicle_dcc.ros.env import READY_LOG_MARK
 from vehicle_dcc.ros.nodes.plant_sim import RECORD_BLOCK_STEPS
 from vehicle_dcc.ros.orchestrate import run_ros
+from vehicle_dcc.signals import FAULT_REFERENCE_LOST
 
 
 def messages_in_finished_chunks(path) -> int:
@@ -131,41 +132,40 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
     from vehicle_dcc.ros.orchestrate import run_ros
 
     config = load_config()
-    # the restart is simulated time (reliability.faults.restart_step): the new process is up, and has answered
-    # the IMU sample the holding plant re-sends, before step 300, however long its start-up takes
+    # the restart is simulated time (reliability.faults.restart_step): the new process is up, has answered
+    # the IMU sample the holding plant re-sends, and every corner has taken its references of step R - 1,
+    # before step R, however long its start-up takes. The production step timeout: nothing here waits for
+    # it to run out (the corners give up on the dead node's references after reference_timeout_s, half of
+    # it, and answer), so a corner that is only starved by load never counts as lost.
     result = run_ros(config, replace(load_scenario("convex10"), duration_s=3.0), "mpid", run_dir=tmp_path,
-                     faults=["kill:mpid@1.0+0.2"], step_timeout_s=1.0)
+                     faults=["kill:mpid@1.0+0.2"])
     assert result.extra["completed"] is True
     kill_step = round(1.0 / config.simulation.control_period_s)
     restart_step = round(1.2 / config.simulation.control_period_s)
     process_events = [(f["kind"], f["step"]) for f in result.extra["faults"] if f["kind"] in ("killed", "restarted")]
     assert process_events == [("killed", kill_step), ("restarted", restart_step)]
+    restarted = next(f for f in result.extra["faults"] if f["kind"] == "restarted")
+    assert restarted["detail"].endswith(f"up before step {restart_step}"), restarted["detail"]
+    assert [f for f in result.extra["faults"] if f["kind"] in ("timeout", "corner_lost")] == []
     for corner in config.vehicle.geometry.ids:
-        counts = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())["references"]
-        assert counts["replayed"] == 0 and counts["forged"] == 0, (corner, counts)
-        # what must never happen is a valid sender taken for a replayer
-        assert counts["accepted"] >= kill_step - 5, (corner, counts)
-        # and the restarted node gets back into control: with the corners giving up on a reference
-        # before the plant gives up on them (orchestrate: reference_timeout_s = step_timeout_s / 2), the
-        # lockstep keeps waiting for the corners and the new references arrive in time. Before that, with
-        # the plant's 1 s below the corners' 2 s, 513-628 per corner were rejected as stale (reliability.md).
-        assert counts["stale"] <= 20, (corner, counts)
+        stats = json.loads((tmp_path / f"corner_stats_{corner}.json").read_text())
+        counts = stats["references"]
+        assert counts["replayed"] == 0 and counts["forged"] == 0 and counts["stale"] == 0, (corner, counts)
+        # what must never happen is a valid sender taken for a replayer: every reference the old node sent
+        # before the kill (steps 0 .. K - 1) and every one the new node sent from R - 1 on was accepted
+        assert counts["accepted"] == kill_step + result.steps - (restart_step - 1), (corner, counts)
+        assert stats["foreign_publisher_detections"] == 0, (corner, stats)
     # every corner held null exactly while the central node was gone: from the step after the last one its
     # references of step K - 1 served (K - 1 + L) to the step before the new node's references of R - 1 apply
+    # (R - 1 + L), and only for want of a reference; every other step is its law's
     latency = config.mpid.reference_latency_steps
-    fallback = result.record.signals["fallback"]
-    expected = np.zeros(result.steps, dtype=bool)
-    expected[kill_step - 1 + latency + 1:restart_step - 1 + latency] = True
-    # The first new reference can still miss step R - 1 + L by a step or two under load (the hold ends when the
-    # new node answered, not when its references have reached every corner: open in the issue note), so the
-    # end may come up to LATE_STEPS later; the start, and one contiguous span, are exact.
-    late_steps = 3
-    for i, corner in enumerate(config.vehicle.geometry.ids):
-        held = np.flatnonzero(fallback[:, i])
-        first, last = kill_step + latency, restart_step - 2 + latency
-        assert held.size and held[0] == first and np.array_equal(held, np.arange(first, held[-1] + 1)), (corner, held)
-        assert last <= held[-1] <= last + late_steps, (corner, held)
-        assert np.array_equal(fallback[:held[-1] + 1, i], expected[:held[-1] + 1] | (np.arange(held[-1] + 1) > last)), corner
+    expected = np.zeros((result.steps, config.axles * 2), dtype=bool)
+    expected[kill_step + latency:restart_step - 1 + latency] = True
+    signals = result.record.signals
+    assert np.array_equal(signals["fallback"], expected), [
+        (c, np.flatnonzero(signals["fallback"][:, i])) for i, c in enumerate(config.vehicle.geometry.ids)]
+    assert np.all(signals["faults"][expected] == FAULT_REFERENCE_LOST) and not np.any(signals["faults"][~expected])
+    assert np.all(signals["current_a"][expected] == 0.0)
 
 
 def test_a_logger_restarted_late_in_the_run_still_closes_a_valid_file(tmp_path):

@@ -5,7 +5,8 @@ timeout (5 s: a corner that is only starved by load never counts as lost) and fa
 leave no room for load to change the outcome:
 
 - kill_corner (``kill:l1@1.2+0.5``): the kill lands before step K = 300 and the restart before step
-  R = 425, both simulated (reliability.faults); the plant holds at each until the orchestrator is done.
+  R = 425, both simulated (reliability.faults); the plant holds at each until the orchestrator is done,
+  and at R until it has heard the new process itself (nodes.holds).
 - drop_sensor (``drop:l1@1.2``): l1 gets no sample from step 300 to the end.
 - delay_corner / delay_central (``delay:...@1.2+300``): the late answer is held back 300 s of wall time,
   far past the rest of the run, so the late node is out from its step to the end at any load (with the
@@ -103,19 +104,21 @@ def test_a_killed_corner_is_out_from_its_kill_to_its_restart_and_back_after_it(o
     assert [(e["where"], e["step"], e["held"]) for e in restarted] == [("l1", restart, True)]
     assert restarted[0]["pid"] != killed[0]["pid"]
     assert restarted[0]["detail"].endswith(f"up before step {restart}"), restarted[0]["detail"]
-    # the plant lost l1 at step K (the writer gone from the graph, or no answer in step_timeout_s) ...
+    # the plant lost l1 at step K, told by the orchestrator's word in the hold (nodes.holds: corner_kills) ...
     lost = [e for e in events if e["kind"] in ("timeout", "corner_lost")]
-    assert [(e["where"], e["step"]) for e in lost] == [("l1", kill)]
-    # ... and got it back once the new process answered a step still open: at R or a few steps later
+    assert [(e["where"], e["kind"], e["step"]) for e in lost] == [("l1", "corner_lost", kill)]
+    # ... and took it back in the hold before R, once it had heard (and named) the new process itself
     back = [e for e in events if e["kind"] == "recovered"]
-    assert [e["where"] for e in back] == ["l1"] and back[0]["step"] >= restart
+    assert [(e["where"], e["step"]) for e in back] == [("l1", restart)]
     l1 = config.vehicle.geometry.ids.index("l1")
-    fallback, current = result.record.signals["fallback"][:, l1], result.record.signals["current_a"][:, l1]
+    signals = result.record.signals
+    fallback, current = signals["fallback"][:, l1], signals["current_a"][:, l1]
     assert not np.any(fallback[:kill])
     assert np.all(fallback[kill:restart]) and np.all(current[kill:restart] == 0.0)  # the whole outage: R sim s
-    assert np.all(fallback[restart:back[0]["step"]])
-    assert not np.any(fallback[back[0]["step"]:]) and np.any(current[back[0]["step"]:] != 0.0)  # its law again
-    assert entry["corners"]["l1"]["fallback_steps"] == back[0]["step"] - kill
+    # from R on every step is its law's: no fallback, no fault (a nameless new writer would be FOREIGN)
+    assert not np.any(fallback[restart:]) and not np.any(signals["faults"][restart:, l1])
+    assert np.all(current[restart:] != 0.0)
+    assert entry["corners"]["l1"]["fallback_steps"] == restart - kill
     assert entry["corners"]["l1"]["first_fallback_step"] == kill
     _untouched(config, result, "l1")
     _nothing_lost(entry, result, steps)

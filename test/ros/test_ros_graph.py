@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from graph_checks import assert_moves, assert_same_record, assert_same_telemetry, rough_road
+from proc_guard import run_guarded
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
@@ -255,13 +256,16 @@ def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, tmp_path):
     assert not np.any(result.record.signals["fallback"])
 
 
-@pytest.mark.parametrize("value, reason", [("[0]", "expected a list of whole step numbers >= 1"),
-                                           ("'[3, x]'", "expected a list of whole step numbers >= 1")])
-def test_the_plant_rejects_bad_hold_steps_by_name(value, reason):
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
-                           "-p", f"hold_at_steps:={value}"], capture_output=True, text=True, timeout=120)
+@pytest.mark.parametrize("params, named, reason", [
+    (["hold_at_steps:=[0]"], "hold_at_steps = ", "expected a list of whole step numbers >= 1"),
+    (["hold_at_steps:='[3, x]'"], "hold_at_steps = ", "expected a list of whole step numbers >= 1"),
+    (["hold_at_steps:=[5]", 'corner_restarts:=["x9@5"]'], "corner_restarts = ", "'x9@5' is not CORNER@STEP"),
+    (["hold_at_steps:=[5]", 'corner_kills:=["l1@6"]'], "corner_kills = ", "a step of hold_at_steps = [5]")])
+def test_the_plant_rejects_bad_hold_steps_by_name(params, named, reason):
+    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
+                        *[a for p in params for a in ("-p", p)]])
     assert proc.returncode == 2, proc.stderr
-    assert "hold_at_steps = " in proc.stderr and reason in proc.stderr
+    assert named in proc.stderr and reason in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
 
 

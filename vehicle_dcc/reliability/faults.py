@@ -30,10 +30,12 @@ names, on every machine. In lockstep the plant holds before R_step as it does fo
 orchestrator says it is carried out only once the new process is up: built, in the graph with its
 subscriptions, and (a corner) answering the plant's re-sent samples, (the central node) sending
 references again. So the killed node is absent from step K through R_step - 1 exactly, and present
-from R_step on. When its answers count again is the plant's: a lost corner is back once an answer
-reaches the plant while that step is still open (plant_sim: it does not wait for a lost corner), so
-at R_step or, under load, a few steps later; every step from then on is answered by its law. In real
-time nothing holds: the process starts when the orchestrator sees R_step, and is up when it is up.
+from R_step on. The hold also covers what makes step R_step exact (ros/nodes/holds.py): a restarted
+corner is heard, and named, by the plant itself, which then waits for its answer to R_step like any
+other corner's; a restarted central node's references of R_step - 1 are taken by every corner. So
+its law answers every step from R_step on (the central node's references apply from R_step - 1 + L).
+In real time nothing holds: the process starts when the orchestrator sees R_step, and is up when it
+is up.
 """
 from __future__ import annotations
 

@@ -134,12 +134,16 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                delay_faults: Sequence[FaultSpec] = (), run_steps: int = 0,
                bus_params: Sequence[str] = (), observers: int = 0, rt_scheduling: bool = False,
                cpu_affinity: Mapping[str, str] | None = None,
-               namespace: str = topics.ROOT_NAMESPACE, hold_steps: Sequence[int] = ()) -> list[NodeProcess]:
+               namespace: str = topics.ROOT_NAMESPACE, hold_steps: Sequence[int] = (),
+               corner_kills: Sequence[tuple[str, int]] = (),
+               corner_restarts: Sequence[tuple[str, int]] = ()) -> list[NodeProcess]:
     """The processes of one run, in start order (the plant last), every one in ``namespace``.
 
     ``hold_steps``: lockstep steps before whose samples the plant waits for the orchestrator to carry out
     the run's kill faults (vehicle_dcc.ros.nodes.holds); the plant then also subscribes to
-    ``topics.FAULTS_CARRIED_OUT``.
+    ``topics.FAULTS_CARRIED_OUT``. ``corner_kills``, ``corner_restarts``: (corner, step) of each corner killed
+    or restarted in the hold before that step (one of ``hold_steps``): the plant holds its valve at null from
+    there, or takes it back into the lockstep there.
     The expected endpoints are fully qualified, as the graph shows them."""
     from . import rt_sched  # noqa: PLC0415
 
@@ -233,6 +237,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                    f"logger_attached:={'true' if record else 'false'}", f"observers:={int(observers)}",
                    "progress_subscribers:=1", *sched("plant", topics.PLANT_NODE),
                    *([f"hold_at_steps:=[{', '.join(str(k) for k in holds)}]"] if holds else []),
+                   *[f"{name}:=[" + ", ".join(f'"{c}@{int(k)}"' for c, k in pairs) + "]"
+                     for name, pairs in (("corner_kills", corner_kills), ("corner_restarts", corner_restarts)) if pairs],
                    use_sim_time=False),  # progress_subscribers: the orchestrator
         logs / f"{topics.PLANT_NODE}.log",
         expected_subscriptions=full(*plant_subs),

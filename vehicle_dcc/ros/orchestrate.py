@@ -190,7 +190,13 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        # as Plant counts them: the corners' watchdogs stay quiet after the last step
                        run_steps=int(round(scenario.duration_s / config.simulation.control_period_s)),
                        bus_params=bus_params(impairment), observers=observers, rt_scheduling=rt_scheduling,
-                       cpu_affinity=cpu_affinity, namespace=namespace, hold_steps=hold_steps)
+                       cpu_affinity=cpu_affinity, namespace=namespace, hold_steps=hold_steps,
+                       # a killed corner is out from its kill's hold, a restarted one back in its restart's
+                       # hold (nodes.holds)
+                       corner_kills=[(s.target, k) for k, s in kill_faults if s.target in config.vehicle.geometry.ids]
+                       if lockstep else [],
+                       corner_restarts=[(s.target, restart_steps[id(s)]) for s in specs if id(s) in restart_steps
+                                        and s.target in config.vehicle.geometry.ids] if lockstep else [])
     if process_prefix is not None:
         for n in nodes:
             n.argv = [*process_prefix(n.kind, n.target), *n.argv]
@@ -269,12 +275,15 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                         detail = f"{victim.name} started again"
                         if lockstep:  # the plant holds before step `due` until the new process is up
                             answer_topic = answer_type = None
+                            # the servo corners' stats (corner_controller.totals) say when they took its references
+                            reference_stats = [run_path / f"corner_stats_{c}.json" for c in config.vehicle.geometry.ids] \
+                                if victim.kind == "mpid" else []
                             if victim.kind == "corner":
                                 from vehicle_dcc_msgs.msg import ValveCommand  # noqa: PLC0415
 
                                 answer_topic, answer_type = topics.corner_valve_current(victim.target), ValveCommand
                             late = wait_for_restarted(watcher, victim, due, answer_topic=answer_topic,
-                                                      answer_type=answer_type)
+                                                      answer_type=answer_type, reference_stats=reference_stats)
                             detail += f"; up before step {due}" if late is None else f"; {late}"
                         events.append({"kind": "restarted", "where": victim.target, "time_s": sim_t, "step": step_seen,
                                        "held": lockstep, "detail": detail, "wall_monotonic_s": time.monotonic(),

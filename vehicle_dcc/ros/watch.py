@@ -199,13 +199,33 @@ def wait_for_central_answer(watcher: GraphWatcher, step: int, timeout_s: float, 
     return True
 
 
+def _reference_not_taken(stats_paths: Sequence[Path], step: int) -> str | None:
+    """The first servo corner whose stats file does not yet show a reference of ``step`` or later accepted,
+    with every writer of its reference topic named the central node in its graph (corner_controller.totals)."""
+    for path in stats_paths:
+        try:
+            stats = json.loads(path.read_text())
+        except (OSError, ValueError):
+            stats = {}
+        newest = stats.get("newest_reference_step")
+        if newest is None or newest < step or not stats.get("reference_writers_named"):
+            return path.stem.removeprefix("corner_stats_")
+    return None
+
+
 def wait_for_restarted(watcher: GraphWatcher, node: NodeProcess, step: int, *, answer_topic: str | None = None,
-                       answer_type=None, timeout_s: float = RESTART_WAIT_S) -> str | None:
+                       answer_type=None, reference_stats: Sequence[Path] = (),
+                       timeout_s: float = RESTART_WAIT_S) -> str | None:
     """In a lockstep hold before ``step``: wait until the just restarted ``node`` is up (its ready line, in the
     graph with its expected subscriptions) and answering the samples the holding plant re-sends: a sample on
     ``answer_topic`` (a corner's valve current), or, for the central node, its references of ``step - 1`` on
-    ``watcher.reference_topic``. None once it is; otherwise what it had not done when it died or ``timeout_s``
-    ran out (the run then goes on, and the event says so)."""
+    ``watcher.reference_topic``, and taken by every corner: each stats file of ``reference_stats`` shows a
+    reference of ``step - 1`` accepted, from a writer that corner's graph names (a nameless new writer is
+    held for foreign, and a reference sent before a corner's reader matched the new writer is lost to it;
+    the plant's re-sent IMU sample has the node send the references of ``step - 1`` again meanwhile). So the
+    corners apply the new node's references from step ``step - 1 + L`` on, at any load. None once it is;
+    otherwise what it had not done when it died or ``timeout_s`` ran out (the run then goes on, and the
+    event says so)."""
     reader, answers = watcher.count_samples(answer_topic, answer_type) if answer_topic is not None else (None, [1])
     deadline = time.monotonic() + timeout_s
     try:
@@ -220,6 +240,10 @@ def wait_for_restarted(watcher: GraphWatcher, node: NodeProcess, step: int, *, a
                 missing.append(f"an answer on {answer_topic}")
             if node.kind == "mpid" and watcher.reference_topic is not None and watcher.reference_step < step - 1:
                 missing.append(f"its references of step {step - 1}")
+            if not missing and node.kind == "mpid":
+                corner = _reference_not_taken(reference_stats, step - 1)
+                if corner is not None:
+                    missing.append(f"{corner} taking its references of step {step - 1}")
             if not missing:
                 return None
             if not node.alive:

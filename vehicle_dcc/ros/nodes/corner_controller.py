@@ -147,6 +147,7 @@ class CornerControllerNode(Node):
         # After one reference timeout the central node counts as silent: later steps do not wait for
         # it (a SIGKILLed node stays in the graph until its DDS lease expires), until a reference arrives.
         self._central_silent = False
+        self._newest_reference_step = -1  # the newest step of an accepted reference (the stats show it)
         self._last_step = -1
         self._newest_sensor_step = -1  # the newest step any sensor sample carried (ahead of _last_step in real time)
         self._newest_pressure_step = -1
@@ -280,7 +281,20 @@ class CornerControllerNode(Node):
                 "references": dict(self.verifier.counts) if self.verifier is not None else None,
                 "late_reference": self.late_reference if self._servo else None,
                 "late_references": self.late_references, "late_reference_steps": self.late_reference_steps,
-                "references_after_answer": self.references_after_answer}
+                "references_after_answer": self.references_after_answer,
+                # servo mode: what a restarted central node's hold waits for (ros/watch.wait_for_restarted)
+                "newest_reference_step": self._newest_reference_step if self._servo else None,
+                "reference_writers_named": self._reference_writers_named() if self._servo else None}
+
+    def _reference_writers_named(self) -> bool | None:
+        """Every writer of this corner's reference topic is named the central node in this node's graph: a
+        newly matched writer is nameless for a while, and while it is, the guard holds it for foreign.
+        None once the node's context is shut down (the final totals)."""
+        try:
+            infos = self.get_publishers_info_by_topic(topics.corner_stroke_reference(self.corner))
+        except Exception:  # noqa: BLE001 - rclpy's RCLError: the context is gone, nothing to ask
+            return None
+        return bool(infos) and all(i.node_name == topics.MPID_NODE for i in infos)
 
     def _write_stats(self) -> None:
         # Compact on purpose: with indent, json falls back to its Python encoder, whose nested closures form
@@ -360,8 +374,14 @@ class CornerControllerNode(Node):
                                           f"(totals {self.verifier.counts})", throttle_duration_sec=1.0)
                 return
         self._last_reference_identity = identity
+        came_back = self._central_silent
         self._central_silent = False
         self._references[step] = StrokeReferenceSample(step, stroke, stroke_rate, stroke_acceleration)
+        self._newest_reference_step = max(self._newest_reference_step, step)
+        if came_back and self.stats_path:
+            # at once: an orchestrator holding the plant for a restarted central node waits for this
+            # (ros/watch.wait_for_restarted)
+            self._write_stats()
         if self._latency > 0 and (step == 0 or step + 1 == self.run_steps):
             self._try_answer(step)  # the opening or the closing handshake (module docstring)
         if step + self._latency > self._last_step:

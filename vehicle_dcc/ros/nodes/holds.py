@@ -16,7 +16,20 @@ sample gets it again. The hold is bounded (the plant's ``startup_timeout_s``): a
 never answers is an error naming the step, not a hang. In real time nothing holds: the clock cannot
 stop, and the parameter is refused there.
 
-This module owns the parameter, the latched QoS both sides use, and the wait; plant_sim calls it at
+The plant is told which corner each hold kills (``corner_kills``, ``l1@K``): once the orchestrator's word
+has come, that corner's process is gone (killed and reaped), so the plant holds its valve at null from
+step K on at once, instead of waiting ``step_timeout_s`` for an answer that cannot come (a SIGKILLed
+writer stays in the graph until its lease runs out, so the graph check does not see it go).
+
+A corner's restart (``kill:l1@1.0+0.5``) is a hold too, at its restart step R. The plant is also told
+which corner comes back there (``corner_restarts``, ``l1@R``): after the orchestrator's word it holds on
+until it has heard the new process answer the re-sent samples of step R - 1 itself, and takes the corner
+back into the lockstep before step R's samples go out. So the plant waits for the corner's answer to step
+R as for any other corner's, and the corner's law answers every step from R on, at any load (without
+this, the plant did not wait for a corner it had lost, and took it back only once an answer happened to
+reach it while a step was still open: at R or, under load, some steps later).
+
+This module owns the parameters, the latched QoS both sides use, and the wait; plant_sim calls it at
 the top of each lockstep step (one integer comparison a step).
 """
 from __future__ import annotations
@@ -38,6 +51,8 @@ HOLD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reli
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NO_HOLDS = [-1]  # the parameter's default: a list of whole numbers that names no step
 PARAMETER = "hold_at_steps"
+KILLS_PARAMETER = "corner_kills"
+RESTARTS_PARAMETER = "corner_restarts"
 
 
 def declare_hold_steps(node: Node, timing: str) -> tuple[int, ...]:
@@ -58,6 +73,36 @@ def declare_hold_steps(node: Node, timing: str) -> tuple[int, ...]:
     if timing != "lockstep":
         raise ConfigError(f"{PARAMETER} = {value!r}: only a lockstep plant can hold (timing = {timing!r})")
     return tuple(sorted(set(value)))
+
+
+def _declare_corner_steps(node: Node, name: str, description: str, holds: tuple[int, ...],
+                          corners) -> dict[int, tuple[int, ...]]:
+    """A CORNER@STEP list parameter: per hold step, the indices in ``corners`` it names there. Every entry names
+    a corner of the run and a step of ``hold_at_steps``."""
+    node.declare_parameter(name, [""], ParameterDescriptor(description=description, read_only=True))
+    value = [v for v in node.get_parameter(name).value if v]
+    named: dict[int, list[int]] = {}
+    for entry in value:
+        corner, _, step = entry.partition("@")
+        if corner not in corners or not step.isdigit() or int(step) not in holds:
+            raise ConfigError(f"{name} = {value!r}: {entry!r} is not CORNER@STEP with a corner of "
+                              f"{', '.join(corners)} and a step of {PARAMETER} = {list(holds) or NO_HOLDS}")
+        named.setdefault(int(step), []).append(list(corners).index(corner))
+    return {step: tuple(sorted(set(i))) for step, i in named.items()}
+
+
+def declare_corner_kills(node: Node, holds: tuple[int, ...], corners) -> dict[int, tuple[int, ...]]:
+    """The plant's ``corner_kills`` (``["l1@250"]``): per hold step, the corners killed there."""
+    return _declare_corner_steps(node, KILLS_PARAMETER, "lockstep: CORNER@STEP for each corner killed in the hold "
+                                 f"before STEP (one of {PARAMETER}); the plant holds its valve at null from there",
+                                 holds, corners)
+
+
+def declare_corner_restarts(node: Node, holds: tuple[int, ...], corners) -> dict[int, tuple[int, ...]]:
+    """The plant's ``corner_restarts`` (``["l1@425"]``): per hold step, the corners restarted there."""
+    return _declare_corner_steps(node, RESTARTS_PARAMETER, "lockstep: CORNER@STEP for each corner restarted in the "
+                                 f"hold before STEP (one of {PARAMETER}); the plant takes it back into the lockstep "
+                                 "there once it answered", holds, corners)
 
 
 class FaultHolds:
@@ -100,4 +145,5 @@ class FaultHolds:
         self.next_step = self._steps[0] if self._steps else -1
 
 
-__all__ = ["HOLD_QOS", "NO_HOLDS", "PARAMETER", "FaultHolds", "declare_hold_steps"]
+__all__ = ["HOLD_QOS", "KILLS_PARAMETER", "NO_HOLDS", "PARAMETER", "RESTARTS_PARAMETER", "FaultHolds",
+           "declare_corner_kills", "declare_corner_restarts", "declare_hold_steps"]

@@ -64,7 +64,7 @@ from ...sim.engine import RunRecorder, check_controller
 from .common import (CLOCK_QOS, CONTROL_QOS, CONTROL_READER_QOS, PublisherGuard, declare,
                      declare_project_parameters, drain_publishers, period_ns, run_node, step_stamp)
 from .convert import imu_bytes, stamp
-from .holds import FaultHolds, declare_hold_steps
+from .holds import FaultHolds, declare_corner_kills, declare_corner_restarts, declare_hold_steps
 from .recording import read_written, step_topics
 from .scheduling import RtScheduling
 from .trace import open_trace
@@ -176,7 +176,13 @@ class PlantSimNode(Node):
             if not getattr(self, name) > 0.0:
                 raise ConfigError(f"{name} = {getattr(self, name)!r}: must be > 0")
         # Lockstep: the steps before whose samples the orchestrator carries out a kill (nodes.holds).
-        self.holds = FaultHolds(self, declare_hold_steps(self, self.timing), timeout_s=self.startup_timeout_s)
+        hold_steps = declare_hold_steps(self, self.timing)
+        self.holds = FaultHolds(self, hold_steps, timeout_s=self.startup_timeout_s)
+        # Per hold step, the corners restarted there: taken back into the lockstep in that hold (nodes.holds).
+        self._kills = declare_corner_kills(self, hold_steps, self.config.vehicle.geometry.ids)
+        self._restarts = declare_corner_restarts(self, hold_steps, self.config.vehicle.geometry.ids)
+        self._rejoining: set[int] = set()  # in such a hold: the restarted corners, and those the plant heard
+        self._rejoined: set[int] = set()
         self.scenario = load_scenario(scenario_name)
         suspension = "passive" if self.controller == "hps" else "active"
         self.plant = Plant(self.config, self.scenario, suspension=suspension)
@@ -330,6 +336,8 @@ class PlantSimNode(Node):
             if self._lost[index]:
                 self._lost[index] = False
                 self._fault("recovered", self.corners[index], "answered again; its law is back in control")
+        elif self._rejoining and index in self._rejoining and step == self.plant.step - 1:
+            self._rejoined.add(index)  # a restarted corner answered the samples re-sent in a hold
         elif 0 < step < self.plant.step and self.timing == "realtime":
             self.late_answers += 1
         if self.timing == "realtime":
@@ -643,9 +651,55 @@ class PlantSimNode(Node):
         """Before step k's samples: hold until the orchestrator has carried out the process faults of step k
         (nodes.holds). Step k - 1's row is recorded first, so a plant killed here has it on disk."""
         self._record_unrecorded()
-        self.holds.hold(self.plant.step, executor, keepalive=self._resend_sensors, keepalive_s=KEEPALIVE_S,
+        step = self.plant.step
+        self.holds.hold(step, executor, keepalive=self._resend_sensors, keepalive_s=KEEPALIVE_S,
                         announce=lambda: self.progress_pub.publish(
-                            Clock(clock=stamp(step_stamp(self.plant.step, self.period_ns)))))
+                            Clock(clock=stamp(step_stamp(step, self.period_ns)))))
+        for i in self._kills.get(step, ()):
+            if not self._lost[i]:
+                self._lost[i] = True
+                self._fault("corner_lost", self.corners[i], f"its controller was killed in the hold before step {step} "
+                            "(the orchestrator's word); valve held at null")
+        if step in self._restarts:
+            self._take_back_restarted(executor, step)
+
+    def _take_back_restarted(self, executor, step: int) -> None:
+        """In the hold before ``step``, once the orchestrator said the restarts are done: wait until this plant
+        has itself heard each corner restarted there answer the re-sent samples of step - 1, and take it back
+        into the lockstep (no longer lost), so step's answer is waited for like every other corner's. The
+        orchestrator saw such an answer on its own reader before it said so; this reader may match the new
+        writer a little later, which the keep-alive covers. The hold also lasts until this node's graph names
+        the new writer: a nameless one is held for foreign (its valve at null, FAULT_FOREIGN_PUBLISHER) by the
+        valve guard, and it is that for a moment after its first sample has come. A corner not heard (or
+        named) within the hold's bound stays as it is, reported, and the run goes on."""
+        waiting = set(self._restarts[step])
+        self._rejoining, self._rejoined = waiting, set()
+        started = time.monotonic()
+        next_keepalive = started
+
+        def pending() -> list[int]:
+            return sorted(i for i in waiting if i not in self._rejoined or self.valve_guards[i].foreign_publishers())
+
+        try:
+            while rclpy.ok() and pending():
+                now = time.monotonic()
+                if now - started > self.holds.timeout_s:
+                    for i in pending():
+                        self._fault("restart_unanswered", self.corners[i],
+                                    f"its restarted controller did not answer, or was not named in the graph, in the "
+                                    f"hold before step {step} within {self.holds.timeout_s} s")
+                    break
+                if now >= next_keepalive:
+                    self._resend_sensors()
+                    next_keepalive = now + KEEPALIVE_S
+                executor.spin_once(timeout_sec=0.05)
+            for i in sorted(self._rejoined):
+                if self._lost[i]:
+                    self._lost[i] = False
+                    self._fault("recovered", self.corners[i], f"its restarted controller answered in the hold before "
+                                f"step {step}; its law is back in control from that step")
+        finally:
+            self._rejoining, self._rejoined = set(), set()
 
     def _wait_for_acks(self) -> None:
         """Before the plant leaves: every reliable reader acknowledged every sample it was sent.
