@@ -201,7 +201,7 @@ class SimulationParams:
                                    "halving it changes the metrics < 0.05 %, docs/physics.md)", low=1, high=10000)
 
     command_delay_samples: int = _param(
-        0, "extra control periods between a corner's command and its valve (0 = the prototype's timing: "
+        1, "extra control periods between a corner's command and its valve (0 = the prototype's timing: "
         "u[k] from sample k held over [k, k+1]; 1 = a servo module that answers one sample late)",
         low=0, high=10)
 
@@ -276,12 +276,13 @@ class ToleranceParams:
 class DccParams:
     """Per-corner DCC: generalized impedance rule (eq. 4/20), FDO (eq. 10) and NFITSMC (eqs. 15-17).
 
-    Defaults are the paper's simulation set. The impedance gains are read with force in N and
-    stroke in mm (``impedance_stroke_unit_m`` = 1e-3); see docs/interpretation.md.
+    Defaults are the shipped file's (config/vehicle_dcc.yaml; test_params checks that every default here
+    is the value that file gives); the paper's simulation set is config/paper_simulation.yaml. The
+    impedance gains are read with force in N and stroke in mm (``impedance_stroke_unit_m`` = 1e-3); see docs/interpretation.md.
     """
 
-    stiffness: float = _param(3000.0, "impedance stiffness K_d [N per impedance stroke unit]", low=0.0)
-    damping: float = _param(80.0, "impedance damping B_d [N s per impedance stroke unit]", low=0.0, low_open=True)
+    stiffness: float = _param(750.0, "impedance stiffness K_d [N per impedance stroke unit]", low=0.0)
+    damping: float = _param(100.0, "impedance damping B_d [N s per impedance stroke unit]", low=0.0, low_open=True)
     force_gain: float = _param(5.0, "force-error gain K_f [-]", low=0.0)
     force_integral_gain: float = _param(1.0, "force-error integral gain K_I [1/s]", low=0.0)
     impedance_stroke_unit_m: float = _param(1.0e-3, "the stroke unit the impedance gains are written in [m]",
@@ -292,7 +293,7 @@ class DccParams:
         30.0, "bandwidth of the critically damped prefilter of the M-PID's stroke references, and of the DCC's "
         "x_d with the nfitsmc inner loop [rad/s]", low=0.0, low_open=True)
     force_filter_rad_s: float = _param(
-        62.0, "first-order low-pass of the measured force before the impedance rule (DCC and the servo-mode "
+        80.0, "first-order low-pass of the measured force before the impedance rule (DCC and the servo-mode "
         "base impedance); 0 = unfiltered [rad/s]", low=0.0, high=1.0e4)
     observer_lipschitz: float = _param(10.0, "FDO Lipschitz bound L of f'' [m/s^4]", low=0.0, low_open=True)
     observer_gains: tuple[float, ...] = _param((4.0, 8.0, 12.0), "FDO gains (lambda0, lambda1, lambda2)")

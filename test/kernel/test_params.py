@@ -97,3 +97,17 @@ def test_two_runs_never_claim_the_same_domain(tmp_path, monkeypatch):
                 pass
     with DomainClaim(first.domain_id, lock_dir=str(tmp_path)) as again:  # released on exit
         assert again.domain_id == first.domain_id
+
+
+def test_every_default_in_params_py_is_the_value_the_shipped_file_gives():
+    """A node started without --params-file, and a section an overlay leaves out, get the dataclass defaults;
+    the shipped config/vehicle_dcc.yaml names every parameter itself. The two must not drift apart (they
+    did: four DCC and timing defaults were the paper's set while the file shipped the recommended ones)."""
+    from vehicle_dcc.params import ProjectConfig, default_params_file, nested_from_params_file
+
+    shipped = nested_from_params_file(default_params_file())
+    named = {f"{section}.{key}" for section, values in shipped.items() for key in values}
+    defaults = ProjectConfig().to_flat()
+    assert named == set(defaults), sorted(named ^ set(defaults))  # the file names every parameter, no other
+    loaded = load_config().to_flat()
+    assert {k: (v, loaded[k]) for k, v in defaults.items() if v != loaded[k]} == {}
