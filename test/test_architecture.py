@@ -26,8 +26,9 @@ ALLOWED = {
     "recording": {"kernel", "model", "sim"},
     "reliability": {"kernel", "model", "sim", "recording"},
     "report": {"kernel", "model", "sim"},
+    "study": {"kernel", "control", "model", "sim"},
     "ros": {"kernel", "control", "model", "bus", "sim", "recording", "reliability"},
-    "commands": {"kernel", "control", "model", "bus", "sim", "recording", "reliability", "report", "ros"},
+    "commands": {"kernel", "control", "model", "bus", "sim", "recording", "reliability", "report", "ros", "study"},
     "cli": {"kernel", "commands"},
 }
 ROS_PACKAGES = ("rclpy", "rosidl_runtime_py", "rosgraph_msgs", "std_msgs", "sensor_msgs", "builtin_interfaces",

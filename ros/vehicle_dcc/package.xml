@@ -28,6 +28,11 @@
   <exec_depend>python3-zstandard-pip</exec_depend>
   <exec_depend>python3-cantools-pip</exec_depend>
   <exec_depend>python3-control-pip</exec_depend>
+  <!-- the studies (vehicle-dcc study): Dask runs them, pyarrow writes the Parquet table. dask and
+       distributed carry the names of their Debian packages; pyarrow has none in Debian 12, hence a pip key. -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pyarrow-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -281,6 +281,7 @@ WORK_ENTRIES: dict[str, list[tuple[str, str]]] = {
     "design-corner": [("vehicle_dcc.sim.corner_design", "search")],      # runs the design roads
     "margins": [("vehicle_dcc.sim.margins", "margins_report")],          # identifies laws, runs the truck
     "spread": [("vehicle_dcc.sim.spread", "campaign")],                  # runs every draw
+    "study": [("vehicle_dcc.study.runner", "open_executor")],            # starts the Dask cluster
     "bus-traffic": [("vehicle_dcc.commands.bus_traffic", "measure_run")],  # starts a worker and its nodes
     # Finish on their own within a second: a road of at most a few 10^5 points, the modes of one vehicle,
     # and bag commands on paths that hold no bag (random words name nothing in the empty scratch folder).

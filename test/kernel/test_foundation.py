@@ -38,6 +38,7 @@ ROSDEP_KEYS = {
     "yaml": "python3-yaml", "numba": "python3-numba", "matplotlib": "python3-matplotlib",
     "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
     "zstandard": "python3-zstandard-pip", "cantools": "python3-cantools-pip", "control": "python3-control-pip",
+    "dask": "python3-dask", "distributed": "python3-distributed", "pyarrow": "python3-pyarrow-pip",
 }
 
 

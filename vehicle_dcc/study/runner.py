@@ -1,0 +1,344 @@
+"""The study engine: runs many :class:`~vehicle_dcc.sim.batch.RunTask` on Dask and streams their rows to a table.
+
+Executors (:func:`open_executor`):
+
+- ``workers=N`` (the CLI's default: one per core): a ``distributed.LocalCluster`` of N worker
+  processes with one thread each, started here and closed at the end;
+- ``scheduler="tcp://HOST:PORT"``: a cluster someone already runs (``dask scheduler`` and
+  ``dask worker`` on any number of hosts, each with this package installed);
+- ``workers=0``: every run in this process, one after the other (no Dask; tests and debugging).
+
+Why Dask and not a pool of our own: its scheduler places work where a worker is free, a worker that
+dies (killed, out of memory, a segfault in compiled code) has its runs rescheduled on the others
+while its nanny starts a new one, its dashboard shows every worker's load and task stream, and the
+same code runs on a laptop's cores or on a cluster that already exists, several machines included.
+
+Submission is bounded (:meth:`DaskExecutor.imap_unordered`): at most ``window`` runs are in flight
+(submitted, not yet received), and a new one is submitted for each one received, so a 10 000-run
+study holds a window's worth of futures in the driver, never the whole study. The tasks themselves
+are generated lazily from the spec.
+
+:func:`run_study` skips every run whose key the table already holds with a result (a rerun of the same
+command resumes), writes each received row through :class:`vehicle_dcc.study.table.TableWriter`, and
+turns Ctrl-C (SIGINT) into a clean stop: the rows received so far are written and folded into the
+table before the KeyboardInterrupt goes on to the CLI. A SIGINT that arrives while a batch is being
+written waits until that write is complete (:class:`_Interrupts`).
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from typing import Any, Callable, Iterable, Iterator
+
+from ..errors import ConfigError
+from ..sim.batch import RunTask, run_task
+
+DEFAULT_WINDOW_PER_WORKER = 4   # runs in flight per worker thread: enough that no worker waits for the driver
+
+
+def default_workers() -> int:
+    """One worker per core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class InProcessExecutor:
+    """Every run in this process, in order (``workers=0``)."""
+
+    workers = 1
+    description = "in this process"
+
+    def __init__(self, fn: Callable[[RunTask], dict] = run_task) -> None:
+        self.fn = fn
+
+    def imap_unordered(self, tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
+        for task in tasks:
+            yield task, self.fn(task)
+
+    def run_many(self, tasks: Iterable[RunTask]) -> list[dict]:
+        return [outcome for _, outcome in self.imap_unordered(tasks)]
+
+
+def _killed_outcome(task: RunTask, err: BaseException) -> dict:
+    """The row of a run that Dask gave up on (its worker died ``allowed-failures`` times running it)."""
+    return {"key": task.key, "error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}",
+            "traceback": None, "metrics": {}, "summary": {}, "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0,
+            "run_time_s": 0.0, "extra": {}}
+
+
+class DaskExecutor:
+    """Runs on a Dask cluster through ``client`` with at most ``window`` runs in flight."""
+
+    def __init__(self, client, *, window: int | None = None, fn: Callable[[RunTask], dict] = run_task,
+                 description: str = "") -> None:
+        self.client = client
+        self.fn = fn
+        threads = sum(client.nthreads().values()) or 1
+        self.workers = threads
+        self.window = window or DEFAULT_WINDOW_PER_WORKER * threads
+        self.description = description
+
+    def imap_unordered(self, tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
+        from distributed import as_completed  # noqa: PLC0415
+
+        pending = iter(tasks)
+        running: dict[Any, RunTask] = {}
+
+        def submit_next() -> bool:
+            task = next(pending, None)
+            if task is None:
+                return False
+            # pure=False: two submissions are two runs (the driver merges equal keys itself)
+            future = self.client.submit(self.fn, task, pure=False)
+            running[future] = task
+            completed.add(future)
+            return True
+
+        completed = as_completed()
+        try:
+            for _ in range(self.window):
+                if not submit_next():
+                    break
+            for future in completed:
+                task = running.pop(future)
+                try:
+                    outcome = future.result()
+                except Exception as err:  # noqa: BLE001 - KilledWorker and the like: that run's row
+                    outcome = _killed_outcome(task, err)
+                future.release()
+                submit_next()
+                yield task, outcome
+        finally:
+            for future in running:   # an interrupted study: nothing left running for nobody
+                future.cancel()
+
+    def run_many(self, tasks: Iterable[RunTask]) -> list[dict]:
+        """Outcomes in task order (design-impedance, spread)."""
+        tasks = list(tasks)
+        index = {id(t): i for i, t in enumerate(tasks)}
+        out: list[dict | None] = [None] * len(tasks)
+        for task, outcome in self.imap_unordered(tasks):
+            out[index[id(task)]] = outcome
+        return out
+
+
+def _check_scheduler(address: str) -> str:
+    if not isinstance(address, str) or "://" not in address or not address.split("://", 1)[1]:
+        raise ConfigError(f"--scheduler {address!r}: expected an address such as tcp://HOST:8786")
+    return address
+
+
+@contextlib.contextmanager
+def open_executor(workers: int | None = None, scheduler: str | None = None, *, window: int | None = None,
+                  fn: Callable[[RunTask], dict] = run_task, quiet: bool = True):
+    """An executor for ``workers`` (None: one per core; 0: in this process) or ``scheduler`` (module docstring)."""
+    if scheduler is not None and workers is not None:
+        raise ConfigError(f"--workers {workers} and --scheduler {scheduler!r}: the cluster at --scheduler has its "
+                          "own workers; give one of the two")
+    if scheduler is None and workers == 0:
+        yield InProcessExecutor(fn)
+        return
+    if workers is not None and (isinstance(workers, bool) or workers < 0):
+        raise ConfigError(f"--workers {workers!r}: a whole number >= 0 (0 = in this process)")
+    import logging  # noqa: PLC0415
+
+    from distributed import Client, LocalCluster  # noqa: PLC0415
+
+    if quiet:   # the progress line is the study's report; Dask's own INFO lines would bury it
+        for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker",
+                     "distributed.core", "distributed.http.proxy"):
+            logging.getLogger(name).setLevel(logging.ERROR)
+    if scheduler is not None:
+        address = _check_scheduler(scheduler)
+        try:
+            client = Client(address, timeout="10s")
+        except (OSError, TimeoutError) as err:
+            raise ConfigError(f"--scheduler {address!r}: cannot reach a Dask scheduler there ({err})") from err
+        try:
+            if not client.nthreads():
+                client.wait_for_workers(1, timeout=60)
+            yield DaskExecutor(client, window=window, fn=fn, description=f"Dask scheduler {address}")
+        finally:
+            client.close()
+        return
+    n = default_workers() if workers is None else int(workers)
+    import importlib.util  # noqa: PLC0415
+
+    # The dashboard needs bokeh (pip install bokeh), which is not pinned: the study runs without it.
+    dashboard = ":0" if importlib.util.find_spec("bokeh") is not None else None   # ":0": any free port
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+                           silence_logs=logging.ERROR if quiet else logging.WARNING)
+    try:
+        client = Client(cluster)
+        try:
+            text = f"LocalCluster of {n} worker process(es)"
+            if dashboard is not None:
+                text += f", dashboard {client.dashboard_link}"
+            yield DaskExecutor(client, window=window, fn=fn, description=text)
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+class _Interrupts:
+    """SIGINT as KeyboardInterrupt, except inside :meth:`guarded` sections, where it waits for their end."""
+
+    def __init__(self) -> None:
+        self.critical = 0
+        self.pending = False
+        self._previous = None
+        self.installed = False
+
+    def __enter__(self) -> "_Interrupts":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+            self.installed = True
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.installed:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def _handler(self, signum, frame) -> None:
+        if self.critical:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def guarded(self):
+        self.critical += 1
+        try:
+            yield
+        finally:
+            self.critical -= 1
+            if not self.critical and self.pending:
+                self.pending = False
+                raise KeyboardInterrupt
+
+
+class Progress:
+    """The study's progress on stderr: one line rewritten in place on a terminal, else one every ``interval_s``."""
+
+    def __init__(self, label: str, total: int, *, stream=None, interval_s: float = 10.0, tty: bool | None = None,
+                 clock=time.monotonic) -> None:
+        self.label = label
+        self.total = total
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.interval_s = float(interval_s)
+        self.clock = clock
+        self.start = clock()
+        self.done = self.failed = 0
+        self._next = self.start + self.interval_s
+        self._last_tty = -math.inf
+
+    def text(self) -> str:
+        elapsed = self.clock() - self.start
+        finished = self.done + self.failed
+        rate = finished / elapsed if elapsed > 0 else 0.0
+        left = self.total - finished
+        eta = f"ETA {_duration(left / rate)}" if rate > 0 and left > 0 else ("done" if left <= 0 else "ETA -")
+        return (f"{self.label}: {finished}/{self.total} runs ({self.done} done, {self.failed} failed), "
+                f"{rate:.2f} runs/s, {eta}")
+
+    def update(self, *, failed: bool) -> None:
+        if failed:
+            self.failed += 1
+        else:
+            self.done += 1
+        now = self.clock()
+        if self.tty:
+            if now - self._last_tty >= 0.1 or self.done + self.failed == self.total:   # ~10 redraws a second at most
+                self._last_tty = now
+                self.stream.write(f"\r{self.text()}\x1b[K")
+                self.stream.flush()
+        elif now >= self._next:
+            self._next = now + self.interval_s
+            self.stream.write(self.text() + "\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write(f"\r{self.text()}\x1b[K\n")
+        else:
+            self.stream.write(self.text() + "\n")
+        self.stream.flush()
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60:02d} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
+
+
+def pending_tasks(tasks: Iterable[RunTask], skip: set[str], counts: dict[str, int]) -> Iterator[RunTask]:
+    """``tasks`` without the keys in ``skip`` and without a key seen before (an HPS run shared by grid
+    points); ``counts`` tallies ``skipped`` (done before) and ``merged`` (duplicates)."""
+    seen: set[str] = set()
+    for task in tasks:
+        if task.key in seen:
+            counts["merged"] += 1
+            continue
+        seen.add(task.key)
+        if task.key in skip:
+            counts["skipped"] += 1
+            continue
+        yield task
+
+
+def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10.0,
+              progress: Progress | None = None, on_row: Callable[[dict], None] | None = None) -> dict[str, Any]:
+    """Run ``spec`` (a :class:`vehicle_dcc.study.spec.StudySpec`) on ``executor`` into the table ``out``.
+
+    Returns the counts: ``total`` (runs after merging equal keys), ``skipped`` (already in the table),
+    ``done``, ``failed``, ``rows`` (the table's rows at the end). On Ctrl-C the received rows are written
+    and folded into the table, then KeyboardInterrupt propagates with ``args[0]`` holding the counts.
+    """
+    from .table import TableWriter, done_keys, flatten_outcome  # noqa: PLC0415
+
+    counts = {"total": 0, "skipped": 0, "merged": 0, "done": 0, "failed": 0, "rows": 0}
+    with TableWriter(out, batch_rows=batch_rows, flush_s=flush_s) as writer, _Interrupts() as interrupts:
+        with interrupts.guarded():
+            ok, _failed_before = done_keys(out)
+            # the count of unique keys, cheaply: the spec's tasks are generated twice, the first time only
+            # for their keys (the second pass feeds the executor)
+            unique = {t.key for t in spec.tasks()}
+            counts["total"] = len(unique)
+            to_run = len(unique - ok)
+            del unique
+        if progress is not None:
+            progress.total = to_run
+        try:
+            for task, outcome in executor.imap_unordered(pending_tasks(spec.tasks(), ok, counts)):
+                row = flatten_outcome(task.labels, outcome)
+                failed = outcome["error"] is not None
+                with interrupts.guarded():
+                    writer.add(row)
+                    counts["failed" if failed else "done"] += 1
+                    if progress is not None:
+                        progress.update(failed=failed)
+                    if on_row is not None:
+                        on_row(row)
+        except KeyboardInterrupt:
+            with interrupts.guarded():
+                counts["rows"] = writer.compact()
+            raise KeyboardInterrupt(counts) from None
+        with interrupts.guarded():
+            counts["rows"] = writer.compact()
+    return counts
+
+
+__all__ = ["DaskExecutor", "InProcessExecutor", "Progress", "default_workers", "open_executor", "pending_tasks",
+           "run_study"]
