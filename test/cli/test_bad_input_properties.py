@@ -276,11 +276,11 @@ WORK_ENTRIES: dict[str, list[tuple[str, str]]] = {
     "compare": [("vehicle_dcc.sim.engine", "run_inproc"), ("vehicle_dcc.ros.orchestrate", "run_ros")],
     "faults": [("vehicle_dcc.reliability.campaign", "run_campaign")],
     "bus-impairment": [("vehicle_dcc.ros.orchestrate", "run_ros")],
-    "design-impedance": [("vehicle_dcc.sim.engine", "run_inproc")],      # its first run is an HPS run_inproc
+    "design-impedance": [("vehicle_dcc.study.runner", "open_executor")],  # starts the study engine's cluster
     "servo-response": [("vehicle_dcc.sim.servo_bench", "full_report")],  # builds plants: numba's first compile
     "design-corner": [("vehicle_dcc.sim.corner_design", "search")],      # runs the design roads
     "margins": [("vehicle_dcc.sim.margins", "margins_report")],          # identifies laws, runs the truck
-    "spread": [("vehicle_dcc.sim.spread", "campaign")],                  # runs every draw
+    "spread": [("vehicle_dcc.study.runner", "open_executor")],            # starts the study engine's cluster
     "study": [("vehicle_dcc.study.runner", "open_executor")],            # starts the Dask cluster
     "bus-traffic": [("vehicle_dcc.commands.bus_traffic", "measure_run")],  # starts a worker and its nodes
     # Finish on their own within a second: a road of at most a few 10^5 points, the modes of one vehicle,

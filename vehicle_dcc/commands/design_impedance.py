@@ -16,6 +16,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..sim.impedance_design import (DEFAULT_CANDIDATES, DEFAULT_DAMPING, DEFAULT_STIFFNESS, PAPER_POINT, Progress,
                                     design, impedance_map, overlay_text, point_ratios)
+from ._executor import add_executor_arguments, check_executor_arguments, executor_for
 from ._runner import output_directory
 
 NAME = "design-impedance"
@@ -40,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plots", metavar="DIR",
                         help="write the ideal-impedance map (worst ratio against HPS on the test scenarios, display "
                              "only) into this directory")
+    add_executor_arguments(parser)   # the runs go through the study engine (vehicle_dcc.study.runner)
 
 
 
@@ -178,22 +180,26 @@ def run(args: argparse.Namespace) -> int:
     for flag, path in (("--output", args.output), ("--json", args.json)):
         if path is not None:
             _check_writable(path, flag)
+    check_executor_arguments(args)
     plots = output_directory(args.plots, "--plots") if args.plots else None
     config = load_config(*(args.params or []))
     progress = _stderr_line()
-    try:
-        result = design(config, stiffness, damping, candidates=args.candidates, progress=progress)
-        if plots is not None:
-            result["map"] = impedance_map(config, stiffness, damping, progress=progress)
-            marked = {"paper": PAPER_POINT}
-            if result["chosen"] is not None:
-                marked["chosen"] = (result["chosen"]["stiffness_n_m"], result["chosen"]["damping_n_s_m"])
-            progress("map: per-scenario ratios of the marked points (display only)")
-            result["map"]["marked_points"] = {
-                name: {"stiffness_n_m": k, "damping_n_s_m": b, "ratios": point_ratios(config, k, b)}
-                for name, (k, b) in marked.items()}
-    finally:
-        print(file=sys.stderr)
+    with executor_for(args) as executor:
+        run_many = executor.run_many
+        try:
+            result = design(config, stiffness, damping, candidates=args.candidates, progress=progress,
+                            run_many=run_many)
+            if plots is not None:
+                result["map"] = impedance_map(config, stiffness, damping, progress=progress, run_many=run_many)
+                marked = {"paper": PAPER_POINT}
+                if result["chosen"] is not None:
+                    marked["chosen"] = (result["chosen"]["stiffness_n_m"], result["chosen"]["damping_n_s_m"])
+                result["map"]["marked_points"] = {
+                    name: {"stiffness_n_m": k, "damping_n_s_m": b,
+                           "ratios": point_ratios(config, k, b, run_many=run_many, progress=progress)}
+                    for name, (k, b) in marked.items()}
+        finally:
+            print(file=sys.stderr)
     chosen = result["chosen"]
     if args.json:
         _write(args.json, json.dumps(result, indent=2) + "\n", "--json")

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ._executor import add_executor_arguments, check_executor_arguments, executor_for
 from ._runner import write_json
 
 NAME = "spread"
@@ -22,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--draws", type=int, default=100, help="number of seeded draws (default 100)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the draws (default 1)")
     parser.add_argument("--json", metavar="FILE", help="write the summary and every draw as JSON here")
+    add_executor_arguments(parser)   # the runs go through the study engine (vehicle_dcc.study.runner)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,16 +34,18 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--draws {args.draws}: must be >= 1")
     if args.json and not Path(args.json).resolve().parent.is_dir():
         raise ConfigError(f"--json {args.json!r}: its directory does not exist")
+    check_executor_arguments(args)
     config = load_config(*(args.params or []))
     interactive = sys.stderr.isatty()
 
     def progress(done: int, total: int) -> None:
         if interactive:
-            print(f"\rspread: {done}/{total} draws", end="", file=sys.stderr, flush=True)
-        elif done % 10 == 0 or done == total:
-            print(f"spread: {done}/{total} draws", file=sys.stderr, flush=True)
+            print(f"\rspread: {done}/{total} runs", end="", file=sys.stderr, flush=True)
+        elif done % 40 == 0 or done == total:
+            print(f"spread: {done}/{total} runs", file=sys.stderr, flush=True)
 
-    result = campaign(config, args.draws, seed=args.seed, progress=progress)
+    with executor_for(args) as executor:
+        result = campaign(config, args.draws, seed=args.seed, progress=progress, run_many=executor.run_many)
     if interactive:
         print(file=sys.stderr)
     print(f"spread: {result['draws']} draws, {result['limit_cycles']} with a limit cycle ({result['over_detector']} "

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ._executor import add_executor_arguments, check_executor_arguments, executor_for
 
 NAME = "study"
 HELP = "run a study spec (grid, Monte Carlo, road families) on Dask into a Parquet table; 'study report TABLE'"
@@ -31,11 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run = parser.add_argument_group("running a study")
     run.add_argument("--out", metavar="RESULTS.parquet",
                      help="the results table (Parquet); an existing one is resumed: runs it holds are skipped")
-    run.add_argument("--workers", type=int, metavar="N",
-                     help="worker processes of the LocalCluster the command starts (default: one per core; "
-                          "0 = every run in this process, no Dask)")
-    run.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                     help="submit to this running Dask scheduler instead of starting a LocalCluster")
+    add_executor_arguments(run)
     run.add_argument("--batch-rows", type=int, default=100, metavar="N",
                      help="rows per batch written to the table while the study runs (default 100; a batch is "
                           "also written every 10 s)")
@@ -79,10 +76,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--batch-rows {args.batch_rows}: must be >= 1")
     if not (math.isfinite(args.progress_interval) and args.progress_interval >= 0.0):
         raise ConfigError(f"--progress-interval {args.progress_interval}: seconds >= 0")
-    if args.workers is not None and args.workers < 0:
-        raise ConfigError(f"--workers {args.workers}: a whole number >= 0 (0 = in this process)")
-    if args.workers is not None and args.scheduler is not None:
-        raise ConfigError(f"--workers {args.workers} and --scheduler {args.scheduler!r}: give one of the two")
+    check_executor_arguments(args)
     from ..study.spec import load_spec  # noqa: PLC0415
 
     spec = load_spec(args.spec)
@@ -95,9 +89,13 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         raise ConfigError("--out: give the results table to write (RESULTS.parquet)")
     out = _check_out(args.out)
-    from ..study.runner import Progress, open_executor, run_study  # noqa: PLC0415
+    from ..study.runner import Progress, run_study  # noqa: PLC0415
+    from ..study.table import done_keys  # noqa: PLC0415
 
-    with open_executor(args.workers, args.scheduler) as executor:
+    if out.exists() and not ({t.key for t in spec.tasks()} - done_keys(out)[0]):
+        print(f"study {spec.name}: every run is in {out} already; nothing to run")   # no cluster to start
+        return 0
+    with executor_for(args) as executor:
         print(f"study {spec.name}: {executor.description}", file=sys.stderr, flush=True)
         progress = Progress(f"study {spec.name}", 0, interval_s=args.progress_interval)
         try:
@@ -118,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     if args.table is None:
         raise ConfigError("study report: give the table (vehicle-dcc study report RESULTS.parquet)")
-    for flag, value in (("--out", args.out), ("--scheduler", args.scheduler)):
+    for flag, value in (("--out", args.out), ("--scheduler", args.scheduler), ("--workers", args.workers)):
         if value is not None:
             raise ConfigError(f"{flag} {value!r}: not a report option")
     from ._runner import output_directory  # noqa: PLC0415

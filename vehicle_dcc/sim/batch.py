@@ -132,9 +132,22 @@ def run_task(task: RunTask) -> dict[str, Any]:
     return outcome
 
 
-def run_serial(tasks: Iterable[RunTask]) -> list[dict[str, Any]]:
-    """Every task in this process, in order: the default ``run_many`` of design-impedance and spread."""
-    return [run_task(task) for task in tasks]
+RunMany = Callable[..., list]   # run_many(tasks, on_done=None) -> outcomes in task order
+
+
+def run_serial(tasks: Iterable[RunTask], on_done: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Every task in this process, in order: the default ``run_many`` of design-impedance and spread.
+
+    Every ``run_many`` (this one, or a study executor's) returns the outcomes in task order and calls
+    ``on_done(done, total)`` after each finished run.
+    """
+    tasks = list(tasks)
+    out = []
+    for task in tasks:
+        out.append(run_task(task))
+        if on_done is not None:
+            on_done(len(out), len(tasks))
+    return out
 
 
 def require_success(outcomes: Iterable[dict[str, Any]], tasks: Iterable[RunTask]) -> list[dict[str, Any]]:
@@ -147,5 +160,5 @@ def require_success(outcomes: Iterable[dict[str, Any]], tasks: Iterable[RunTask]
     return outcomes
 
 
-__all__ = ["RUN_CONTROLLERS", "RunTask", "SUMMARIES", "key_config", "require_success", "run_key", "run_serial",
+__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "key_config", "require_success", "run_key", "run_serial",
            "run_task"]

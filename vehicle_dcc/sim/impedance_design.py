@@ -237,47 +237,64 @@ def _quiet(_: str) -> None:
     return None
 
 
+def _runs(run_many, tasks, progress: Progress, what: str) -> list[dict[str, Any]]:
+    """The outcomes of ``tasks`` through ``run_many`` (vehicle_dcc.sim.batch; a study executor from the
+    command), every one required to succeed, with a progress line per finished run."""
+    from .batch import require_success, run_serial  # noqa: PLC0415
+
+    run_many = run_many or run_serial
+    return require_success(run_many(tasks, lambda done, total: progress(f"{what} {done}/{total} runs")), tasks)
+
+
 def design(config, stiffness: tuple[float, ...], damping: tuple[float, ...], *, candidates: int = DEFAULT_CANDIDATES,
-           progress: Progress = _quiet) -> dict[str, Any]:
-    """Carry out the procedure (module docstring); returns the JSON-ready result with ``chosen`` (or None)."""
-    from .engine import run_ideal, run_inproc  # noqa: PLC0415
+           progress: Progress = _quiet, run_many=None) -> dict[str, Any]:
+    """Carry out the procedure (module docstring); returns the JSON-ready result with ``chosen`` (or None).
+
+    Every run goes through ``run_many(tasks, on_done)`` (vehicle_dcc.sim.batch.run_serial by default;
+    the command passes a study executor's, so the grid runs on Dask): the HPS and the whole ideal grid in
+    one batch, then the real-DCC checks one candidate (its design roads) at a time, best first.
+    """
+    from .batch import RunTask  # noqa: PLC0415
 
     limits = limits_for(config)
     roads = design_roads()
-    hps = {road.name: road_summary(run_inproc(config, road, "hps"), config) for road in roads}
+    summary = "impedance_design"
+    grid = [(k, b) for k in stiffness for b in damping]
+    tasks = [RunTask.make("hps", config, road, summary=summary) for road in roads]
+    tasks += [RunTask.make("ideal", point_config(config, k, b), road, summary=summary) for k, b in grid for road in roads]
+    outcomes = iter(_runs(run_many, tasks, progress, "HPS and ideal grid"))
+    hps = {road.name: next(outcomes)["summary"] for road in roads}
     key = comfort_key(next(iter(hps.values())))
     points = []
-    total = len(stiffness) * len(damping)
-    for k in stiffness:
+    for k, b in grid:
         bounce = bounce_frequency_hz(config, k)
         heave = heave_mode_hz(config, k)
-        for b in damping:
-            progress(f"ideal {len(points) + 1}/{total} (k_eff {k:.3g} N/m, b_eff {b:.3g} N s/m)")
-            cfg = point_config(config, k, b)
-            per_road, broken = {}, []
-            for road in roads:
-                summary = road_summary(run_ideal(cfg, road), config)
-                per_road[road.name] = summary
-                broken += [f"{road.name}: {v}" for v in violations(summary, limits, bounce_hz=None)]
-            if bounce < limits.bounce_floor_hz:
-                broken.insert(0, f"bounce {bounce:.3f} Hz < {limits.bounce_floor_hz:g} Hz")
-            objective = max(per_road[r][key] / hps[r][key] for r in per_road)
-            points.append({"stiffness_n_m": k, "damping_n_s_m": b, "bounce_hz": bounce, "heave_mode_hz": heave,
-                           "objective": objective,
-                           "feasible_ideal": not broken, "violations": broken, "roads": per_road})
+        per_road, broken = {}, []
+        for road in roads:
+            road_sum = next(outcomes)["summary"]
+            per_road[road.name] = road_sum
+            broken += [f"{road.name}: {v}" for v in violations(road_sum, limits, bounce_hz=None)]
+        if bounce < limits.bounce_floor_hz:
+            broken.insert(0, f"bounce {bounce:.3f} Hz < {limits.bounce_floor_hz:g} Hz")
+        objective = max(per_road[r][key] / hps[r][key] for r in per_road)
+        points.append({"stiffness_n_m": k, "damping_n_s_m": b, "bounce_hz": bounce, "heave_mode_hz": heave,
+                       "objective": objective,
+                       "feasible_ideal": not broken, "violations": broken, "roads": per_road})
     ranking = sorted((i for i, p in enumerate(points) if p["feasible_ideal"]), key=lambda i: points[i]["objective"])
     checks, chosen = [], None
     for rank, i in enumerate(ranking[:max(candidates, 0)]):
         point = points[i]
         k, b = point["stiffness_n_m"], point["damping_n_s_m"]
-        progress(f"real DCC check {rank + 1}/{min(candidates, len(ranking))} (k_eff {k:.3g} N/m, b_eff {b:.3g} N s/m)")
         cfg = point_config(config, k, b)
+        what = (f"real DCC check {rank + 1}/{min(candidates, len(ranking))} (k_eff {k:.3g} N/m, b_eff {b:.3g} "
+                "N s/m):")
+        road_runs = _runs(run_many, [RunTask.make("dcc", cfg, road, summary=summary) for road in roads], progress, what)
         per_road, broken = {}, []
-        for road in roads:
-            summary = road_summary(run_inproc(cfg, road, "dcc"), config)
-            per_road[road.name] = summary
-            broken += [f"{road.name}: {v}" for v in violations(summary, limits, dcc=True)]
-            broken += [f"{road.name}: {v}" for v in realisation_violations(summary, point["roads"][road.name])]
+        for road, outcome in zip(roads, road_runs):
+            road_sum = outcome["summary"]
+            per_road[road.name] = road_sum
+            broken += [f"{road.name}: {v}" for v in violations(road_sum, limits, dcc=True)]
+            broken += [f"{road.name}: {v}" for v in realisation_violations(road_sum, point["roads"][road.name])]
         checks.append({"stiffness_n_m": k, "damping_n_s_m": b, "passed": not broken, "violations": broken,
                        "roads": per_road})
         if not broken:
@@ -300,24 +317,25 @@ def design(config, stiffness: tuple[float, ...], damping: tuple[float, ...], *, 
 
 
 def impedance_map(config, stiffness: tuple[float, ...], damping: tuple[float, ...], *,
-                  progress: Progress = _quiet) -> dict[str, Any]:
-    """Worst ratio against HPS on the test scenarios over the grid (DISPLAY ONLY; never used to choose)."""
+                  progress: Progress = _quiet, run_many=None) -> dict[str, Any]:
+    """Worst ratio against HPS on the test scenarios over the grid (DISPLAY ONLY; never used to choose).
+    The runs go through ``run_many`` as :func:`design`'s do, in one batch."""
     from ..model.scenarios import load_scenario  # noqa: PLC0415
-    from .engine import run_ideal, run_inproc  # noqa: PLC0415
+    from .batch import RunTask  # noqa: PLC0415
 
     scenarios = [load_scenario(name) for name in MAP_SCENARIOS]
-    hps = {sc.name: run_inproc(config, sc, "hps").metrics for sc in scenarios}
+    tasks = [RunTask.make("hps", config, sc) for sc in scenarios]
+    tasks += [RunTask.make("ideal", point_config(config, k, b), sc) for k in stiffness for b in damping
+              for sc in scenarios]
+    outcomes = iter(_runs(run_many, tasks, progress, "map (test scenarios, display only)"))
+    hps = {sc.name: next(outcomes)["metrics"] for sc in scenarios}
     worst = []
-    total, count = len(stiffness) * len(damping), 0
-    for k in stiffness:
+    for _k in stiffness:
         row = []
-        for b in damping:
-            count += 1
-            progress(f"map {count}/{total} (k_eff {k:.3g} N/m, b_eff {b:.3g} N s/m, test scenarios, display only)")
-            cfg = point_config(config, k, b)
+        for _b in damping:
             ratios = []
             for sc in scenarios:
-                m = run_ideal(cfg, sc).metrics
+                m = next(outcomes)["metrics"]
                 ratios += [m["body_accel_ptp"] / hps[sc.name]["body_accel_ptp"],
                            m["body_accel_rms"] / hps[sc.name]["body_accel_rms"]]
             row.append(max(ratios))
@@ -327,21 +345,22 @@ def impedance_map(config, stiffness: tuple[float, ...], damping: tuple[float, ..
             "stiffness_n_m": list(stiffness), "damping_n_s_m": list(damping), "worst_ratio": worst}
 
 
-def point_ratios(config, stiffness_n_m: float, damping_n_s_m: float) -> dict[str, dict[str, float]]:
+def point_ratios(config, stiffness_n_m: float, damping_n_s_m: float, *, run_many=None,
+                 progress: Progress = _quiet) -> dict[str, dict[str, float]]:
     """The ideal's PTP and RMS ratios against HPS on each map scenario at one point (for the report)."""
     from ..model.scenarios import load_scenario  # noqa: PLC0415
-    from .engine import run_ideal, run_inproc  # noqa: PLC0415
+    from .batch import RunTask  # noqa: PLC0415
 
-    out = {}
     cfg = point_config(config, stiffness_n_m, damping_n_s_m)
-    for name in MAP_SCENARIOS:
-        sc = load_scenario(name)
-        h, m = run_inproc(config, sc, "hps").metrics, run_ideal(cfg, sc).metrics
-        out[name] = {"ptp_ratio": m["body_accel_ptp"] / h["body_accel_ptp"],
-                     "rms_ratio": m["body_accel_rms"] / h["body_accel_rms"]}
+    scenarios = [load_scenario(name) for name in MAP_SCENARIOS]
+    tasks = [task for sc in scenarios for task in (RunTask.make("hps", config, sc), RunTask.make("ideal", cfg, sc))]
+    outcomes = iter(_runs(run_many, tasks, progress, "marked point"))
+    out = {}
+    for sc in scenarios:
+        h, m = next(outcomes)["metrics"], next(outcomes)["metrics"]
+        out[sc.name] = {"ptp_ratio": m["body_accel_ptp"] / h["body_accel_ptp"],
+                        "rms_ratio": m["body_accel_rms"] / h["body_accel_rms"]}
     return out
-
-
 
 
 def overlay_text(result: dict[str, Any], config) -> str:

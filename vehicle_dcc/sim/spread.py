@@ -13,7 +13,9 @@ What is drawn, per draw, uniformly and independently (``SPREAD``):
 Each draw runs the campaign roads (``campaign_roads``: an ISO 8608 class C road at 40 km/h and a 0.1 m
 bump at 20 km/h, 6 s each, seeds not used elsewhere) with the DCC and the HPS of the same draw.
 Outcome per draw: the DCC/HPS ratios of body-acceleration PTP and RMS (worst road) and the two
-limit-cycle detectors (worst road). Two verdicts are counted:
+limit-cycle detectors (worst road). The runs go through the study engine (vehicle_dcc.sim.batch; on Dask
+when ``vehicle-dcc spread`` is given workers): every draw is drawn first, in sequence from one seed, so
+the draws do not depend on where or in which order their runs are carried out. Two verdicts are counted:
 - ``over_detector``: a detector over the realism issue's threshold (valve current above 20 Hz > 0.10 of
   rated, stroke above 20 Hz > 0.3 mm);
 - ``limit_cycle``: the valve current's detector over its threshold, or the stroke's over its threshold AND
@@ -72,51 +74,75 @@ def draw_config(config, factors: dict[str, float]):
         dcc={"force_target_n": corner_mass * v.gravity_m_s2})
 
 
-def nominal_stroke_hf(config, roads) -> dict[str, float]:
+def _tasks(drawn, roads):
+    """The runs of one configuration: the HPS and the DCC on every road (HPS first)."""
+    from .batch import RunTask  # noqa: PLC0415
+
+    return [RunTask.make(controller, drawn, road) for road in roads for controller in ("hps", "dcc")]
+
+
+def nominal_stroke_hf(config, roads, *, run_many=None) -> dict[str, float]:
     """The undrawn design's stroke RMS above 20 Hz on each campaign road [m]."""
-    from .engine import run_inproc  # noqa: PLC0415
+    from .batch import RunTask, require_success, run_serial  # noqa: PLC0415
 
-    return {road.name: run_inproc(config, road, "dcc").metrics["stroke_hf_rms_m"] for road in roads}
+    tasks = [RunTask.make("dcc", config, road) for road in roads]
+    outcomes = require_success((run_many or run_serial)(tasks), tasks)
+    return {road.name: o["metrics"]["stroke_hf_rms_m"] for road, o in zip(roads, outcomes)}
 
 
-def run_draw(config, factors: dict[str, float], roads, nominal: dict[str, float]) -> dict[str, Any]:
-    from .engine import run_inproc  # noqa: PLC0415
-    from .metrics import limit_cycle_metrics  # noqa: PLC0415
-
-    drawn = draw_config(config, factors)
-    rated = drawn.actuator.rated_current_a
+def _draw_row(factors: dict[str, float], roads, nominal: dict[str, float], outcomes) -> dict[str, Any]:
+    """One draw's row from its runs (``_tasks`` order): worst road of every ratio and detector, the verdicts.
+    The detectors are the metrics' own (vehicle_dcc.sim.metrics.limit_cycle_metrics with the drawn
+    configuration's rated current, which compute_metrics uses)."""
     worst = {"ptp_ratio": 0.0, "rms_ratio": 0.0, "valve_current_hf_rms_fraction": 0.0, "stroke_hf_rms_m": 0.0,
              "saturation_fraction": 0.0}
     grown = False
+    outcomes = iter(outcomes)
     for road in roads:
-        hps = run_inproc(drawn, road, "hps").metrics
-        result = run_inproc(drawn, road, "dcc")
-        m = result.metrics
-        lc = limit_cycle_metrics(result.record, rated)
+        hps, m = next(outcomes)["metrics"], next(outcomes)["metrics"]
         values = {"ptp_ratio": m["body_accel_ptp"] / hps["body_accel_ptp"],
                   "rms_ratio": m["body_accel_rms"] / hps["body_accel_rms"],
-                  "saturation_fraction": m["saturation_fraction"], **lc}
+                  "saturation_fraction": m["saturation_fraction"],
+                  "valve_current_hf_rms_fraction": m["valve_current_hf_rms_fraction"],
+                  "stroke_hf_rms_m": m["stroke_hf_rms_m"]}
         worst = {key: max(worst[key], values[key]) for key in worst}
-        grown |= lc["stroke_hf_rms_m"] > max(HF_STROKE_LIMIT_M, GROWN_OVER_NOMINAL * nominal[road.name])
+        grown |= values["stroke_hf_rms_m"] > max(HF_STROKE_LIMIT_M, GROWN_OVER_NOMINAL * nominal[road.name])
     worst["over_detector"] = (worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT
                               or worst["stroke_hf_rms_m"] > HF_STROKE_LIMIT_M)
     worst["limit_cycle"] = worst["valve_current_hf_rms_fraction"] > HF_CURRENT_LIMIT or grown
     return {"factors": factors, **worst}
 
 
+def run_draw(config, factors: dict[str, float], roads, nominal: dict[str, float], *, run_many=None) -> dict[str, Any]:
+    """One draw's row: ``config`` drawn with ``factors``, HPS and DCC on every road."""
+    from .batch import require_success, run_serial  # noqa: PLC0415
+
+    tasks = _tasks(draw_config(config, factors), roads)
+    return _draw_row(factors, roads, nominal, require_success((run_many or run_serial)(tasks), tasks))
+
+
 def campaign(config, draws: int = 100, *, seed: int = 1,
-             progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """``draws`` seeded draws (module docstring); the per-draw rows and the summary."""
+             progress: Callable[[int, int], None] | None = None, run_many=None) -> dict[str, Any]:
+    """``draws`` seeded draws (module docstring); the per-draw rows and the summary.
+
+    Every run goes through ``run_many(tasks, on_done)`` (vehicle_dcc.sim.batch.run_serial by default; the
+    command passes a study executor's): the nominal runs, then every draw's runs in one batch.
+    ``progress(done, total)`` counts runs.
+    """
+    from .batch import require_success, run_serial  # noqa: PLC0415
+
     if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
         raise ConfigError(f"draws = {draws!r}: must be a whole number >= 1")
+    run_many = run_many or run_serial
     rng = np.random.Generator(np.random.PCG64(seed))
     roads = campaign_roads()
-    nominal = nominal_stroke_hf(config, roads)
-    rows = []
-    for i in range(draws):
-        rows.append(run_draw(config, draw_factors(rng), roads, nominal))
-        if progress:
-            progress(i + 1, draws)
+    nominal = nominal_stroke_hf(config, roads, run_many=run_many)
+    drawn = [draw_factors(rng) for _ in range(draws)]   # the draws in sequence: one seed, one campaign
+    tasks = [task for factors in drawn for task in _tasks(draw_config(config, factors), roads)]
+    outcomes = require_success(run_many(tasks, progress), tasks)
+    per_draw = 2 * len(roads)
+    rows = [_draw_row(factors, roads, nominal, outcomes[i * per_draw:(i + 1) * per_draw])
+            for i, factors in enumerate(drawn)]
 
     def stats(key):
         values = np.array([r[key] for r in rows])

@@ -62,8 +62,9 @@ class InProcessExecutor:
         for task in tasks:
             yield task, self.fn(task)
 
-    def run_many(self, tasks: Iterable[RunTask]) -> list[dict]:
-        return [outcome for _, outcome in self.imap_unordered(tasks)]
+    def run_many(self, tasks: Iterable[RunTask], on_done: Callable[[int, int], None] | None = None) -> list[dict]:
+        """Outcomes in task order (vehicle_dcc.sim.batch.run_serial's contract)."""
+        return _in_order(self, tasks, on_done)
 
 
 def _killed_outcome(task: RunTask, err: BaseException) -> dict:
@@ -119,14 +120,20 @@ class DaskExecutor:
             for future in running:   # an interrupted study: nothing left running for nobody
                 future.cancel()
 
-    def run_many(self, tasks: Iterable[RunTask]) -> list[dict]:
-        """Outcomes in task order (design-impedance, spread)."""
-        tasks = list(tasks)
-        index = {id(t): i for i, t in enumerate(tasks)}
-        out: list[dict | None] = [None] * len(tasks)
-        for task, outcome in self.imap_unordered(tasks):
-            out[index[id(task)]] = outcome
-        return out
+    def run_many(self, tasks: Iterable[RunTask], on_done: Callable[[int, int], None] | None = None) -> list[dict]:
+        """Outcomes in task order (vehicle_dcc.sim.batch.run_serial's contract: design-impedance, spread)."""
+        return _in_order(self, tasks, on_done)
+
+
+def _in_order(executor, tasks: Iterable[RunTask], on_done) -> list[dict]:
+    tasks = list(tasks)
+    index = {id(t): i for i, t in enumerate(tasks)}
+    out: list[dict | None] = [None] * len(tasks)
+    for done, (task, outcome) in enumerate(executor.imap_unordered(tasks), start=1):
+        out[index[id(task)]] = outcome
+        if on_done is not None:
+            on_done(done, len(tasks))
+    return out
 
 
 def _check_scheduler(address: str) -> str:
