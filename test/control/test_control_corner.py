@@ -210,20 +210,15 @@ def test_shipped_dcc_corner_retracts_on_a_force_rise():
 
 
 def test_shipped_corner_holds_the_valve_when_its_law_returns_non_finite():
+    """The compiled law gives NaN (its rate feed-forward poisoned): valve at null, fallback, then recovery."""
+    from vehicle_dcc.control.force_loop import FLP_ALPHA  # noqa: PLC0415
+
     c = CornerController("l1", SHIPPED, "dcc")
     c.update(measurement(0))
-    law = c.force_loop
-
-    class Overflowing:
-        def __getattr__(self, name):
-            return getattr(law, name)
-
-        def update(self, *args, **kwargs):
-            return math.nan
-
-    c.force_loop = Overflowing()
+    alpha = c.force_loop.params[FLP_ALPHA]
+    c.force_loop.params[FLP_ALPHA] = math.nan
     cmd = c.update(measurement(1))
     assert cmd.current_a == 0.0 and cmd.fallback and cmd.faults & FAULT_NONFINITE_INPUT
-    c.force_loop = law
+    c.force_loop.params[FLP_ALPHA] = alpha
     recovered = c.update(measurement(2))
     assert not recovered.fallback and math.isfinite(recovered.current_a)

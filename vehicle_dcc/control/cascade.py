@@ -46,12 +46,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from ..corners import corner_index
 from ..errors import ConfigError
 from ..params import ProjectConfig
 from ..signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                        MODE_DCC, MODE_SERVO, CornerCommand, CornerMeasurement, StrokeReferenceSample)
-from .force_loop import StrokeRateEstimator, VelocityCompensatedForceLoop
+from .force_loop import (FLS_FORCE_DEMAND, FLS_FORCE_ERROR, FLS_IMPLIED_STROKE, FLS_SATURATED, StrokeRateEstimator,
+                         VelocityCompensatedForceLoop, force_loop_reset, force_loop_update)
 from .impedance import GeneralizedImpedanceRule, stroke_limits_m
 from .observer import FiniteTimeDisturbanceObserver
 from .prefilter import CriticallyDampedPrefilter, FirstOrderLowPass
@@ -70,6 +74,101 @@ PRESSURE_PLAUSIBLE_SUPPLY_MULTIPLE = 4.0   # |P| <= 4 Ps (the plant keeps P in [
 STROKE_PLAUSIBLE_RANGE_MULTIPLE = 4.0      # |stroke| <= 4 x the larger end stop
 STROKE_RATE_PLAUSIBLE_M_S = 20.0           # the valve's no-load rate at rated current is ~0.6 m/s
 REFERENCE_ACCELERATION_PLAUSIBLE_M_S2 = 1.0e4
+
+
+# --- The compiled corner (the velocity-compensated loop's corners): packed layouts ---------------------
+CNP_CAP_AREA = 0
+CNP_ROD_AREA = 1
+CNP_PRESSURE_BOUND = 2
+CNP_STROKE_BOUND = 3
+CNP_RATE_BOUND = 4
+CNP_REFERENCE_ACCELERATION_BOUND = 5
+CNP_STROKE_LOW = 6
+CNP_STROKE_HIGH = 7
+CNP_DCC = 8             # 1.0 dcc mode (x_r = 0), 0.0 servo mode (the central reference)
+CNP_COUNT = 9
+# State: the step bookkeeping, then the last step's command in CornerCommand's order.
+CNS_HAS_LAST = 0        # 1.0 once a step was taken (the stale-input check starts)
+CNS_LAST_STEP = 1
+CNS_RESUME = 2          # 1.0: re-initialise the loop from the next good sample
+CNS_STEP = 3
+CNS_CURRENT = 4
+CNS_SATURATED = 5
+CNS_FALLBACK = 6
+CNS_FAULTS = 7
+CNS_FORCE = 8
+CNS_FORCE_ERROR = 9
+CNS_STROKE_REFERENCE = 10
+CNS_STROKE_REFERENCE_RATE = 11
+CNS_SLIDING = 12
+CNS_DISTURBANCE = 13
+CNS_COUNT = 14
+
+
+@njit(cache=True, error_model="numpy")
+def _hold_at_null_compiled(cs, faults):
+    cs[CNS_RESUME] = 1.0
+    cs[CNS_CURRENT] = 0.0
+    cs[CNS_SATURATED] = 0.0
+    cs[CNS_FALLBACK] = 1.0
+    cs[CNS_FAULTS] = faults
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def force_loop_corner_step(cp, cs, fp, fs, step, cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s,
+                           has_reference, reference_m, reference_rate_m_s, reference_acceleration_m_s2):
+    """:meth:`CornerController.update_values` of a velocity-compensated corner, compiled: the input checks,
+    the safe output, the reference clamp and the law (control/force_loop.force_loop_update) on the corner's
+    packed parameters ``cp`` / state ``cs`` (CNP_* / CNS_*) and the law's ``fp`` / ``fs``. Returns the
+    current [A]; the rest of the command is in ``cs``. Both engines call this one kernel."""
+    faults = 0
+    if cs[CNS_HAS_LAST] > 0.5 and step <= cs[CNS_LAST_STEP]:
+        faults |= FAULT_STALE_INPUT
+    else:
+        cs[CNS_LAST_STEP] = step
+        cs[CNS_HAS_LAST] = 1.0
+    p1, p2, x1, x2 = cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s
+    pb, xb, vb = cp[CNP_PRESSURE_BOUND], cp[CNP_STROKE_BOUND], cp[CNP_RATE_BOUND]
+    if not (-pb <= p1 <= pb and -pb <= p2 <= pb and -xb <= x1 <= xb and -vb <= x2 <= vb):
+        faults |= FAULT_NONFINITE_INPUT
+    dcc = cp[CNP_DCC] > 0.5
+    if not dcc:
+        ab = cp[CNP_REFERENCE_ACCELERATION_BOUND]
+        if not has_reference:
+            faults |= FAULT_REFERENCE_LOST
+        elif not (-xb <= reference_m <= xb and -vb <= reference_rate_m_s <= vb
+                  and -ab <= reference_acceleration_m_s2 <= ab):
+            faults |= FAULT_REFERENCE_REJECTED
+    cs[CNS_STEP] = step
+    if faults:
+        return _hold_at_null_compiled(cs, faults)
+    force = p1 * cp[CNP_CAP_AREA] - p2 * cp[CNP_ROD_AREA]
+    if dcc:
+        xr, xr_rate = 0.0, 0.0
+    else:
+        xr, xr_rate = reference_m, reference_rate_m_s
+        if xr < cp[CNP_STROKE_LOW]:
+            xr, xr_rate = cp[CNP_STROKE_LOW], 0.0
+        elif xr > cp[CNP_STROKE_HIGH]:
+            xr, xr_rate = cp[CNP_STROKE_HIGH], 0.0
+    if cs[CNS_RESUME] > 0.5:
+        force_loop_reset(fp, fs, force, x1)
+        cs[CNS_RESUME] = 0.0
+    current = force_loop_update(fp, fs, force, x1, xr, xr_rate)
+    if not math.isfinite(current):
+        return _hold_at_null_compiled(cs, FAULT_NONFINITE_INPUT)
+    cs[CNS_CURRENT] = current
+    cs[CNS_SATURATED] = fs[FLS_SATURATED]
+    cs[CNS_FALLBACK] = 0.0
+    cs[CNS_FAULTS] = 0.0
+    cs[CNS_FORCE] = force
+    cs[CNS_FORCE_ERROR] = fs[FLS_FORCE_ERROR]
+    cs[CNS_STROKE_REFERENCE] = fs[FLS_IMPLIED_STROKE]
+    cs[CNS_STROKE_REFERENCE_RATE] = xr_rate
+    cs[CNS_SLIDING] = 0.0
+    cs[CNS_DISTURBANCE] = fs[FLS_FORCE_DEMAND]
+    return current
 
 
 class CornerController:
@@ -122,6 +221,24 @@ class CornerController:
                                if self.force_loop is None and not config.sensors.stroke_rate_output else None)
         self._last_step: int | None = None
         self._resume = True  # (re)initialize observer and sliding integral on the next good sample
+        # The velocity-compensated corner runs compiled (force_loop_corner_step): its parameters and state
+        # as packed vectors, the same kernel in the ROS node and the in-process engine.
+        self.compiled = self.force_loop is not None
+        if self.compiled:
+            cp = np.zeros(CNP_COUNT)
+            cp[CNP_CAP_AREA] = self._cap_area
+            cp[CNP_ROD_AREA] = self._rod_area
+            cp[CNP_PRESSURE_BOUND] = self._pressure_bound
+            cp[CNP_STROKE_BOUND] = self._stroke_bound
+            cp[CNP_RATE_BOUND] = STROKE_RATE_PLAUSIBLE_M_S
+            cp[CNP_REFERENCE_ACCELERATION_BOUND] = REFERENCE_ACCELERATION_PLAUSIBLE_M_S2
+            cp[CNP_STROKE_LOW] = self._stroke_low
+            cp[CNP_STROKE_HIGH] = self._stroke_high
+            cp[CNP_DCC] = 1.0 if self._dcc else 0.0
+            self.compiled_params = cp
+            self.compiled_state = np.zeros(CNS_COUNT)
+            self.compiled_state[CNS_RESUME] = 1.0
+            self.compiled_state[CNS_STEP] = -1.0
         # The last step's command, as attributes (the names of CornerCommand / engine.COMMAND_FIELDS), so
         # the in-process engine can record them without building a CornerCommand. On a fallback the
         # telemetry keeps the last good values (0.0 before the first good sample).
@@ -158,6 +275,22 @@ class CornerController:
                              self.stroke_reference_rate_m_s, self.sliding_variable, self.disturbance_estimate,
                              self.faults)
 
+    def pull_compiled_command(self, step: int) -> None:
+        """The compiled corner's last command (its packed state) into this object's attributes."""
+        (_, _, _, _, current, saturated, fallback, faults, force, force_error, reference, reference_rate, sliding,
+         disturbance) = self.compiled_state.tolist()
+        self.step = step
+        self.current_a = current
+        self.saturated = saturated > 0.5
+        self.fallback = fallback > 0.5
+        self.faults = int(faults)
+        self.actuator_force_n = force
+        self.force_error_n = force_error
+        self.stroke_reference_m = reference
+        self.stroke_reference_rate_m_s = reference_rate
+        self.sliding_variable = sliding
+        self.disturbance_estimate = disturbance
+
     def _hold_at_null(self, faults: int) -> float:
         """Valve to null and report ``faults``; the observer and the sliding integral restart on the next
         good sample, and telemetry repeats the last good values (never NaN)."""
@@ -172,6 +305,19 @@ class CornerController:
                       stroke_rate_m_s: float, reference: StrokeReferenceSample | None = None) -> float:
         """:meth:`update` on plain numbers: returns the valve current [A]; the rest of the command is left
         in the attributes (``saturated``, ``fallback``, ``faults``, telemetry). One code path for both."""
+        if self.compiled:
+            fl = self.force_loop
+            if reference is None:
+                current = force_loop_corner_step(self.compiled_params, self.compiled_state, fl.params, fl.state, step,
+                                                 cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s, False,
+                                                 0.0, 0.0, 0.0)
+            else:
+                current = force_loop_corner_step(self.compiled_params, self.compiled_state, fl.params, fl.state, step,
+                                                 cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s, True,
+                                                 reference.stroke_m, reference.stroke_rate_m_s,
+                                                 reference.stroke_acceleration_m_s2)
+            self.pull_compiled_command(step)
+            return current
         faults = 0
         if self._last_step is not None and step <= self._last_step:
             faults |= FAULT_STALE_INPUT
@@ -194,8 +340,6 @@ class CornerController:
             return self._hold_at_null(faults)
 
         force = p1 * self._cap_area - p2 * self._rod_area
-        if self.force_loop is not None:
-            return self._update_force_loop(force, x1, reference)
         estimator = self.rate_estimator
         if estimator is not None:
             if self._resume:
@@ -265,33 +409,4 @@ class CornerController:
         self.stroke_reference_rate_m_s = xd_rate
         self.sliding_variable = sliding
         self.disturbance_estimate = disturbance
-        return current
-
-    def _update_force_loop(self, force: float, stroke: float, reference: StrokeReferenceSample | None) -> float:
-        """The velocity-compensated corner's step (the inputs already checked): current [A]."""
-        law = self.force_loop
-        if self._dcc:
-            xr, xr_rate = 0.0, 0.0
-        else:
-            xr, xr_rate = reference.stroke_m, reference.stroke_rate_m_s
-            if xr < self._stroke_low:
-                xr, xr_rate = self._stroke_low, 0.0
-            elif xr > self._stroke_high:
-                xr, xr_rate = self._stroke_high, 0.0
-        if self._resume:
-            law.reset(force, stroke)
-            self._resume = False
-        current = law.update(force, stroke, xr, xr_rate)
-        if not _isfinite(current):
-            return self._hold_at_null(FAULT_NONFINITE_INPUT)
-        self.current_a = current
-        self.saturated = law.saturated
-        self.fallback = False
-        self.faults = 0
-        self.actuator_force_n = force
-        self.force_error_n = law.force_error_n
-        self.stroke_reference_m = law.implied_stroke_m
-        self.stroke_reference_rate_m_s = xr_rate
-        self.sliding_variable = 0.0
-        self.disturbance_estimate = law.force_demand_n
         return current

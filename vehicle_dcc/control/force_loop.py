@@ -53,6 +53,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from ..errors import ConfigError
 from ..params import FORCE_LOOPS, ProjectConfig
 from .prefilter import FirstOrderLowPass
@@ -101,8 +104,157 @@ class StrokeRateEstimator:
         return self.rate
 
 
+# --- The compiled law's packed layouts (VelocityCompensatedForceLoop.params / .state) ----------------
+# Parameters: set at construction from the configuration.
+FLP_TARGET = 0          # m_s g [N]
+FLP_STIFFNESS = 1       # k [N/m]
+FLP_DAMPING = 2         # b [N s/m]
+FLP_INTEGRAL_RATE = 3   # r_I [1/s]
+FLP_GAIN = 4            # w_f / K_h [(m/s)/N]
+FLP_ALPHA = 5           # rate feed-forward alpha [-]
+FLP_PERIOD = 6          # T [s]
+FLP_LEAD = 7            # 1.0: the lead is on
+FLP_LEAD_A = 8
+FLP_LEAD_B0 = 9
+FLP_LEAD_B1 = 10
+FLP_INTEGRAL_LIMIT = 11  # |I| bound [N s]
+FLP_LIMIT = 12          # rated current [A]
+FLP_RATE_DECAY = 13     # exp(-w_d T) of the rate estimator
+FLP_FILTER_OMEGA = 14   # w_F [rad/s] (0: no force filter)
+FLP_FILTER_GAIN = 15    # 1 - exp(-w_F T) (1 with w_F = 0)
+FLP_SUPPLY_CAP = 16     # Ps A1 [N]   (FlowLinearizedServo.rate_gain's constants)
+FLP_SUPPLY_ROD = 17     # Ps A2 [N]
+FLP_FLOW_GAIN = 18      # k_q
+FLP_INV_CUBES = 19      # 1 / (A1^3 + A2^3)
+FLP_FLOOR = 20          # the flow law's load floor [N]
+FLP_COUNT = 21
+# State: the filters, the integral, and the telemetry of the last update.
+FLS_RATE_PREVIOUS = 0   # the rate estimator's last stroke sample [m]
+FLS_RATE = 1            # its estimate v_hat [m/s]
+FLS_RATE_READY = 2      # 1.0: the estimator has a sample
+FLS_FILTER_VALUE = 3    # F_l [N]
+FLS_FILTER_READY = 4    # 1.0: the force filter has a sample
+FLS_LEAD_IN = 5
+FLS_LEAD_OUT = 6
+FLS_LEAD_FRESH = 7      # 1.0: the lead starts in its steady state at the next error
+FLS_INITIALIZED = 8
+FLS_INTEGRAL = 9        # I [N s]
+FLS_LAST_SIGN = 10      # +1 / -1: the valve was saturated at +/- rated in the last step, else 0
+FLS_FORCE_ERROR = 11
+FLS_FORCE_DEMAND = 12
+FLS_FILTERED_FORCE = 13
+FLS_RATE_ESTIMATE = 14
+FLS_RATE_COMMAND = 15
+FLS_IMPLIED_STROKE = 16
+FLS_SATURATED = 17
+FLS_COUNT = 18
+
+
+@njit(cache=True, error_model="numpy")
+def rate_gain(p, force_n, extending):
+    """K_v [(m/s)/A] at load ``force_n``: control/servo.FlowLinearizedServo.rate_gain, compiled."""
+    load = p[FLP_SUPPLY_CAP] - force_n if extending else force_n + p[FLP_SUPPLY_ROD]
+    floor = p[FLP_FLOOR]
+    return p[FLP_FLOW_GAIN] * math.sqrt((load if load > floor else floor) * p[FLP_INV_CUBES])
+
+
+@njit(cache=True, error_model="numpy")
+def force_loop_reset(p, s, force_n, stroke_m):
+    """Restart the filters from this sample (bumpless); the force integral is kept."""
+    s[FLS_RATE_PREVIOUS] = stroke_m
+    s[FLS_RATE] = 0.0
+    s[FLS_RATE_READY] = 1.0
+    s[FLS_FILTER_VALUE] = force_n
+    s[FLS_FILTER_READY] = 1.0
+    s[FLS_LEAD_FRESH] = 1.0
+    s[FLS_LAST_SIGN] = 0.0
+    s[FLS_INITIALIZED] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s):
+    """One control step of the law (module docstring) on the packed parameters ``p`` and state ``s``:
+    this sample's force and stroke (and servo-mode reference) -> current [A]."""
+    if s[FLS_INITIALIZED] == 0.0:
+        force_loop_reset(p, s, force_n, stroke_m)
+    # v_hat: backward difference, low-passed exactly with the difference held (StrokeRateEstimator)
+    if s[FLS_RATE_READY] == 0.0:
+        s[FLS_RATE_PREVIOUS] = stroke_m
+        s[FLS_RATE] = 0.0
+        s[FLS_RATE_READY] = 1.0
+    else:
+        difference = (stroke_m - s[FLS_RATE_PREVIOUS]) / p[FLP_PERIOD]
+        s[FLS_RATE_PREVIOUS] = stroke_m
+        s[FLS_RATE] = difference + p[FLP_RATE_DECAY] * (s[FLS_RATE] - difference)
+    v_hat = s[FLS_RATE]
+    # F_l: the exact first-order step, output after this sample (prefilter.FirstOrderLowPass)
+    if s[FLS_FILTER_READY] == 0.0:
+        s[FLS_FILTER_VALUE] = force_n
+        s[FLS_FILTER_READY] = 1.0
+    if p[FLP_FILTER_OMEGA] == 0.0:
+        s[FLS_FILTER_VALUE] = force_n
+        filtered = force_n
+    else:
+        value = s[FLS_FILTER_VALUE]
+        value += p[FLP_FILTER_GAIN] * (force_n - value)
+        s[FLS_FILTER_VALUE] = value
+        filtered = value
+    target = p[FLP_TARGET]
+    r_i = p[FLP_INTEGRAL_RATE]
+    last_sign = s[FLS_LAST_SIGN]
+    if r_i > 0.0:
+        deviation = force_n - target
+        # A positive deviation raises I, which lowers F_d and v: not while the valve is already at -rated.
+        if not ((deviation > 0.0 and last_sign < 0.0) or (deviation < 0.0 and last_sign > 0.0)):
+            limit = p[FLP_INTEGRAL_LIMIT]
+            candidate = s[FLS_INTEGRAL] + deviation * p[FLP_PERIOD]
+            s[FLS_INTEGRAL] = -limit if candidate < -limit else (limit if candidate > limit else candidate)
+    stiffness = p[FLP_STIFFNESS]
+    stroke_offset = stroke_m - reference_m
+    demand = (target - stiffness * stroke_offset - p[FLP_DAMPING] * (v_hat - reference_rate_m_s)
+              - r_i * s[FLS_INTEGRAL])
+    error = demand - filtered
+    if p[FLP_LEAD] > 0.5:
+        if s[FLS_LEAD_FRESH] > 0.5:
+            s[FLS_LEAD_IN] = error
+            s[FLS_LEAD_OUT] = error
+            s[FLS_LEAD_FRESH] = 0.0
+        shaped = p[FLP_LEAD_A] * s[FLS_LEAD_OUT] + p[FLP_LEAD_B0] * error + p[FLP_LEAD_B1] * s[FLS_LEAD_IN]
+        s[FLS_LEAD_IN] = error
+        s[FLS_LEAD_OUT] = shaped
+    else:
+        shaped = error
+    v = p[FLP_ALPHA] * v_hat + p[FLP_GAIN] * shaped
+    u = v / rate_gain(p, force_n, v >= 0.0)
+    limit = p[FLP_LIMIT]
+    if u > limit:
+        u = limit
+        s[FLS_LAST_SIGN] = 1.0
+    elif u < -limit:
+        u = -limit
+        s[FLS_LAST_SIGN] = -1.0
+    else:
+        s[FLS_LAST_SIGN] = 0.0
+    s[FLS_SATURATED] = 1.0 if s[FLS_LAST_SIGN] != 0.0 else 0.0
+    s[FLS_FORCE_ERROR] = error
+    s[FLS_FORCE_DEMAND] = demand
+    s[FLS_FILTERED_FORCE] = filtered
+    s[FLS_RATE_ESTIMATE] = v_hat
+    s[FLS_RATE_COMMAND] = v
+    s[FLS_IMPLIED_STROKE] = (stroke_m + error / stiffness) if stiffness > 0.0 else stroke_m
+    return u
+
+
+def _state_property(index: int, kind=float, doc: str = ""):
+    return property(lambda self: kind(self.state[index]), doc=doc)
+
+
 class VelocityCompensatedForceLoop:
     """(F, x[, x_r, x_r']) of one corner -> valve current [A] (module docstring).
+
+    The law runs compiled (:func:`force_loop_update`, numba, no fastmath) on two float64 vectors:
+    ``params`` (FLP_*, set here from the configuration) and ``state`` (FLS_*). The ROS corner node and the
+    in-process engine run this very kernel, so both give the same floats.
 
     Telemetry after :meth:`update`: ``force_error_n`` (F_d - F_l), ``force_demand_n`` (F_d),
     ``filtered_force_n`` (F_l), ``rate_estimate_m_s`` (v_hat), ``rate_command_m_s`` (v),
@@ -110,11 +262,7 @@ class VelocityCompensatedForceLoop:
     ``integral_n_s`` (I) and ``saturated``.
     """
 
-    __slots__ = ("_target", "_stiffness", "_damping", "_integral_rate", "_gain", "_alpha", "_period",
-                 "_lead", "_lead_a", "_lead_b0", "_lead_b1", "_integral_limit", "_limit", "_flow", "rate_estimator",
-                 "force_filter", "_lead_in", "_lead_out", "initialized", "force_error_n", "force_demand_n",
-                 "filtered_force_n", "rate_estimate_m_s", "rate_command_m_s", "implied_stroke_m",
-                 "integral_n_s", "saturated", "_last_sign", "_lead_fresh")
+    __slots__ = ("params", "state")
 
     def __init__(self, config: ProjectConfig, mode: str = "dcc") -> None:
         fl = config.force_loop
@@ -127,88 +275,58 @@ class VelocityCompensatedForceLoop:
             crossover, alpha, integral_rate = fl.servo_crossover_rad_s, fl.servo_rate_feedforward, 0.0
         else:
             raise ConfigError(f"mode = {mode!r}: the velocity-compensated loop runs in dcc or servo mode")
-        self._target = config.dcc.force_target_n
-        self._stiffness = stiffness
-        self._damping = damping
-        self._integral_rate = integral_rate
-        self._gain = crossover / oil_column_stiffness_n_m(config)   # (m/s) per newton of force error
-        self._alpha = alpha
-        self._period = period
+        p = np.zeros(FLP_COUNT)
+        p[FLP_TARGET] = config.dcc.force_target_n
+        p[FLP_STIFFNESS] = stiffness
+        p[FLP_DAMPING] = damping
+        p[FLP_INTEGRAL_RATE] = integral_rate
+        p[FLP_GAIN] = crossover / oil_column_stiffness_n_m(config)   # (m/s) per newton of force error
+        p[FLP_ALPHA] = alpha
+        p[FLP_PERIOD] = period
         tau, ratio = fl.lead_time_s, fl.lead_ratio
-        self._lead = tau > 0.0
-        self._lead_a, self._lead_b0, self._lead_b1 = (_lead_coefficients(tau, ratio, period) if self._lead
-                                                      else (0.0, 1.0, 0.0))
+        p[FLP_LEAD] = 1.0 if tau > 0.0 else 0.0
+        p[FLP_LEAD_A], p[FLP_LEAD_B0], p[FLP_LEAD_B1] = (_lead_coefficients(tau, ratio, period) if tau > 0.0
+                                                         else (0.0, 1.0, 0.0))
         span = max(abs(config.actuator.stroke_min_m), abs(config.actuator.stroke_max_m))
-        self._integral_limit = (stiffness * span / integral_rate) if integral_rate > 0.0 else 0.0
-        self._limit = config.actuator.rated_current_a
-        self._flow = FlowLinearizedServo(config)  # only its rate_gain: K_v(F, sign v)
-        self.rate_estimator = StrokeRateEstimator(fl.rate_filter_rad_s, period)
-        self.force_filter = FirstOrderLowPass(fl.force_filter_rad_s, period)
-        self._lead_in = self._lead_out = 0.0
-        self._lead_fresh = True
-        self.initialized = False
-        self.integral_n_s = 0.0
-        self._last_sign = 0   # +1 / -1: the valve was saturated at +/- rated in the last step
-        self.force_error_n = 0.0
-        self.force_demand_n = self._target
-        self.filtered_force_n = self._target
-        self.rate_estimate_m_s = 0.0
-        self.rate_command_m_s = 0.0
-        self.implied_stroke_m = 0.0
-        self.saturated = False
+        p[FLP_INTEGRAL_LIMIT] = (stiffness * span / integral_rate) if integral_rate > 0.0 else 0.0
+        p[FLP_LIMIT] = config.actuator.rated_current_a
+        rate_filter = StrokeRateEstimator(fl.rate_filter_rad_s, period)   # validates w_d and T
+        p[FLP_RATE_DECAY] = rate_filter._decay
+        force_filter = FirstOrderLowPass(fl.force_filter_rad_s, period)
+        p[FLP_FILTER_OMEGA] = force_filter._omega
+        p[FLP_FILTER_GAIN] = force_filter._gain
+        flow = FlowLinearizedServo(config)  # only its rate_gain: K_v(F, sign v)
+        p[FLP_SUPPLY_CAP] = flow._supply_cap
+        p[FLP_SUPPLY_ROD] = flow._supply_rod
+        p[FLP_FLOW_GAIN] = flow._kq
+        p[FLP_INV_CUBES] = flow._inv_cubes
+        p[FLP_FLOOR] = flow._floor
+        self.params = p
+        s = np.zeros(FLS_COUNT)
+        s[FLS_LEAD_FRESH] = 1.0
+        s[FLS_FORCE_DEMAND] = p[FLP_TARGET]
+        s[FLS_FILTERED_FORCE] = p[FLP_TARGET]
+        self.state = s
+
+    force_error_n = _state_property(FLS_FORCE_ERROR)
+    force_demand_n = _state_property(FLS_FORCE_DEMAND)
+    filtered_force_n = _state_property(FLS_FILTERED_FORCE)
+    rate_estimate_m_s = _state_property(FLS_RATE_ESTIMATE)
+    rate_command_m_s = _state_property(FLS_RATE_COMMAND)
+    implied_stroke_m = _state_property(FLS_IMPLIED_STROKE)
+    integral_n_s = _state_property(FLS_INTEGRAL)
+    saturated = _state_property(FLS_SATURATED, bool)
+    initialized = _state_property(FLS_INITIALIZED, bool)
 
     def reset(self, force_n: float, stroke_m: float) -> None:
         """Restart the filters from this sample (bumpless); the force integral is kept."""
-        self.rate_estimator.reset(stroke_m)
-        self.force_filter.reset(force_n)
-        self._lead_fresh = True   # the lead starts in its steady state at the first error
-        self._last_sign = 0
-        self.initialized = True
+        force_loop_reset(self.params, self.state, float(force_n), float(stroke_m))
 
     def update(self, force_n: float, stroke_m: float, reference_m: float = 0.0,
                reference_rate_m_s: float = 0.0) -> float:
         """One control step: this sample's force and stroke (and servo-mode reference) -> current [A]."""
-        if not self.initialized:
-            self.reset(force_n, stroke_m)
-        v_hat = self.rate_estimator.update(stroke_m)
-        filtered = self.force_filter.update(force_n)
-        r_i = self._integral_rate
-        if r_i > 0.0:
-            deviation = force_n - self._target
-            # A positive deviation raises I, which lowers F_d and v: not while the valve is already at -rated.
-            if not ((deviation > 0.0 and self._last_sign < 0) or (deviation < 0.0 and self._last_sign > 0)):
-                limit = self._integral_limit
-                candidate = self.integral_n_s + deviation * self._period
-                self.integral_n_s = -limit if candidate < -limit else (limit if candidate > limit else candidate)
-        stroke_offset = stroke_m - reference_m
-        demand = (self._target - self._stiffness * stroke_offset - self._damping * (v_hat - reference_rate_m_s)
-                  - r_i * self.integral_n_s)
-        error = demand - filtered
-        if self._lead:
-            if self._lead_fresh:
-                self._lead_in = self._lead_out = error
-                self._lead_fresh = False
-            shaped = self._lead_a * self._lead_out + self._lead_b0 * error + self._lead_b1 * self._lead_in
-            self._lead_in, self._lead_out = error, shaped
-        else:
-            shaped = error
-        v = self._alpha * v_hat + self._gain * shaped
-        u = v / self._flow.rate_gain(force_n, v >= 0.0)
-        limit = self._limit
-        if u > limit:
-            u, self._last_sign = limit, 1
-        elif u < -limit:
-            u, self._last_sign = -limit, -1
-        else:
-            self._last_sign = 0
-        self.saturated = self._last_sign != 0
-        self.force_error_n = error
-        self.force_demand_n = demand
-        self.filtered_force_n = filtered
-        self.rate_estimate_m_s = v_hat
-        self.rate_command_m_s = v
-        self.implied_stroke_m = (stroke_m + error / self._stiffness) if self._stiffness > 0.0 else stroke_m
-        return u
+        return force_loop_update(self.params, self.state, float(force_n), float(stroke_m), float(reference_m),
+                                 float(reference_rate_m_s))
 
 
 def _lead_coefficients(tau_s: float, ratio: float, period_s: float) -> tuple[float, float, float]:

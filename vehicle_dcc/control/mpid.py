@@ -28,9 +28,11 @@ from __future__ import annotations
 import math
 from collections import deque
 
+import numpy as np
+from numba import njit
+
 from ..params import ProjectConfig
-from ..signals import (FAULT_NONFINITE_INPUT, FAULT_STALE_INPUT, ImuSample, StrokeReferenceSample,
-                       pitch_roll_from_quaternion)
+from ..signals import FAULT_NONFINITE_INPUT, FAULT_STALE_INPUT, ImuSample, StrokeReferenceSample
 from .impedance import stroke_limits_m
 from .prefilter import CriticallyDampedPrefilter
 
@@ -67,57 +69,137 @@ class ReferenceLatency:
         return [initial_reference(step)] * self._corners
 
 
+# --- The compiled law's packed layouts (MpidController.params / .state) for n corners --------------
+MPP_KP_PITCH = 0
+MPP_KI_PITCH = 1
+MPP_KP_ROLL = 2
+MPP_KI_ROLL = 3
+MPP_LOW = 4
+MPP_HIGH = 5
+MPP_OMEGA = 6      # the prefilters' w [rad/s]
+MPP_PERIOD = 7
+MPP_DECAY = 8      # exp(-w T)
+MPP_X0 = 9         # x_i of the n corners, then their y_i
+MPP_FIXED = 9
+MPS_PITCH_SUM = 0
+MPS_ROLL_SUM = 1
+MPS_HAS_LAST = 2
+MPS_LAST_STEP = 3
+MPS_FAULTS = 4
+MPS_TARGET0 = 5    # n set-points, then n prefilter positions, then n prefilter rates
+MPS_FIXED = 5
+
+
+@njit(cache=True, error_model="numpy")
+def pitch_roll_from_quaternion(x, y, z, w):
+    """vehicle_dcc.signals.pitch_roll_from_quaternion, compiled (the same operations)."""
+    largest = max(abs(x), abs(y), abs(z), abs(w))
+    if largest > 1e150:
+        x, y, z, w = x / largest, y / largest, z / largest, w / largest
+    ry = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    return -ry, roll
+
+
+@njit(cache=True, error_model="numpy")
+def mpid_update(p, s, step, qx, qy, qz, qw, out):
+    """One step of the central law (module docstring) on the packed ``p`` / ``s``: the IMU's orientation
+    -> every corner's (x, x', x'') into ``out`` (n, 3). Both engines call this kernel."""
+    n = out.shape[0]
+    faults = 0
+    if s[MPS_HAS_LAST] > 0.5 and step <= s[MPS_LAST_STEP]:
+        faults |= FAULT_STALE_INPUT
+    else:
+        s[MPS_LAST_STEP] = step
+        s[MPS_HAS_LAST] = 1.0
+    if not (math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz) and math.isfinite(qw)):
+        faults |= FAULT_NONFINITE_INPUT
+    s[MPS_FAULTS] = faults
+    targets = MPS_TARGET0
+    if not faults:
+        pitch, roll = pitch_roll_from_quaternion(qx, qy, qz, qw)
+        e_pitch, e_roll = -pitch, -roll
+        pitch_sum = s[MPS_PITCH_SUM] + e_pitch
+        roll_sum = s[MPS_ROLL_SUM] + e_roll
+        u_pitch = p[MPP_KP_PITCH] * e_pitch + p[MPP_KI_PITCH] * pitch_sum
+        u_roll = p[MPP_KP_ROLL] * e_roll + p[MPP_KI_ROLL] * roll_sum
+        clamped = False
+        low, high = p[MPP_LOW], p[MPP_HIGH]
+        for i in range(n):
+            target = p[MPP_X0 + i] * u_pitch + p[MPP_X0 + n + i] * u_roll
+            if target < low:
+                target, clamped = low, True
+            elif target > high:
+                target, clamped = high, True
+            s[targets + i] = target
+        if not clamped:
+            s[MPS_PITCH_SUM] = pitch_sum
+            s[MPS_ROLL_SUM] = roll_sum
+    w = p[MPP_OMEGA]
+    t = p[MPP_PERIOD]
+    e = p[MPP_DECAY]
+    for i in range(n):
+        # CriticallyDampedPrefilter.update, corner i
+        target = s[targets + i]
+        x = s[targets + n + i]
+        v = s[targets + 2 * n + i]
+        delta = x - target
+        acceleration = -w * w * delta - 2.0 * w * v
+        b = v + w * delta
+        s[targets + n + i] = target + (delta + b * t) * e
+        s[targets + 2 * n + i] = (v - w * b * t) * e
+        out[i, 0] = x
+        out[i, 1] = v
+        out[i, 2] = acceleration
+
+
 class MpidController:
-    """IMU sample -> per-corner stroke references, canonical corner order."""
+    """IMU sample -> per-corner stroke references, canonical corner order.
+
+    The law runs compiled (:func:`mpid_update`) on ``params`` / ``state`` (MPP_* / MPS_*), the kernel the
+    ROS node and the in-process engine share.
+    """
 
     def __init__(self, config: ProjectConfig) -> None:
         mpid = config.mpid
-        self._kp_pitch, self._ki_pitch = mpid.kp_pitch, mpid.ki_pitch
-        self._kp_roll, self._ki_roll = mpid.kp_roll, mpid.ki_roll
         geometry = config.vehicle.geometry
         self.corners = geometry.ids
-        self._x = [float(v) for v in geometry.x_m]
-        self._y = [float(v) for v in geometry.y_m]
-        self._low, self._high = stroke_limits_m(config)
+        n = len(self.corners)
+        low, high = stroke_limits_m(config)
         period = config.simulation.control_period_s
-        self._filters = [CriticallyDampedPrefilter(config.dcc.reference_filter_rad_s, period) for _ in self.corners]
-        self.pitch_sum = 0.0
-        self.roll_sum = 0.0
-        self._last_step: int | None = None
-        self._targets = [0.0] * len(self.corners)
-        self.faults = 0  # FAULT_* bits of the last update (signals.FAULT_NONFINITE_INPUT / FAULT_STALE_INPUT)
+        prefilter = CriticallyDampedPrefilter(config.dcc.reference_filter_rad_s, period)   # its w, T, exp(-w T)
+        p = np.zeros(MPP_FIXED + 2 * n)
+        p[MPP_KP_PITCH], p[MPP_KI_PITCH] = mpid.kp_pitch, mpid.ki_pitch
+        p[MPP_KP_ROLL], p[MPP_KI_ROLL] = mpid.kp_roll, mpid.ki_roll
+        p[MPP_LOW], p[MPP_HIGH] = low, high
+        p[MPP_OMEGA], p[MPP_PERIOD], p[MPP_DECAY] = prefilter._omega, prefilter._period, prefilter._decay
+        p[MPP_X0:MPP_X0 + n] = [float(v) for v in geometry.x_m]
+        p[MPP_X0 + n:MPP_X0 + 2 * n] = [float(v) for v in geometry.y_m]
+        self.params = p
+        self.state = np.zeros(MPS_FIXED + 3 * n)
+        self._out = np.zeros((n, 3))
+
+    @property
+    def pitch_sum(self) -> float:
+        return float(self.state[MPS_PITCH_SUM])
+
+    @property
+    def roll_sum(self) -> float:
+        return float(self.state[MPS_ROLL_SUM])
+
+    @property
+    def _targets(self) -> list[float]:
+        """The corners' set-points before their prefilters (x_d,i, canonical order)."""
+        n = len(self.corners)
+        return self.state[MPS_TARGET0:MPS_TARGET0 + n].tolist()
+
+    @property
+    def faults(self) -> int:
+        """FAULT_* bits of the last update (signals.FAULT_NONFINITE_INPUT / FAULT_STALE_INPUT)."""
+        return int(self.state[MPS_FAULTS])
 
     def update(self, imu: ImuSample) -> list[StrokeReferenceSample]:
-        faults = 0
-        if self._last_step is not None and imu.step <= self._last_step:
-            faults |= FAULT_STALE_INPUT
-        else:
-            self._last_step = imu.step
-        if not all(math.isfinite(c) for c in imu.orientation_xyzw):
-            faults |= FAULT_NONFINITE_INPUT
-        self.faults = faults
-        targets = self._targets
-        if not faults:
-            pitch, roll = pitch_roll_from_quaternion(imu.orientation_xyzw)
-            e_pitch, e_roll = -pitch, -roll
-            pitch_sum = self.pitch_sum + e_pitch
-            roll_sum = self.roll_sum + e_roll
-            u_pitch = self._kp_pitch * e_pitch + self._ki_pitch * pitch_sum
-            u_roll = self._kp_roll * e_roll + self._ki_roll * roll_sum
-            clamped = False
-            low, high = self._low, self._high
-            for i, (x, y) in enumerate(zip(self._x, self._y)):
-                target = x * u_pitch + y * u_roll
-                if target < low:
-                    target, clamped = low, True
-                elif target > high:
-                    target, clamped = high, True
-                targets[i] = target
-            if not clamped:
-                self.pitch_sum, self.roll_sum = pitch_sum, roll_sum
+        qx, qy, qz, qw = imu.orientation_xyzw
         step = imu.step
-        out = []
-        for target, prefilter in zip(targets, self._filters):
-            x, v, a = prefilter.update(target)
-            out.append(StrokeReferenceSample(step, x, v, a))
-        return out
+        mpid_update(self.params, self.state, step, qx, qy, qz, qw, self._out)
+        return [StrokeReferenceSample(step, x, v, a) for x, v, a in self._out.tolist()]
