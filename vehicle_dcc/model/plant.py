@@ -49,7 +49,6 @@ contract between them is visible in one place.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -668,7 +667,9 @@ class Plant:
         self.rated_current_a = actuator.rated_current_a
         self.currents_a = np.zeros(n)          # last applied (saturated) currents
         delay = config.simulation.command_delay_samples
-        self._delay_line = deque(np.zeros(n) for _ in range(delay)) if delay else None
+        # simulation.command_delay_samples: a ring of the commands not yet applied, the oldest at the head
+        self._delay_ring = np.zeros((delay, n)) if delay else None
+        self._delay_head = 0
         self.step = 0
         self._aux = np.zeros((AUX_COUNT, n))
         self._rates_buf = np.zeros(self.layout.size)
@@ -722,10 +723,13 @@ class Plant:
         currents = np.asarray(currents_a, dtype=np.float64)
         if currents.shape != (self.corners,):
             raise ValueError(f"currents_a has shape {currents.shape}: expected ({self.corners},), one per corner")
-        if self._delay_line is not None:
+        if self._delay_ring is not None:
             # simulation.command_delay_samples: this command reaches the valves that many periods later.
-            self._delay_line.append(currents.copy())
-            currents = self._delay_line.popleft()
+            head = self._delay_head
+            delayed = self._delay_ring[head].copy()
+            self._delay_ring[head] = currents
+            self._delay_head = (head + 1) % self._delay_ring.shape[0]
+            currents = delayed
         ok = _advance(self.state, currents, self.rated_current_a, self.currents_a, self._prm, self._geo,
                       self._tables, self._ramps, self.time_s, self.integration_step_s, self.substeps,
                       self._rates_buf, self._aux)
@@ -735,6 +739,32 @@ class Plant:
         self.step += 1
         self._aux_step = self.step
         self.sensors.draw(self.step)
+
+    # --- for a compiled step loop (vehicle_dcc.sim.compiled_loop) ----------------------------------------
+    def compiled_arguments(self) -> dict:
+        """What a compiled loop needs to step this plant itself, with exactly :meth:`advance`'s operations:
+        the kernel's arrays and constants, the delay ring, the signal row and the sensor model's arrays
+        (all used in place). Step k's rates and auxiliaries are evaluated first, as :meth:`log_vector` does."""
+        self._evaluate()
+        offset, area_sum, total = self._passive_pressure
+        ring = self._delay_ring if self._delay_ring is not None else np.zeros((0, self.corners))
+        return {"state": self.state, "applied": self.currents_a, "prm": self._prm, "geo": self._geo,
+                "tables": self._tables, "ramps": self._ramps, "period": self.control_period_s,
+                "h": self.integration_step_s, "substeps": self.substeps, "rates": self._rates_buf, "aux": self._aux,
+                "rated": self.rated_current_a, "delay_ring": ring, "delay_head": self._delay_head,
+                "active": self.suspension == "active", "passive_offset": offset, "passive_area_sum": area_sum,
+                "pressure_total": total, "row": self._row, "log_width": self._log_width,
+                "sensor_offsets": self._sensor_offsets}
+
+    def commit_compiled_steps(self, steps: int, delay_head: int) -> None:
+        """Bookkeeping after a compiled loop advanced this plant by ``steps`` periods in place."""
+        if steps == 0:
+            return
+        self.step += steps
+        self._delay_head = delay_head
+        self._aux_step = self.step
+        self._row_step = -1
+        self._sensor_step = -1
 
     def _evaluate(self) -> tuple[np.ndarray, np.ndarray]:
         """State rates and per-corner auxiliaries at step k (cached per step)."""

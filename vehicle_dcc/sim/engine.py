@@ -27,6 +27,7 @@ from ..errors import ConfigError
 from ..params import ProjectConfig
 
 CONTROLLERS = ("hps", "mpid", "dcc")
+COMPILED_BLOCK_STEPS = 250   # steps per call of the compiled loop (1 s at 4 ms: progress between blocks)
 
 # Per-step values kept from each CornerCommand, as (record key, attribute, dtype).
 COMMAND_FIELDS = (
@@ -208,6 +209,31 @@ class RunRecorder:
         self._data[k, :vector.shape[0]] = vector
         self._store_commands(k, commands)
 
+    def reserve(self, layout: tuple[tuple[str, int, int], ...], rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """The compiled loop's path (sim/compiled_loop.py): views of the next ``rows`` log rows and command rows
+        to fill in place, then :meth:`commit`. In memory only (the in-process engine's recorder)."""
+        if self._spill is not None:
+            raise ConfigError("reserve: a spilling recorder takes rows one at a time (add / add_vector)")
+        if self._layout is None:
+            self._start(layout)
+        elif layout is not self._layout and tuple(layout) != self._layout:
+            raise ConfigError("reserve: the row layout changed during the run")
+        k = self._filled
+        while k + rows > self._capacity:
+            self._capacity *= 2
+            grown = np.zeros((self._capacity, self._data.shape[1]))
+            grown[:k] = self._data[:k]
+            self._data = grown
+            commands = np.zeros((self._capacity, self._commands.shape[1]))
+            commands[:k] = self._commands[:k]
+            self._commands = commands
+        return self._data[k:k + rows], self._commands[k:k + rows]
+
+    def commit(self, rows: int) -> None:
+        """``rows`` rows of the last :meth:`reserve` are filled."""
+        self._filled += rows
+        self._count += rows
+
     def _store_commands(self, k: int, commands) -> None:
         # Corner-major (corner 0's COMMAND_FIELDS, then corner 1's, ...): one attrgetter call per corner.
         if commands is not None:
@@ -376,13 +402,17 @@ def run_ideal(config: ProjectConfig, scenario, *,
 
 
 def run_inproc(config: ProjectConfig, scenario, controller: str, *,
-               progress: Callable[[float, float, float], None] | None = None) -> RunResult:
+               progress: Callable[[float, float, float], None] | None = None,
+               compiled_loop: bool = True) -> RunResult:
     """Run ``scenario`` with ``controller`` ("hps" | "mpid" | "dcc") in this process.
 
-    ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second.
+    ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second (per block of the
+    compiled loop, about a simulated second). ``compiled_loop`` false steps the Python loop below even where
+    the compiled one can run (the same record, bit for bit; the tests compare them).
     """
     from ..control import ReferenceLatency  # noqa: PLC0415
     from ..model.plant import Plant  # noqa: PLC0415
+    from .compiled_loop import CompiledLoop  # noqa: PLC0415
     from .metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
     check_controller(controller)
@@ -401,6 +431,14 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     # log_row(), read without building per-step objects (CornerController.update_values, plant.sensor_lists,
     # plant.log_vector). The ROS engine steps the object interface and gets identical values.
     ticker = _ProgressTicker(progress, scenario.duration_s)
+    if compiled_loop and CompiledLoop.supports(central, corner_controllers):
+        # The same loop compiled (sim/compiled_loop.py: the same kernels in the same order), a block of steps
+        # per call; the stroke-servo cascade's corners, which are not compiled, take the loop below.
+        loop = CompiledLoop(plant, central, corner_controllers, config.mpid.reference_latency_steps)
+        while not plant.finished:
+            loop.run(recorder, layout, COMPILED_BLOCK_STEPS)
+            ticker.tick(plant.time_s)
+        loop.finish()
     while not plant.finished:
         if corner_controllers is None:
             recorder.add_vector(plant.log_vector(), layout, None)
