@@ -246,7 +246,7 @@ def _short(name, seconds):
 @pytest.mark.parametrize("variant", ["shipped", "delay2_latency2", "ideal_sensors_no_delay", "six_axles"])
 def test_the_compiled_loop_records_what_the_python_loop_records(controller, variant):
     """run_inproc's compiled loop and its Python loop (compiled_loop=False), the same record bit for bit;
-    2.5 s is several blocks of sensor draws and of the compiled loop."""
+    5 s crosses a block of sensor draws and a block of the compiled loop."""
     from vehicle_dcc.params import builtin_overlay  # noqa: PLC0415
 
     config = load_config(builtin_overlay("vehicle_dcc_6axle")) if variant == "six_axles" else load_config()
@@ -258,7 +258,7 @@ def test_the_compiled_loop_records_what_the_python_loop_records(controller, vari
                                          "stroke_adc_bits": 0, "stroke_rate_output": True,
                                          "imu_accel_noise_density": 0.0, "imu_gyro_noise_density": 0.0,
                                          "imu_attitude_error_rad": 0.0})
-    scenario = _short("bump10", 2.5)
+    scenario = _short("bump10", 5.0)
     fast = run_inproc(config, scenario, controller).record
     slow = run_inproc(config, scenario, controller, compiled_loop=False).record
     assert set(fast.signals) == set(slow.signals)

@@ -9,7 +9,7 @@ one set of draws per control step, taken when the plant reaches the step (``draw
 anybody reads the sensors. So the in-process engine and the ROS lockstep graph, which read the sensors in
 different orders and numbers of times, see the very same samples bit for bit.
 
-How the draws are taken (speed, not semantics): the generator fills a block of ``DRAW_BLOCK_STEPS`` steps'
+How the draws are taken (speed, not semantics): the generator fills a block of ``DRAW_BLOCK_STEPS`` (1024) steps'
 draws in one vectorised call, and step k reads its row of the block. The normals of one call of size
 (B, m) are the same stream, in the same order, as B calls of size m (the generator draws element by
 element; ``test/model/test_sensor_kernel.py`` checks it), so step k's draws are what one call per step
@@ -40,7 +40,7 @@ from ..params import ProjectConfig
 
 # Order of one step's standard-normal draws: pressures (2n), strokes (n), accel (3), gyro (3), attitude (2).
 _IMU_DRAWS = 3 + 3 + 2
-DRAW_BLOCK_STEPS = 256   # steps of draws taken from the generator in one call
+DRAW_BLOCK_STEPS = 1024   # steps of draws taken from the generator in one call
 
 # --- Named indices into the sensor parameter vector (SensorModel.params_vector) --------------------
 SNS_IDEAL = 0             # 1.0: the samples are the true signals

@@ -19,6 +19,7 @@ with overall gain K = 1. Pure numpy/scipy; no ROS. See docs/comfort.md for the m
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -100,6 +101,9 @@ def _prewarp(f_hz: float, fs: float) -> float:
 def wk_sos(sample_rate_hz: float) -> np.ndarray:
     """The discrete W_k at sample_rate_hz as second-order sections (scipy ``sos`` layout).
 
+    A new copy of the design (:func:`_wk_sos_design`, kept per sample rate: the design costs more than
+    filtering a 20 s run's record with it, and every run's metrics want it twice).
+
     Four rows (high-pass, low-pass, transition, step), three when fs <= 200 Hz (see below).
 
     Each analog section goes through the bilinear transform s = 2*fs*(z - 1)/(z + 1) after its own
@@ -123,10 +127,15 @@ def wk_sos(sample_rate_hz: float) -> np.ndarray:
     low-pass cannot be realised at all and is left out: the sampled signal has no content above
     Nyquist for it to remove, and the rest of the chain is unchanged.
     """
-    fs = _check_rate(sample_rate_hz)
+    return _wk_sos_design(_check_rate(sample_rate_hz)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _wk_sos_design(fs: float) -> np.ndarray:
+    """The design of :func:`wk_sos` at the checked rate ``fs`` (cached; callers get copies)."""
     nyquist = fs / 2.0
     if max(F1_HZ, F3_HZ, F4_HZ, F5_HZ, F6_HZ) >= nyquist:
-        raise ConfigError(f"sample rate {sample_rate_hz!r} Hz is too low for W_k: its corners up to"
+        raise ConfigError(f"sample rate {fs!r} Hz is too low for W_k: its corners up to"
                           f" {max(F3_HZ, F4_HZ)} Hz must lie below Nyquist ({nyquist} Hz)")
     w1, w3, w4, w5, w6 = (_prewarp(f, fs) for f in (F1_HZ, F3_HZ, F4_HZ, F5_HZ, F6_HZ))
     g = (_w(F5_HZ) / _w(F6_HZ)) ** 2

@@ -27,7 +27,7 @@ from ..errors import ConfigError
 from ..params import ProjectConfig
 
 CONTROLLERS = ("hps", "mpid", "dcc")
-COMPILED_BLOCK_STEPS = 250   # steps per call of the compiled loop (1 s at 4 ms: progress between blocks)
+COMPILED_BLOCK_STEPS = 1000   # steps per call of the compiled loop (4 s at 4 ms; progress between blocks)
 
 # Per-step values kept from each CornerCommand, as (record key, attribute, dtype).
 COMMAND_FIELDS = (
@@ -406,8 +406,8 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
                compiled_loop: bool = True) -> RunResult:
     """Run ``scenario`` with ``controller`` ("hps" | "mpid" | "dcc") in this process.
 
-    ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second (per block of the
-    compiled loop, about a simulated second). ``compiled_loop`` false steps the Python loop below even where
+    ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second (at most once per
+    block of the compiled loop, 4 simulated seconds). ``compiled_loop`` false steps the Python loop below even where
     the compiled one can run (the same record, bit for bit; the tests compare them).
     """
     from ..control import ReferenceLatency  # noqa: PLC0415
