@@ -3,7 +3,8 @@ reports and bag info per run, the scenario stored by name and YAML, no run folde
 QoS in metadata.yaml as the writers offer it; --duration, --run-dir and the progress line.
 
 One short compare (0.4 s of convex10) is shared by the tests of this module: each controller's graph
-still starts every node process, so the run costs most of a minute on a loaded machine.
+still starts every node process, so the run costs most of a minute on a loaded machine. It is `make
+demo`'s command (compare --engine ros --record --plots --json) on a shorter run.
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def compared(tmp_path_factory):
     env = dict(os.environ, TMPDIR=str(tmp))
     record = base / "bags"
     proc = cli("compare", "--engine", "ros", "--scenario", "convex10", "--duration", str(DURATION_S),
-               "--record", str(record), "--json", str(base / "compare.json"), env=env)
+               "--record", str(record), "--plots", str(base / "plots"), "--json", str(base / "compare.json"), env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return base, record, tmp, proc, json.loads((base / "compare.json").read_text())
 
@@ -61,6 +62,17 @@ def test_one_rosbag2_directory_per_controller_that_rosbags_opens(compared):
         with AnyReader([bag], default_typestore=typestore) as reader:
             assert reader.message_count == total
             assert {c.topic for c in reader.connections} >= {"/imu/data", "/clock", "/plant/state"}
+
+
+def test_the_demo_command_records_plots_and_compares_on_the_graph(compared):
+    """`make demo`'s outputs: the three graph runs and the ideal impedance the DCC emulates (always in process),
+    figures, the JSON and the printed table."""
+    base, _, _, proc, result = compared
+    assert set(result["results"]) == {*CONTROLLERS, "ideal"}, result.keys()
+    assert result["results"]["ideal"]["engine"] == "inproc"
+    assert all(result["results"][c]["engine"] == "ros" for c in CONTROLLERS)
+    assert list((base / "plots").glob("*.png"))
+    assert "body accel PTP [m/s^2]" in proc.stdout  # the printed table
 
 
 def test_the_bag_stores_the_scenario_name_and_its_whole_yaml_not_a_path(compared):
@@ -173,6 +185,15 @@ def test_run_dir_keeps_the_run_folder(tmp_path):
     (["simulate", "--engine", "ros", "--controller", "hps", "--scenario", "convex10", "--record", "/"],
      "--record '/' already exists"),
 ])
-def test_bad_duration_and_run_dir_are_one_line_errors(argv, needle):
-    proc = cli(*argv, timeout=120)
-    assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+def test_bad_duration_and_run_dir_are_one_line_errors(argv, needle, capsys):
+    """In this process (the command line's own main, as its console script calls it): a node-free check
+    needs no interpreter start-up of its own; test_bad_input_properties runs the real process."""
+    from vehicle_dcc.cli import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1, err

@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import re
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +14,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys.base import Nodetype
 
 from vehicle_dcc import topics
-from vehicle_dcc.model.scenarios import load_scenario
-from vehicle_dcc.params import load_config
 from vehicle_dcc.recording import BagReader, plant_state, record_from_bag
-from vehicle_dcc.ros.orchestrate import run_ros
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYOUT = ROOT / "config" / "foxglove" / "vehicle_dcc.json"
@@ -43,14 +39,12 @@ def _plot_paths(layout: dict) -> list[tuple[str, str]]:
 
 
 @pytest.fixture(scope="module")
-def graph_bag(tmp_path_factory):
-    """A short DCC run on the node graph, recorded by the imu_logger as `simulate --record` records it."""
-    tmp = tmp_path_factory.mktemp("foxglove")
-    config = load_config()
-    live = run_ros(config, replace(load_scenario("convex10"), duration_s=0.4), "dcc", record=tmp / "bag",
-                   run_dir=tmp / "run")
+def graph_bag(recorded_dcc):
+    """A short DCC run on the node graph, recorded by the imu_logger as `simulate --record` records it
+    (the session's, test/ros/conftest.py)."""
+    bag, _, live, _ = recorded_dcc
     assert live.extra["recording"]["complete"] is True, live.extra["recording"]["summary"]
-    return tmp / "bag", live
+    return bag, live
 
 
 def test_the_shipped_layout_is_the_generators_output_and_every_panel_is_placed():

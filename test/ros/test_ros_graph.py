@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from graph_checks import assert_moves, assert_same_record, assert_same_telemetry, rough_road
 from proc_guard import run_guarded
+from proc_wait import wait_for_file
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
@@ -35,14 +36,23 @@ def short(name: str, duration_s: float):
 LOCKSTEP_S = 1.0  # 250 steps of rough_road: every wheel moves from step 0
 
 
+def _impaired_bus():
+    from vehicle_dcc.bus.impairment import BusImpairment
+
+    return BusImpairment(delay_cycles=3, jitter_cycles=1, loss_prob=0.2, seed=4)
+
+
 @pytest.fixture(scope="module")
 def lockstep(config, tmp_path_factory):
     """One fault-free lockstep graph run per controller on the rough road, each with its in-process run;
-    shared by the comparison, the graph-shape and the bus tests, so each graph runs once."""
+    shared by the comparison, the graph-shape and the bus tests, so each graph runs once. The DCC graph runs
+    on an impaired bus: its corners receive nothing from the bus, so the impairment cannot touch it, and
+    its run must be the engine's all the same (test_bus_impairment_... says so in its own terms)."""
     scenario = rough_road(LOCKSTEP_S)
     runs = {}
     for controller in ("hps", "dcc", "mpid"):
-        ros = run_ros(config, scenario, controller, run_dir=tmp_path_factory.mktemp(f"lockstep_{controller}"))
+        ros = run_ros(config, scenario, controller, run_dir=tmp_path_factory.mktemp(f"lockstep_{controller}"),
+                      impairment=_impaired_bus() if controller == "dcc" else None)
         runs[controller] = (ros, run_inproc(config, scenario, controller))
     return runs
 
@@ -224,15 +234,42 @@ def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_
     assert_moves(result.record, "dcc", steps=slice(killed["step"], None), corners=others)
 
 
-@pytest.mark.parametrize("kind", ["nan", "inf", "stale"])
-def test_bad_sensor_values_never_reach_a_valve(config, tmp_path, kind):
-    result = run_ros(config, short("convex10", 1.5), "dcc", run_dir=tmp_path, faults=[f"{kind}:r2@0.5"])
+# One run for the sensor faults and the kill the run never reaches: each sensor fault on its own corner (they
+# act per corner), the kill on a fourth, and the last two corners untouched.
+SENSOR_FAULTS = {"l1": "nan", "r2": "inf", "l3": "stale"}
+SENSOR_FAULT_S = 0.5
+
+
+@pytest.fixture(scope="module")
+def sensor_faults_run(config, tmp_path_factory):
+    faults = [f"{kind}:{corner}@{SENSOR_FAULT_S}" for corner, kind in SENSOR_FAULTS.items()] + ["kill:r1@30"]
+    return run_ros(config, short("convex10", 1.5), "dcc", run_dir=tmp_path_factory.mktemp("sensor_faults"),
+                   faults=faults)
+
+
+@pytest.mark.parametrize("corner, kind", list(SENSOR_FAULTS.items()))
+def test_bad_sensor_values_never_reach_a_valve(config, sensor_faults_run, corner, kind):
+    result = sensor_faults_run
     currents = result.record.signals["current_a"]
     assert np.all(np.isfinite(currents))
-    r2 = config.vehicle.geometry.ids.index("r2")
-    onset = int(0.5 / config.simulation.control_period_s) + 1
-    assert np.all(result.record.signals["fallback"][onset:, r2])
-    assert np.all(currents[onset:, r2] == 0.0)
+    i = config.vehicle.geometry.ids.index(corner)
+    # a non-finite sample is refused at once, from the fault's own step K; a frozen one shows from the step
+    # after it, the first whose stamp does not advance
+    onset = fault_step(SENSOR_FAULT_S, config.simulation.control_period_s) + (kind == "stale")
+    fallback = result.record.signals["fallback"][:, i]
+    assert not np.any(fallback[:onset]) and np.all(fallback[onset:]), (kind, np.flatnonzero(fallback)[:3])
+    assert np.all(currents[onset:, i] == 0.0)
+    assert np.any(currents[:onset, i] != 0.0)  # its law ran before the fault
+
+
+def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, sensor_faults_run):
+    result = sensor_faults_run
+    assert result.extra["completed"] is True
+    assert [(f["kind"], f["where"]) for f in result.extra["faults"]] == [("fault_skipped", "r1")]
+    # the plant was told to hold before step 7500, which it never reached: it held nowhere
+    assert result.extra["lockstep"]["fault_holds"] == []
+    untouched = [config.vehicle.geometry.ids.index(c) for c in config.vehicle.geometry.ids if c not in SENSOR_FAULTS]
+    assert not np.any(result.record.signals["fallback"][:, untouched])
 
 
 def test_bad_fault_spec_is_rejected_before_anything_starts(config, tmp_path):
@@ -245,15 +282,6 @@ def test_a_bad_observer_count_is_rejected_before_anything_starts(config, tmp_pat
     with pytest.raises(ConfigError, match=r"observers = -1: a whole number >= 0"):
         run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, observers=-1)
     assert not (tmp_path / "logs").exists()
-
-
-def test_a_kill_the_run_never_reached_is_reported_as_skipped(config, tmp_path):
-    result = run_ros(config, short("convex10", 0.5), "dcc", run_dir=tmp_path, faults=["kill:l1@30"])
-    assert result.extra["completed"] is True
-    assert [(f["kind"], f["where"]) for f in result.extra["faults"]] == [("fault_skipped", "l1")]
-    # the plant was told to hold before step 7500, which it never reached: it held nowhere
-    assert result.extra["lockstep"]["fault_holds"] == []
-    assert not np.any(result.record.signals["fallback"])
 
 
 @pytest.mark.parametrize("params, named, reason", [
@@ -270,17 +298,16 @@ def test_the_plant_rejects_bad_hold_steps_by_name(params, named, reason):
 
 
 def test_the_plant_refuses_to_hold_in_real_time():
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
-                           "-p", "hold_at_steps:=[5]", "-p", "timing:=realtime"], capture_output=True, text=True,
-                          timeout=120)
+    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
+                        "-p", "hold_at_steps:=[5]", "-p", "timing:=realtime"])
     assert proc.returncode == 2, proc.stderr
     assert "hold_at_steps = [5]: only a lockstep plant can hold (timing = 'realtime')" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 
 def test_node_runs_by_itself_and_rejects_a_bad_parameter_by_name():
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.ros.nodes.corner_controller", "--ros-args",
-                           "-p", "corner:=z9"], capture_output=True, text=True, timeout=60)
+    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.ros.nodes.corner_controller", "--ros-args",
+                        "-p", "corner:=z9"])
     assert proc.returncode == 2
     assert "corner = 'z9'" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -313,11 +340,9 @@ def long_run(tmp_path):
                                 stderr=subprocess.STDOUT)
         log.close()
         started.append(proc)
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not (tmp_path / "logs" / "plant_sim.log").exists():
-            time.sleep(0.2)
-        assert (tmp_path / "logs" / "plant_sim.log").exists()
-        time.sleep(2.0)
+        # under way: the plant has stepped through its first record block (written as it goes, 1 s of steps),
+        # waited for under the orchestrator's CPU-time guard, not for a fixed time
+        wait_for_file(tmp_path / "result.rows.f64", proc)
         return proc
 
     yield start
@@ -347,42 +372,35 @@ def test_sigint_to_the_orchestrator_leaves_no_orphan_processes(tmp_path, long_ru
     assert leftovers == []
 
 
-def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(config, tmp_path):
-    bag = tmp_path / "bag"
-    scenario = rough_road(1.0)
-    live = run_ros(config, scenario, "dcc", record=bag, run_dir=tmp_path / "run")
+def test_recorded_graph_run_reports_the_live_metrics_and_replays_the_controller(config, recorded_dcc, tmp_path):
+    bag, run_dir, live, scenario = recorded_dcc  # the session's (test/ros/conftest.py)
     # with the logger in the loop the graph is still the in-process engine, every signal bit for bit
     inproc = run_inproc(config, scenario, "dcc").record
     assert_moves(inproc, "dcc")
     assert_same_record(live.record, inproc, controller="dcc")
     assert_same_telemetry(bag, inproc)  # and the corners' own telemetry, which only the bag holds
-    stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
+    stats = json.loads((run_dir / "logger_stats.json").read_text())
     assert all(s["received"] == s["written"] + s["repeats"] and s["failed"] == 0 for s in stats.values())
     assert live.extra["recording"]["complete"] is True, live.extra["recording"]["summary"]
     assert stats[topics.resolve(topics.PLANT_STATE)]["written"] == live.steps
     report_json = tmp_path / "report.json"
     cli = [sys.executable, "-m", "vehicle_dcc.cli"]
-    subprocess.run([*cli, "report", str(bag), "--json", str(report_json)], check=True, capture_output=True,
-                   timeout=120)
+    report = run_guarded([*cli, "report", str(bag), "--json", str(report_json)])
+    assert report.returncode == 0, report.stderr
     reported = json.loads(report_json.read_text())["metrics"]
     assert json.dumps(reported, sort_keys=True) == json.dumps(live.metrics, sort_keys=True)
-    verify = subprocess.run([*cli, "replay", str(bag), "--verify-controller", "r3"], capture_output=True,
-                            text=True, timeout=120)
+    verify = run_guarded([*cli, "replay", str(bag), "--verify-controller", "r3"])
     assert verify.returncode == 0, verify.stdout + verify.stderr
     assert f"{live.steps} bit-identical, 0 mismatched" in verify.stdout
 
 
 def test_bus_impairment_cannot_touch_dcc_and_changes_the_centralized_scheme(config, lockstep, tmp_path):
-    """The ideal-bus runs are the lockstep fixture's (each bit-identical to the in-process engine)."""
-    from vehicle_dcc.bus.impairment import BusImpairment
-
+    """The ideal-bus runs, and the DCC run on the impaired bus, are the lockstep fixture's."""
     scenario = rough_road(LOCKSTEP_S)
-    impaired = BusImpairment(delay_cycles=3, jitter_cycles=1, loss_prob=0.2, seed=4)
-    dcc = run_ros(config, scenario, "dcc", run_dir=tmp_path / "dcc_bad", impairment=impaired)
-    ideal_dcc = lockstep["dcc"][1].record
+    dcc, ideal_dcc = lockstep["dcc"][0], lockstep["dcc"][1].record
     assert_moves(ideal_dcc, "dcc")
     assert_same_record(dcc.record, ideal_dcc, controller="dcc")  # DCC corners receive nothing from the bus
-    mpid = run_ros(config, scenario, "mpid", run_dir=tmp_path / "mpid_bad", impairment=impaired)
+    mpid = run_ros(config, scenario, "mpid", run_dir=tmp_path / "mpid_bad", impairment=_impaired_bus())
     ideal_mpid = lockstep["mpid"][1].record
     assert_moves(ideal_mpid, "mpid")
     # the references come late and some not at all: the valves answer otherwise, and so does the body
@@ -403,33 +421,3 @@ def test_a_terminated_or_killed_orchestrator_leaves_no_node_running(tmp_path, lo
         leftovers = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
         time.sleep(0.5)
     assert leftovers == []
-
-
-def test_the_demo_command_records_plots_and_compares_on_the_graph(config, tmp_path):
-    """`make demo`'s command on a short convex10: one finished bag directory per controller, plots, the
-    JSON and the table."""
-    import json
-
-    from vehicle_dcc.recording import BagReader
-    from vehicle_dcc.ros.launch import write_scenario_file
-
-    scenario_file = write_scenario_file(short("convex10", 0.6), tmp_path / "convex10_short.yaml")
-    out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", "compare", "--engine", "ros",
-                           "--scenario", str(scenario_file),
-                           "--record", str(out / "bags"), "--plots", str(out / "plots"),
-                           "--json", str(out / "compare.json")],
-                          capture_output=True, text=True, timeout=600, cwd=Path(__file__).resolve().parents[2])
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    doc = json.loads((out / "compare.json").read_text())
-    # the three graph runs, and the ideal impedance the DCC emulates (always in process)
-    assert set(doc["results"]) == {"hps", "mpid", "dcc", "ideal"}, doc.keys()
-    assert doc["results"]["ideal"]["engine"] == "inproc"
-    # one rosbag2 directory per controller (test_compare_record.py checks them with other readers)
-    assert sorted(p.name for p in (out / "bags").iterdir()) == ["dcc", "hps", "ideal.npz", "mpid"]
-    for controller in ("hps", "mpid", "dcc"):
-        bag = out / "bags" / controller
-        assert (bag / "metadata.yaml").is_file()
-        assert BagReader(bag).message_count > 0
-    assert list((out / "plots").glob("*.png"))
-    assert "body accel PTP [m/s^2]" in proc.stdout  # the printed table
