@@ -7,13 +7,12 @@ import subprocess
 import sys
 from dataclasses import replace
 
-import numpy as np
 import pytest
+from graph_checks import assert_moves, assert_same_record, rough_road
 
 from vehicle_dcc import topics
 from vehicle_dcc.commands._runner import recording_gaps
 from vehicle_dcc.commands.replay import verify_controller
-from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import load_config
 from vehicle_dcc.recording import BagReader
 from vehicle_dcc.ros.nodes.common import period_ns
@@ -67,47 +66,47 @@ def expected_steps(config, topic: str, steps: int) -> list[int]:
     return list(range(steps))
 
 
+def nice_logger(kind, target):
+    """The logger at the lowest CPU priority: beside three busy loops it falls far behind a free-running plant."""
+    return ["nice", "-n", "19"] if kind == "logger" else []
+
+
+RUN_S = 1.0  # rough_road: every wheel moves from step 0
+STEPS = 250
+
+
 @pytest.mark.parametrize("controller", ["hps", "dcc", "mpid"])
 def test_under_load_every_per_step_topic_holds_exactly_one_message_per_step(config, controller, tmp_path,
                                                                              busy_loops):
-    scenario = replace(load_scenario("convex10"), duration_s=2.0)
-    result = run_ros(config, scenario, controller, record=tmp_path / "bag", run_dir=tmp_path / "run")
-    assert result.extra["completed"] is True and result.steps == 500
+    """Beside three busy loops; the DCC run's logger is also starved on purpose (nice 19): the plant waits
+    for it (at most LOGGER_WINDOW_STEPS ahead), so that run is slower, and its bag is whole too."""
+    scenario = rough_road(RUN_S)
+    starved = controller == "dcc"
+    result = run_ros(config, scenario, controller, record=tmp_path / "bag", run_dir=tmp_path / "run",
+                     process_prefix=nice_logger if starved else None)
+    assert result.extra["completed"] is True and result.steps == STEPS
+    assert result.extra["faults"] == []
+    if starved:
+        assert result.extra["lockstep"]["longest_logger_wait_s"] > 0.0  # it did hold the plant back
     check = result.extra["recording"]
     assert check["complete"] is True, check["summary"]
     wanted = per_step_topics(config, controller)
     steps = recorded_steps(tmp_path / "bag", config, wanted)
     for topic in wanted:
-        assert steps[topic] == expected_steps(config, topic, 500), (topic, len(steps[topic]))
+        assert steps[topic] == expected_steps(config, topic, STEPS), (topic, len(steps[topic]))
     # the logger threw nothing away but lockstep re-sends, and wrote what it received
     stats = json.loads((tmp_path / "run" / "logger_stats.json").read_text())
     for topic in wanted:
         s = stats[topic]
         assert s["failed"] == 0 and s["received"] == s["written"] + s["repeats"], topic
-        assert s["written"] == len(expected_steps(config, topic, 500)), topic
-    # and recording never touches control: the ride is the in-process engine's
+        assert s["written"] == len(expected_steps(config, topic, STEPS)), topic
+    # and recording never touches control: the ride is the in-process engine's, every signal bit for bit
     inproc = run_inproc(config, scenario, controller)
-    np.testing.assert_array_equal(result.record.signals["stroke_m"], inproc.record.signals["stroke_m"])
+    assert_moves(inproc.record, controller)
+    assert_same_record(result.record, inproc.record, controller=controller)
     if controller != "hps":  # and a fresh controller fed the bag's inputs (with the CAN timing) answers the same
         verified = verify_controller(tmp_path / "bag", "l1")
-        assert verified.ok and verified.compared == verified.matches == 500, verified
-
-
-def test_a_starved_logger_slows_the_run_and_loses_nothing(config, tmp_path, busy_loops):
-    """The logger at the lowest CPU priority beside three busy loops falls far behind a free-running
-    plant; the plant waits for it (at most LOGGER_WINDOW_STEPS ahead), so the bag is whole."""
-    scenario = replace(load_scenario("convex10"), duration_s=2.0)
-
-    def nice_logger(kind, target):
-        return ["nice", "-n", "19"] if kind == "logger" else []
-
-    result = run_ros(config, scenario, "dcc", record=tmp_path / "bag", run_dir=tmp_path / "run",
-                     process_prefix=nice_logger)
-    assert result.extra["faults"] == []
-    assert result.extra["recording"]["complete"] is True, result.extra["recording"]["summary"]
-    assert result.extra["lockstep"]["longest_logger_wait_s"] > 0.0  # it did hold the plant back
-    steps = recorded_steps(tmp_path / "bag", config, per_step_topics(config, "dcc"))
-    assert all(v == list(range(500)) for v in steps.values())
+        assert verified.ok and verified.compared == verified.matches == STEPS, verified
 
 
 def test_a_gap_in_the_bag_makes_the_command_fail_naming_topic_and_steps(capsys):

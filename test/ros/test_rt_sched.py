@@ -127,15 +127,33 @@ def test_cli_rejects_an_unknown_node_kind_for_affinity():
     assert "'logger'" in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.fixture(scope="module")
+def realtime_mpid(tmp_path_factory):
+    """A real-time M-PID run under rt scheduling whose central node holds back one set of references for 0.1 s
+    (delay:mpid@0.2+0.1), with the nodes' trace on (nodes.trace): (run folder, trace folder, result). The
+    clock test and the held-reference test check it."""
+    from vehicle_dcc.ros.nodes.trace import TRACE_ENV
+
+    tmp = tmp_path_factory.mktemp("realtime_mpid")
+    scenario = replace(load_scenario("convex10"), duration_s=0.8)
+    ros = run_ros(load_config(), scenario, "mpid", run_dir=tmp / "run", timing="realtime", rt_scheduling=True,
+                  faults=["delay:mpid@0.2+0.1"], process_env={TRACE_ENV: str(tmp / "trace")})
+    return tmp / "run", tmp / "trace", ros
+
+
 @pytest.mark.parametrize("controller", ["dcc", "mpid"])
-def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_path, controller):
+def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_path, controller, request):
     """The step-0 handshake: the plant starts its 4 ms clock only after every controller answered step 0,
     and a controller takes its scheduling just before its first answer (the M-PID node before its first
     references, which a servo corner's first answer waits for). So every node, the M-PID node included,
-    was under its scheduling before the first timed step, however slow the start-up on this machine."""
+    was under its scheduling before the first timed step, however slow the start-up on this machine.
+    (The M-PID run is the module's, whose one delayed set of references comes long after step 0.)"""
     config = load_config()
-    scenario = replace(load_scenario("convex10"), duration_s=0.4)
-    ros = run_ros(config, scenario, controller, run_dir=tmp_path, timing="realtime", rt_scheduling=True)
+    if controller == "mpid":
+        ros = request.getfixturevalue("realtime_mpid")[2]
+    else:
+        scenario = replace(load_scenario("convex10"), duration_s=0.4)
+        ros = run_ros(config, scenario, controller, run_dir=tmp_path, timing="realtime", rt_scheduling=True)
     rt = ros.extra["realtime"]
     nodes = ros.extra["scheduling"]["nodes"]
     expected = {topics.PLANT_NODE, *(topics.node_name_corner(c) for c in config.vehicle.geometry.ids)}
@@ -152,19 +170,14 @@ def test_real_time_clock_starts_only_once_every_node_took_its_scheduling(tmp_pat
         assert all(r["applied"] for r in nodes.values())
 
 
-def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_node_is_late(tmp_path, monkeypatch):
+def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_node_is_late(realtime_mpid):
     """The central node holds back one set of references for 0.1 s (delay:mpid@0.2+0.1): in real time the
     plant goes on, and so do the servo corners (late_reference:=hold), each answering the steps whose own
     reference has not come with the newest one it has. The run counts those steps per corner
     (realtime.late_references) apart from its deadline misses; SecOC judged every reference that came (none
     forged or replayed). With the nodes' trace on (nodes.trace), each corner noted every held step."""
-    from vehicle_dcc.ros.nodes.trace import TRACE_ENV
-
-    monkeypatch.setenv(TRACE_ENV, str(tmp_path / "trace"))
+    run_dir, trace, ros = realtime_mpid
     config = load_config()
-    scenario = replace(load_scenario("convex10"), duration_s=0.8)
-    ros = run_ros(config, scenario, "mpid", run_dir=tmp_path / "run", timing="realtime", rt_scheduling=True,
-                  faults=["delay:mpid@0.2+0.1"])
     late = ros.extra["realtime"]["late_references"]
     corners = config.vehicle.geometry.ids
     assert late["complete"] is True and set(late["per_corner"]) == set(corners)
@@ -172,15 +185,15 @@ def test_in_real_time_servo_corners_hold_the_newest_reference_while_the_central_
     assert late["total"] == sum(late["per_corner"].values())
     assert any(step >= 50 for step in late["steps"]), late  # held from the delayed step (0.2 s) on
     for corner in corners:
-        stats = json.loads((tmp_path / "run" / f"corner_stats_{corner}.json").read_text())
+        stats = json.loads((run_dir / f"corner_stats_{corner}.json").read_text())
         assert stats["late_reference"] == "hold"
         assert stats["references"]["forged"] == 0 and stats["references"]["replayed"] == 0
         events = [json.loads(line) for line in
-                  (tmp_path / "trace" / f"trace_{topics.node_name_corner(corner)}.json").read_text().splitlines()]
+                  (trace / f"trace_{topics.node_name_corner(corner)}.json").read_text().splitlines()]
         held = [e for e in events if e[1] == "held"]
         assert len(held) == stats["late_references"] and all(e[3] < e[2] - 1 for e in held), corner
-    assert (tmp_path / "trace" / f"trace_{topics.PLANT_NODE}.json").exists()
-    assert (tmp_path / "trace" / f"trace_{topics.MPID_NODE}.json").exists()
+    assert (trace / f"trace_{topics.PLANT_NODE}.json").exists()
+    assert (trace / f"trace_{topics.MPID_NODE}.json").exists()
 
 
 def test_only_a_real_time_run_gives_controllers_the_newest_sample_and_servo_corners_the_held_reference(tmp_path):
