@@ -84,6 +84,8 @@ def test_killed_logger_leaves_its_finished_chunks_readable_and_the_restart_appen
     waited = entry["longest_answer_wait_s"]
     logger_events = [(e["kind"], e["where"]) for e in entry["events"] if e["where"] == "logger"]
     assert ("killed", "logger") in logger_events and ("restarted", "logger") in logger_events, logger_events
+    # (never restart_unfinished: the restart lands in a lockstep hold that lasts until the new logger is up,
+    # so the run cannot end while it is still starting; test_the_final_stop_waits_... checks the final wait)
     assert {k for k, _ in logger_events} <= {"killed", "restarted", "logger_timeout", "logger_lost", "recovered"}
     assert [e for e in entry["events"] if e["where"] != "logger"] == [], (entry["events"], waited)
     assert {c: v["fallback_steps"] for c, v in entry["corners"].items()} == dict.fromkeys(entry["corners"], 0), waited
@@ -166,22 +168,6 @@ def test_restarted_central_node_is_trusted_again_because_its_freshness_counts_on
         (c, np.flatnonzero(signals["fallback"][:, i])) for i, c in enumerate(config.vehicle.geometry.ids)]
     assert np.all(signals["faults"][expected] == FAULT_REFERENCE_LOST) and not np.any(signals["faults"][~expected])
     assert np.all(signals["current_a"][expected] == 0.0)
-
-
-def test_a_logger_restarted_late_in_the_run_still_closes_a_valid_file(tmp_path):
-    """Whether or not the run ends while the restarted logger is still starting, the restart leaves a
-    finished file (the orchestrator waits for its ready line before the final SIGTERM)."""
-    from vehicle_dcc.reliability.campaign import bag_survival
-    from vehicle_dcc.ros.orchestrate import run_ros
-
-    config = load_config()
-    result = run_ros(config, replace(load_scenario("convex10"), duration_s=3.0), "dcc", record=tmp_path / "bag",
-                     run_dir=tmp_path / "run", faults=["kill:logger@1.2+0.05"])
-    kinds = [e["kind"] for e in result.extra["faults"]]
-    assert "killed" in kinds and "restarted" in kinds and "restart_unfinished" not in kinds, kinds
-    per_file = bag_survival(tmp_path / "bag", result.steps)["per_file"]
-    assert [f["file"] for f in per_file] == ["bag_0.mcap", "bag_1.mcap"]
-    assert per_file[0]["recovered"] and not per_file[1]["recovered"]  # the restart's file is whole
 
 
 class _IdleWatcher:
