@@ -257,6 +257,19 @@ def spin_until_shutdown(node: Node, executor, *, tick: Callable[[], None] | None
             tick()
 
 
+def hold_back(node: Node, seconds: float) -> bool:
+    """A delay fault's wait: ``seconds`` of wall time, ended early when the node's context shuts down (SIGTERM:
+    the orchestrator's stop, which a plain time.sleep would outlast until its SIGKILL grace ran out). True
+    once the whole delay has passed; False when the node is stopping (nothing is sent then)."""
+    deadline = time.monotonic() + seconds
+    while node.context.ok():
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return True
+        time.sleep(min(left, 0.05))  # a fault's wall-time delay, polled so that a stop ends it
+    return False
+
+
 def run_node(factory: Callable[[], Node], *, args: list[str] | None = None,
              loop: Callable[[Node, object], None] | None = None,
              executor_factory: Callable[[], object] | None = make_executor) -> int:

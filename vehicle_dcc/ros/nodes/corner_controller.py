@@ -73,7 +73,7 @@ from ...signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_RE
                         MODE_DCC, MODE_SERVO, CornerCommand, StrokeReferenceSample)
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard,
                      declare, declare_bus_impairment, declare_outside_readers,
-                     declare_project_parameters, drain_publishers, period_ns, run_node)
+                     declare_project_parameters, drain_publishers, hold_back, period_ns, run_node)
 from .scheduling import RtScheduling
 from .trace import open_trace
 from .waitset import WaitSetLoop
@@ -503,7 +503,8 @@ class CornerControllerNode(Node):
         if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
             self._delayed = True  # fault injection: one answer arrives late, past the plant's timeout
             self.get_logger().warning(f"delay fault: holding back the answer to step {step} for {self.delay_s} s")
-            time.sleep(self.delay_s)
+            if not hold_back(self, self.delay_s):
+                return  # stopped while it held the answer back
         # pre-serialized (nodes.wire): the same CDR rclpy would send, without building message objects
         valve = self._pack_valve(step, sec, nanosec, current, saturated, fallback, faults)
         # Before the first answer, not after it: the graph is up (every reader of ours matched; rt_sched: never

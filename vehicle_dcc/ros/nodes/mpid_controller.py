@@ -38,7 +38,7 @@ from ...control import MpidController
 from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard,
                      declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
-                     drain_publishers, period_ns, run_node)
+                     drain_publishers, hold_back, period_ns, run_node)
 from .scheduling import RtScheduling
 from .trace import open_trace
 from .wire import read_imu, read_imu_stamp, reference_packer
@@ -168,7 +168,8 @@ class MpidControllerNode(Node):
         if not self._delayed and 0.0 <= self.delay_at_s <= step * self._period_ns * 1e-9:
             self._delayed = True  # fault injection: one set of references arrives late
             self.get_logger().warning(f"delay fault: holding back the references of step {step} for {self.delay_s} s")
-            time.sleep(self.delay_s)
+            if not hold_back(self, self.delay_s):
+                return  # stopped while it held the references back
         # At the start, before the first references (every reader matched: the graph is up; rt_sched: never at
         # start), so that a servo corner's answer to step 0, which waits for them, proves this node's
         # scheduling too. A node restarted mid-run takes it only after its first references: its corners have
