@@ -6,13 +6,13 @@ session's domain, each compared with the in-process engine bit for bit.
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 from graph_checks import assert_moves, assert_same_record, assert_same_telemetry, rough_road
+from proc_guard import run_guarded
 
 from vehicle_dcc import topics
 from vehicle_dcc.errors import ConfigError
@@ -36,8 +36,8 @@ def test_a_bad_namespace_is_refused_naming_it(bad, why):
 
 
 def test_a_bad_namespace_on_the_command_line_is_one_line_and_status_2():
-    out = subprocess.run([*CLI, "simulate", "--engine", "ros", "--controller", "dcc", "--scenario", "convex10",
-                          "--namespace", "truck 2"], capture_output=True, text=True, timeout=120)
+    out = run_guarded([*CLI, "simulate", "--engine", "ros", "--controller", "dcc", "--scenario", "convex10",
+                       "--namespace", "truck 2"])
     assert out.returncode == 2
     assert "namespace 'truck 2'" in out.stderr and "Traceback" not in out.stderr
 
@@ -60,7 +60,17 @@ def _run(namespace, config, scenario, controller, tmp_path):
                    run_dir=tmp_path / namespace.strip("/") / "run", namespace=namespace)
 
 
-def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_domain_id):
+def _cli(capsys, *argv: str) -> tuple[int, str, str]:
+    """The command line's own main in this process (as its console script calls it): (status, stdout, stderr)."""
+    from vehicle_dcc.cli import main
+
+    capsys.readouterr()
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_domain_id, capsys):
     """/truck1 runs DCC, /truck2 runs DCC with another impedance, at the same time on the session's
     domain, each with its own logger. Cross-talk of any sensor, valve or clock sample would break the
     bit-identity of each with its own in-process run (the two rides differ); each graph and each bag
@@ -100,21 +110,19 @@ def test_two_trucks_run_at_once_on_one_domain_without_cross_talk(tmp_path, ros_d
 
         bag = tmp_path / ns.strip("/") / "bag"
         assert_same_telemetry(bag, inproc[ns].record, ns)  # the corners' own telemetry, from the bag
-        info = subprocess.run([*CLI, "bag", "info", str(bag)], capture_output=True, text=True, timeout=120)
-        assert info.returncode == 0, info.stderr
+        code, out, err = _cli(capsys, "bag", "info", str(bag))
+        assert code == 0, err
         # per topic: name, type (pkg/msg/Type), count, rate; the name is the token before the type
-        listed = [tokens[tokens.index(ty) - 1] for tokens in (line.split() for line in info.stdout.splitlines())
+        listed = [tokens[tokens.index(ty) - 1] for tokens in (line.split() for line in out.splitlines())
                   for ty in tokens if "/msg/" in ty]
         assert listed and all(t.startswith(ns + "/") for t in listed), listed
-        assert f'"namespace": "{ns}"' in info.stdout
-        report = subprocess.run([*CLI, "report", str(bag)], capture_output=True, text=True, timeout=120)
-        assert report.returncode == 0, report.stderr
-        assert json.dumps(json.loads(report.stdout)["metrics"], sort_keys=True) == json.dumps(result.metrics,
-                                                                                              sort_keys=True)
-        verify = subprocess.run([*CLI, "replay", str(bag), "--verify-controller", "l2"], capture_output=True,
-                                text=True, timeout=120)
-        assert verify.returncode == 0, verify.stdout + verify.stderr
-        assert f"{result.steps} bit-identical, 0 mismatched" in verify.stdout
+        assert f'"namespace": "{ns}"' in out
+        code, out, err = _cli(capsys, "report", str(bag))
+        assert code == 0, err
+        assert json.dumps(json.loads(out)["metrics"], sort_keys=True) == json.dumps(result.metrics, sort_keys=True)
+        code, out, err = _cli(capsys, "replay", str(bag), "--verify-controller", "l2")
+        assert code == 0, out + err
+        assert f"{result.steps} bit-identical, 0 mismatched" in out
 
 
 def test_a_bag_without_a_stored_namespace_is_read_where_its_topics_are(tmp_path):
