@@ -275,6 +275,15 @@ class CornerController:
                              self.stroke_reference_rate_m_s, self.sliding_variable, self.disturbance_estimate,
                              self.faults)
 
+    def warm_up(self) -> None:
+        """Load (or compile) the compiled law now, on scratch copies of its vectors: the first call of a
+        numba kernel in a process costs ~0.5 s (numba's start), which a node pays at start-up instead of
+        in its answer to step 0. This object's state is untouched."""
+        if self.compiled:
+            fl = self.force_loop
+            force_loop_corner_step(self.compiled_params, self.compiled_state.copy(), fl.params, fl.state.copy(), 0,
+                                   0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0)
+
     def pull_compiled_command(self, step: int) -> None:
         """The compiled corner's last command (its packed state) into this object's attributes."""
         (_, _, _, _, current, saturated, fallback, faults, force, force_error, reference, reference_rate, sliding,

@@ -198,6 +198,10 @@ class MpidController:
         """FAULT_* bits of the last update (signals.FAULT_NONFINITE_INPUT / FAULT_STALE_INPUT)."""
         return int(self.state[MPS_FAULTS])
 
+    def warm_up(self) -> None:
+        """Load (or compile) the compiled law now, on a scratch copy of its state (CornerController.warm_up)."""
+        mpid_update(self.params, self.state.copy(), 0, 0.0, 0.0, 0.0, 1.0, np.zeros_like(self._out))
+
     def update(self, imu: ImuSample) -> list[StrokeReferenceSample]:
         qx, qy, qz, qw = imu.orientation_xyzw
         step = imu.step

@@ -698,6 +698,9 @@ class Plant:
                                      ("cap_pressure_pa", "rod_pressure_pa", "stroke_m", "stroke_rate_m_s"))
         self._samples = np.zeros((4, n))
         self._imu = np.zeros(IMU_VALUES)
+        # Load (or compile) the sensor kernels now too, into the scratch outputs (the samples are read afresh).
+        self.sensors.corner_samples_array(self._row, *self._sensor_offsets, self._samples)
+        imu_values(0.0, 0.0, 0.0, 0.0, 0.0, np.zeros(2), self.sensors.draws, n, self.sensors.params_vector, self._imu)
 
     # --- time ---------------------------------------------------------------------------------------
     @property

@@ -214,6 +214,9 @@ class CornerControllerNode(Node):
         self._stats_writer = FileWriter() if self.stats_path else None
         if self.stats_path:  # also every second: a SIGKILLed or hung process still leaves recent totals
             self.create_timer(1.0, self._write_stats, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # The compiled law's first call (numba's start in this process, ~0.5 s) now, with the readers and writers
+        # already created: discovery goes on meanwhile, and step 0's answer does not wait for it.
+        self.law.warm_up()
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
 
     @staticmethod

@@ -86,6 +86,9 @@ class MpidControllerNode(Node):
         self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))
         self._trace = open_trace(topics.MPID_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
+        # The compiled law's first call (numba's start, ~0.5 s) now, the writers and the reader already made, so
+        # discovery goes on meanwhile and the first IMU sample is answered at once.
+        self.law.warm_up()
 
     def close(self) -> None:
         if self._trace is not None:
