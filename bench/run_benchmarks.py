@@ -11,10 +11,12 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-# (script, arguments): the graph twice, 3 axles with and without recording plus the real-time mode, and
+# (script, arguments): the in-process engine against the bare plant kernel (figures to docs/data/engine_bench.json),
+# the nodes' start-up with compiled laws; the graph twice, 3 axles with and without recording plus the real-time mode, and
 # 6 axles (12 corner processes) in lockstep; the real-time floor of this machine (the graph's data path
 # with every node's work taken out) for 3 and 6 axles, to read the real-time figures against.
-BENCHMARKS = [("bench_plant.py", []), ("bench_engine.py", []), ("bench_dds.py", []),
+BENCHMARKS = [("bench_plant.py", []), ("bench_engine.py", ["--json", str(HERE.parent / "docs" / "data" / "engine_bench.json")]),
+              ("bench_startup.py", []), ("bench_dds.py", []),
               ("bench_graph.py", ["--record"]),
               ("bench_graph.py", ["--params", str(HERE.parent / "config" / "vehicle_dcc_6axle.yaml"),
                                   "--realtime-duration", "0"]),
