@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from vehicle_dcc import cli
+from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.params import default_config_dir
 from vehicle_dcc.study.report import report, summary_table
 from vehicle_dcc.study.table import TableWriter, flatten_outcome, read_results, iter_rows
@@ -80,3 +81,23 @@ def test_the_small_example_study_runs_and_reports(tmp_path, capsys):
         image = mpimg.imread(plots / name)[..., :3]
         assert image.shape[0] > 300 and image.std() > 0.05, name   # drawn, not blank
     assert not (plots / "metric_over_axis.png").exists()           # no parameter axis in this study
+
+
+def test_the_metric_over_a_drawn_axis_is_drawn_and_a_road_input_is_an_axis_too(tmp_path):
+    rows = []
+    for i, x in enumerate(np.linspace(0.7, 1.3, 12)):
+        rows.append(({"key": f"h{i}", "controller": "hps", "family": "bump", "hps_key": f"h{i}", "draw": i,
+                      "param.mass": float(x), "speed_km_h": 20.0}, _m(2.0, 1.0, 1.0)))
+        rows.append(({"key": f"d{i}", "controller": "dcc", "family": "bump", "hps_key": f"h{i}", "draw": i,
+                      "param.mass": float(x), "speed_km_h": 20.0}, _m(2.0, 1.0, float(x))))
+    out = tmp_path / "t.parquet"
+    _write(out, rows)
+    _, written = report(out, plots=tmp_path, metric="body_accel_wk_rms/hps")
+    assert tmp_path / "metric_over_axis.png" in written
+    image = mpimg.imread(tmp_path / "metric_over_axis.png")[..., :3]
+    assert image.std() > 0.05
+    (tmp_path / "speed").mkdir()
+    _, written = report(out, plots=tmp_path / "speed", metric="body_accel_wk_rms", axis="speed_km_h")
+    assert tmp_path / "speed" / "metric_over_axis.png" in written
+    with pytest.raises(ConfigError, match="no such parameter axis"):
+        report(out, axis="seed")

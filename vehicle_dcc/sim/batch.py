@@ -16,6 +16,7 @@ sweep needs one HPS run per road, not one per grid point.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -34,6 +35,7 @@ RUN_CONTROLLERS = ("hps", "mpid", "dcc", "ideal")   # ideal: run_ideal, the impe
 SUMMARIES = {"impedance_design": "vehicle_dcc.sim.impedance_design:road_summary"}
 
 
+@functools.lru_cache(maxsize=None)
 def _plant_parameter(name: str) -> bool:
     wanted = NODE_PARAMETERS["plant_sim"]
     return name in wanted or name.split(".", 1)[0] in wanted
@@ -106,14 +108,16 @@ def run_task(task: RunTask) -> dict[str, Any]:
 
     The outcome: ``key``, ``error`` (None, or one line), ``traceback`` (None or text), ``metrics`` (the
     run's metrics dict), ``summary`` (the named record summary, or {}), ``steps``, ``sim_time_s``,
-    ``wall_time_s`` (the plant's stepping, as RunResult reports it), ``run_time_s`` (the whole run:
-    building the plant and controllers, stepping, metrics) and ``extra`` (RunResult.extra).
+    ``wall_time_s`` (the plant's stepping, as RunResult reports it), ``run_time_s`` and ``run_cpu_s`` (the
+    whole run's wall and CPU time: building the plant and controllers, stepping, metrics) and ``extra``
+    (RunResult.extra).
     """
     from .engine import run_ideal, run_inproc  # noqa: PLC0415
 
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     outcome: dict[str, Any] = {"key": task.key, "error": None, "traceback": None, "metrics": {}, "summary": {},
-                               "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0, "run_time_s": 0.0, "extra": {}}
+                               "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0, "run_time_s": 0.0,
+                               "run_cpu_s": 0.0, "extra": {}}
     try:
         config = task.config if isinstance(task.config, ProjectConfig) else config_from_flat(
             task.config, source=f"run {task.key[:12]}")
@@ -129,6 +133,7 @@ def run_task(task: RunTask) -> dict[str, Any]:
         outcome["error"] = _error_text(err)
         outcome["traceback"] = traceback.format_exc()
     outcome["run_time_s"] = time.perf_counter() - start
+    outcome["run_cpu_s"] = time.process_time() - cpu_start
     return outcome
 
 

@@ -11,7 +11,8 @@ Figures (``plots``):
 - ``comfort_scatter.png``: W_k RMS against the suspension working space (the worst corner's largest
   stroke excursion) and against the hydraulic supply power, one point per run, where those metrics exist;
 - ``metric_over_axis.png``: a chosen metric (or its ratio to HPS, ``NAME/hps``) against a parameter axis
-  (a Monte Carlo axis, by default the first that varies), one point per run, and its distribution.
+  (a Monte Carlo axis, by default the first that varies) or a road input (``speed_km_h`` ...), one point
+  per run, and its distribution.
 """
 from __future__ import annotations
 
@@ -182,12 +183,17 @@ def comfort_scatter(rows: list[dict], path: Path) -> Path | None:
     return path
 
 
+SCENARIO_AXES = ("speed_km_h", "height_m", "length_m", "duration_s")   # inputs of the road families
+
+
 def _axis_column(rows: list[dict], axis: str | None) -> str | None:
     columns = [c for c in (rows[0] if rows else {}) if c.startswith("param.")]
     if axis is not None:
+        if axis in SCENARIO_AXES and any(r.get(axis) is not None for r in rows):
+            return axis
         column = axis if axis.startswith("param.") else f"param.{axis}"
         if column not in columns:
-            known = ", ".join(c.removeprefix("param.") for c in columns) or "none"
+            known = ", ".join([c.removeprefix("param.") for c in columns] + list(SCENARIO_AXES))
             raise ConfigError(f"--axis {axis!r}: no such parameter axis in the table (axes: {known})")
         return column
     varying = [c for c in columns if len({r.get(c) for r in rows if r.get(c) is not None}) > 1]

@@ -71,7 +71,7 @@ def _killed_outcome(task: RunTask, err: BaseException) -> dict:
     """The row of a run that Dask gave up on (its worker died ``allowed-failures`` times running it)."""
     return {"key": task.key, "error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}",
             "traceback": None, "metrics": {}, "summary": {}, "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0,
-            "run_time_s": 0.0, "extra": {}}
+            "run_time_s": 0.0, "run_cpu_s": 0.0, "extra": {}}
 
 
 class DaskExecutor:
@@ -102,17 +102,18 @@ class DaskExecutor:
             completed.add(future)
             return True
 
-        completed = as_completed()
+        # with_results: the results are gathered on the client's event loop as the runs finish, instead of
+        # one blocking round trip to a worker per result in this thread (measured: most of the driver's time)
+        completed = as_completed(with_results=True, raise_errors=False)
         try:
             for _ in range(self.window):
                 if not submit_next():
                     break
-            for future in completed:
+            for future, result in completed:
                 task = running.pop(future)
-                try:
-                    outcome = future.result()
-                except Exception as err:  # noqa: BLE001 - KilledWorker and the like: that run's row
-                    outcome = _killed_outcome(task, err)
+                # a run never raises (run_task keeps its error); an error here is Dask's own, such as
+                # KilledWorker (the run's worker died allowed-failures times): that run's row
+                outcome = _killed_outcome(task, result[1]) if future.status == "error" else result
                 future.release()
                 submit_next()
                 yield task, outcome

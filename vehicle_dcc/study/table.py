@@ -56,7 +56,8 @@ def flatten_outcome(labels: Mapping[str, Any], outcome: Mapping[str, Any]) -> di
                            "error_traceback": outcome.get("traceback"),
                            "steps": int(outcome.get("steps") or 0), "sim_time_s": float(outcome.get("sim_time_s") or 0.0),
                            "wall_time_s": float(outcome.get("wall_time_s") or 0.0),
-                           "run_time_s": float(outcome.get("run_time_s") or 0.0)}
+                           "run_time_s": float(outcome.get("run_time_s") or 0.0),
+                           "run_cpu_s": float(outcome.get("run_cpu_s") or 0.0)}
     for name, value in (outcome.get("metrics") or {}).items():
         if isinstance(value, Mapping):
             for corner, v in value.items():
