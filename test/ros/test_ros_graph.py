@@ -290,11 +290,19 @@ def test_a_bad_observer_count_is_rejected_before_anything_starts(config, tmp_pat
     (["hold_at_steps:=[5]", 'corner_restarts:=["x9@5"]'], "corner_restarts = ", "'x9@5' is not CORNER@STEP"),
     (["hold_at_steps:=[5]", 'corner_kills:=["l1@6"]'], "corner_kills = ", "a step of hold_at_steps = [5]")])
 def test_the_plant_rejects_bad_hold_steps_by_name(params, named, reason):
-    proc = run_guarded([sys.executable, "-m", "vehicle_dcc.ros.nodes.plant_sim", "--ros-args",
-                        *[a for p in params for a in ("-p", p)]])
-    assert proc.returncode == 2, proc.stderr
-    assert named in proc.stderr and reason in proc.stderr, proc.stderr
-    assert "Traceback" not in proc.stderr
+    """In this process (the node's constructor, which its main turns into one line and status 2, as the real
+    process below shows): no interpreter and kernel start-up per case."""
+    import rclpy
+
+    from vehicle_dcc.ros.nodes.plant_sim import PlantSimNode
+
+    rclpy.init(args=["plant_sim", "--ros-args", *[a for p in params for a in ("-p", p)]])
+    try:
+        with pytest.raises(ConfigError) as refused:
+            PlantSimNode()
+    finally:
+        rclpy.try_shutdown()
+    assert named in str(refused.value) and reason in str(refused.value), refused.value
 
 
 def test_the_plant_refuses_to_hold_in_real_time():
