@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from proc_guard import run_guarded
 
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.model.scenarios import list_scenarios, load_scenario
@@ -87,8 +88,7 @@ def test_unknown_controller_is_a_config_error():
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "vehicle_dcc.cli", *args], capture_output=True, text=True,
-                          timeout=120)
+    return run_guarded([sys.executable, "-m", "vehicle_dcc.cli", *args])
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -97,12 +97,16 @@ def cli(*args):
     (["simulate", "--controller", "dcc", "--scenario", "convex10", "--inject-fault", "kill:l1@2.0"], "--engine ros"),
     (["compare", "--scenario", "nowhere"], "nowhere"),
 ])
-def test_bad_cli_input_gives_a_one_line_error(args, needle):
-    """Exit status 2 and exactly one stderr line naming the bad value; no traceback."""
-    proc = cli(*args)
-    assert proc.returncode == 2
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and needle in lines[0], proc.stderr
+def test_bad_cli_input_gives_a_one_line_error(args, needle, capsys):
+    """Exit status 2 and exactly one stderr line naming the bad value; no traceback. Through the command
+    line's main in this process (its console script's entry; test_bad_input_properties runs real processes)."""
+    from vehicle_dcc.cli import main
+
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and needle in lines[0], err
 
 
 def test_simulate_writes_the_documented_json(tmp_path):
