@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS_JSON = ROOT / "docs" / "data" / "results.json"
 MARGINS_JSON = {"realistic": ROOT / "docs" / "data" / "margins.json",
                 "ideal": ROOT / "docs" / "data" / "margins_ideal.json"}
-DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md", ROOT / "docs" / "margins.md")
+DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md", ROOT / "docs" / "margins.md",
+        ROOT / "docs" / "studies.md")
 
 SCENARIOS = ("convex7", "convex10", "unpaved30", "bump10")
 CONTROLLERS = ("hps", "mpid", "dcc")
@@ -255,6 +256,33 @@ def spread_table(spread: dict) -> list[str]:
             f"{spread['saturation_fraction']['worst']:.3f} |"]
 
 
+def study_bench_table(bench: dict) -> list[str]:
+    """docs/data/study_bench.json (bench/bench_study.py): the study engine's throughput, overhead and memory."""
+    if not bench:
+        return ["(no docs/data/study_bench.json: run bench/bench_study.py)"]
+    one, two = bench["throughput"]["one_worker"], bench["throughput"]["two_workers"]
+    m = bench["memory"]
+    load = "–".join(f"{x:.1f}" for x in (min(bench["load_average_before"] + bench["load_average_after"]),
+                                         max(bench["load_average_before"] + bench["load_average_after"])))
+    return ["| what | measured | target |", "|---|---|---|",
+            f"| throughput, {one['runs']} DCC runs of a 10 s ISO C road (mean run {1e3 * one['mean_run_time_s']:.0f} ms "
+            f"on 1 worker, {1e3 * two['mean_run_time_s']:.0f} ms on 2) | 1 worker {one['runs_per_s']:.2f} runs/s, "
+            f"2 workers {two['runs_per_s']:.2f} runs/s: {bench['throughput']['ratio']:.2f}x (load average {load} on "
+            f"{bench['cores']} cores; the runs got {one['cores_obtained']:.2f} and {two['cores_obtained']:.2f} cores' "
+            f"worth of CPU) | >= {bench['throughput']['target_ratio']:g}x |",
+            f"| engine overhead per run (1 worker, steady state) | wall: {100 * one['overhead_fraction']:.1f} % of the "
+            f"run ({1e3 * (one['wall_per_run_per_worker_s'] - one['mean_run_time_s']):.1f} ms); CPU: "
+            f"{100 * one['cpu_overhead_fraction']:.1f} % (workers {1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms "
+            f"beside the run, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms); the study's fixed cost "
+            f"{one['fixed_cost_s']:.2f} s | <= {100 * bench['overhead_target_fraction']:g} % |",
+            f"| driver memory, {m['runs']} runs of 0.2 s on 2 workers ({m['runs_per_s']:.1f} runs/s, driver "
+            f"{1e3 * m['driver_cpu_s_per_run']:.1f} ms CPU per run) | RSS {m['rss_mib_at_10_percent']:.0f} MiB at 10 % "
+            f"of the rows, {m['rss_mib_at_50_percent']:.0f} at 50 %, {m['rss_mib_at_last_row']:.0f} at the last "
+            f"({m['rss_mib_growth_10_to_100_percent']:+.1f} MiB from 10 %), {m['rss_mib_after_compaction']:.0f} after "
+            f"the final compaction; table {m['table_bytes'] / 1e6:.1f} MB | flat |",
+            f"| measured | {bench['date']}, commit {bench['commit']}, `{bench['command']}` | |"]
+
+
 def _load(name: str) -> dict:
     path = DATA / name
     return json.loads(path.read_text()) if path.is_file() else {}
@@ -267,7 +295,8 @@ def load_margins() -> dict[str, dict]:
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
             "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(_load("corner_period.json")), "spread": spread_table(_load("spread.json"))}
+            "period": period_table(_load("corner_period.json")), "spread": spread_table(_load("spread.json")),
+            "study_bench": study_bench_table(_load("study_bench.json"))}
 
 
 def replace_blocks(text: str, generated: dict[str, list[str]]) -> str:

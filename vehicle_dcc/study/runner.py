@@ -179,15 +179,17 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
     n = default_workers() if workers is None else int(workers)
     import importlib.util  # noqa: PLC0415
 
-    # The dashboard needs bokeh (pip install bokeh), which is not pinned: the study runs without it.
-    dashboard = ":0" if importlib.util.find_spec("bokeh") is not None else None   # ":0": any free port
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
+    # The dashboard needs bokeh (pip install bokeh), which is not pinned: the study runs without it. The
+    # scheduler's HTTP server starts either way, so it takes any free port (":0"), never a fixed 8787 that
+    # another cluster on this host may hold.
+    dashboard = importlib.util.find_spec("bokeh") is not None
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=logging.ERROR if quiet else logging.WARNING)
     try:
         client = Client(cluster)
         try:
             text = f"LocalCluster of {n} worker process(es)"
-            if dashboard is not None:
+            if dashboard:
                 text += f", dashboard {client.dashboard_link}"
             yield DaskExecutor(client, window=window, fn=fn, description=text)
         finally:

@@ -1,0 +1,204 @@
+"""The study engine's figures (issue 23 item 2): driver memory over a 10 000-run study, throughput on 2 Dask
+workers against 1, and the engine's overhead per run. Writes docs/data/study_bench.json.
+
+Run alone from the repository root (a few minutes on two cores):
+
+    .venv/bin/python bench/bench_study.py [--runs 10000] [--throughput-runs 40] [--json docs/data/study_bench.json]
+
+1. Memory: a study of ``--runs`` HPS runs of a 0.2 s bump (each a few tens of ms, so the study is mostly
+   the engine: submission, results, the table), one seeded draw of the plant's bulk-modulus factor per run,
+   on a LocalCluster of 2 workers, through ``run_study`` exactly as ``vehicle-dcc study`` runs it. The
+   driver's resident memory (scheduler included: a LocalCluster's scheduler lives in the driver) is read
+   when 10 %, 50 % and all of the rows are in, after the final compaction, and every 0.25 s for the largest.
+2. Throughput: ``--throughput-runs`` DCC runs of a 10 s ISO 8608 class C road at 40 km/h (the sweep's run)
+   on a LocalCluster of 1 worker, then of 2 workers, each after every worker has done one warm-up run (its
+   imports and numba's cached kernels). Runs per second of wall time, and their ratio.
+   The rate is the steady one, from the first row received to the last; the study's fixed costs (the keys,
+   the first hand-over, the final compaction) are reported apart. Beside it, the cores' worth of CPU the
+   runs obtained (their CPU time over the steady wall time): on a machine others share, 2 workers get less
+   than 2 cores, and that, not the engine, is what then caps the ratio.
+3. Overhead per run, on the 1-worker study, two ways. Wall: the steady wall time per run minus the run
+   itself (``run_time_s``, measured inside the worker around building, stepping and the metrics), over the
+   run itself: Dask's hand-over, serialising the task and its outcome, the gaps the window leaves; a busy
+   machine inflates it (the driver waits for a core). CPU: the workers' CPU time beside their runs' own
+   plus the driver's (a LocalCluster's scheduler included), over the runs' CPU time (``run_cpu_s``); load
+   does not inflate it.
+
+The machine is shared: the load average before and after is in the JSON, and a busy machine lowers the
+throughput ratio (the two workers then share cores with other work).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _spec(doc: dict):
+    from vehicle_dcc.study.spec import spec_from_mapping
+
+    return spec_from_mapping(doc, source="bench", spec_dir=ROOT, default_name="bench")
+
+
+def memory_study(runs: int, workers: int) -> dict:
+    from vehicle_dcc.study.runner import open_executor, run_study
+
+    spec = _spec({"name": "bench_memory", "controllers": ["hps"],
+                  "scenarios": [{"obstacle": {"types": ["bump"], "heights_m": [0.05], "lengths_m": [1.0],
+                                              "speeds_km_h": [20], "duration_s": 0.2}}],
+                  "parameters": {"random": {"draws": runs, "seed": 23, "axes": {
+                      "tolerances.bulk_modulus_factor": {"distribution": "uniform", "low": 0.7, "high": 1.3}}}}})
+    me = psutil.Process()
+    samples: list[tuple[float, int, int]] = []   # (time, rows in, rss)
+    rows = [0]
+    stop = threading.Event()
+
+    def sample():
+        while not stop.is_set():
+            samples.append((time.monotonic(), rows[0], me.memory_info().rss))
+            stop.wait(0.25)
+
+    marks: dict[str, int] = {}
+
+    def on_row(_row):
+        rows[0] += 1
+        for name, at in (("10", runs // 10), ("50", runs // 2), ("100", runs)):
+            if rows[0] == at:
+                marks[name] = me.memory_info().rss
+
+    with tempfile.TemporaryDirectory() as tmp, open_executor(workers) as executor:
+        executor.client.run(_warm_up)
+        thread = threading.Thread(target=sample, daemon=True)
+        cpu0, t0 = me.cpu_times(), time.monotonic()
+        thread.start()
+        counts = run_study(spec, Path(tmp) / "memory.parquet", executor, on_row=on_row)
+        elapsed = time.monotonic() - t0
+        cpu1 = me.cpu_times()
+        stop.set()
+        thread.join()
+        size = (Path(tmp) / "memory.parquet").stat().st_size
+    mib = 1 / 2**20
+    return {"runs": runs, "workers": workers, "rows": counts["rows"], "failed": counts["failed"],
+            "elapsed_s": elapsed, "runs_per_s": runs / elapsed,
+            "driver_cpu_s_per_run": (cpu1.user + cpu1.system - cpu0.user - cpu0.system) / runs,
+            "rss_mib_at_10_percent": marks["10"] * mib, "rss_mib_at_50_percent": marks["50"] * mib,
+            "rss_mib_at_last_row": marks["100"] * mib, "rss_mib_after_compaction": samples[-1][2] * mib,
+            "rss_mib_max": max(s[2] for s in samples) * mib,
+            "rss_mib_growth_10_to_100_percent": (marks["100"] - marks["10"]) * mib,
+            "table_bytes": size,
+            "rss_trace_mib": [[round(t - samples[0][0], 2), n, round(r * mib, 1)]
+                              for t, n, r in samples[:: max(1, len(samples) // 60)]]}
+
+
+def _warm_up():
+    """One short run in a worker: its imports and numba's cached kernels, before anything is timed."""
+    from vehicle_dcc.params import load_config
+    from vehicle_dcc.sim.batch import RunTask, run_task
+    from vehicle_dcc.sim.road_families import iso_road
+
+    run_task(RunTask.make("dcc", load_config(), iso_road("C", 40.0, 1, duration_s=0.2)))
+    return os.getpid()
+
+
+def _cpu_s() -> float:
+    """This process's CPU time (user + system) [s]; run on every worker through client.run."""
+    t = psutil.Process().cpu_times()
+    return t.user + t.system
+
+
+def throughput(runs: int, workers: int) -> dict:
+    from vehicle_dcc.study.runner import open_executor, run_study
+
+    spec = _spec({"name": "bench_throughput", "controllers": ["dcc"],
+                  "scenarios": [{"iso": {"classes": ["C"], "speeds_km_h": [40], "seeds": {"start": 8000, "count": runs},
+                                         "duration_s": 10}}]})
+    run_times: list[float] = []
+    run_cpus: list[float] = []
+    stamps: list[float] = []
+
+    def on_row(row):
+        stamps.append(time.monotonic())
+        run_times.append(row["run_time_s"])
+        run_cpus.append(row["run_cpu_s"])
+
+    with tempfile.TemporaryDirectory() as tmp, open_executor(workers) as executor:
+        executor.client.run(_warm_up)
+        workers_cpu0, driver_cpu0 = sum(executor.client.run(_cpu_s).values()), _cpu_s()
+        t0 = time.monotonic()
+        counts = run_study(spec, Path(tmp) / "throughput.parquet", executor, on_row=on_row)
+        elapsed = time.monotonic() - t0
+        workers_cpu = sum(executor.client.run(_cpu_s).values()) - workers_cpu0
+        driver_cpu = _cpu_s() - driver_cpu0
+    # In CPU time, which the other work on a shared machine does not inflate: what the workers spent beside
+    # the runs themselves (unpickling tasks, pickling outcomes, their event loops) and what the driver spent
+    # (the scheduler of a LocalCluster included), over the runs' own CPU time.
+    runs_cpu = sum(run_cpus)
+    cpu_overhead = (workers_cpu - runs_cpu + driver_cpu) / runs_cpu
+    # Steady state: from the first row received to the last, so the study's start (keys, the first hand-over)
+    # and end (the final compaction) are counted apart, as fixed costs, not spread over the runs.
+    steady = (stamps[-1] - stamps[0]) / (len(stamps) - 1)
+    mean_run = sum(run_times) / len(run_times)
+    per_run = steady * workers
+    return {"workers": workers, "runs": runs, "failed": counts["failed"], "elapsed_s": elapsed,
+            "runs_per_s": (len(stamps) - 1) / (stamps[-1] - stamps[0]), "runs_per_s_whole_study": runs / elapsed,
+            "mean_run_time_s": mean_run, "mean_run_cpu_s": sum(run_cpus) / len(run_cpus),
+            # cores' worth of CPU the runs got while the study ran: <= workers; less on a busy machine
+            "cores_obtained": sum(run_cpus[1:]) / (stamps[-1] - stamps[0]),
+            "wall_per_run_per_worker_s": per_run,
+            "overhead_fraction": per_run / mean_run - 1.0,
+            "cpu_overhead_fraction": cpu_overhead, "worker_cpu_beside_runs_s_per_run": (workers_cpu - runs_cpu) / runs,
+            "driver_cpu_s_per_run": driver_cpu / runs,
+            "fixed_cost_s": elapsed - (stamps[-1] - stamps[0]) - mean_run}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=10_000, help="runs of the memory study (default 10000)")
+    parser.add_argument("--throughput-runs", type=int, default=40, help="runs of each throughput study (default 40)")
+    parser.add_argument("--json", default=str(ROOT / "docs" / "data" / "study_bench.json"))
+    args = parser.parse_args()
+    from vehicle_dcc import __version__
+
+    load_before = os.getloadavg()
+    one = throughput(args.throughput_runs, 1)
+    print(f"1 worker : {one['runs_per_s']:.2f} runs/s ({one['runs']} DCC runs of 10 s ISO C 40 km/h, mean run "
+          f"{one['mean_run_time_s'] * 1e3:.0f} ms); engine overhead per run {100 * one['overhead_fraction']:.1f} % "
+          f"of the run in wall time, {100 * one['cpu_overhead_fraction']:.1f} % in CPU time (workers "
+          f"{1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms per "
+          f"run); fixed cost of the study {one['fixed_cost_s']:.2f} s", flush=True)
+    two = throughput(args.throughput_runs, 2)
+    ratio = two["runs_per_s"] / one["runs_per_s"]
+    print(f"2 workers: {two['runs_per_s']:.2f} runs/s, {ratio:.2f}x one worker (target >= 1.8x); overhead per run "
+          f"{100 * two['overhead_fraction']:.1f} %; the runs got {one['cores_obtained']:.2f} cores' worth of CPU on 1 "
+          f"worker, {two['cores_obtained']:.2f} on 2", flush=True)
+    memory = memory_study(args.runs, 2)
+    print(f"memory: {memory['runs']} runs in {memory['elapsed_s']:.0f} s ({memory['runs_per_s']:.1f} runs/s, driver "
+          f"{memory['driver_cpu_s_per_run'] * 1e3:.2f} ms CPU per run); driver RSS {memory['rss_mib_at_10_percent']:.0f} "
+          f"MiB at 10 % of the rows, {memory['rss_mib_at_50_percent']:.0f} at 50 %, {memory['rss_mib_at_last_row']:.0f} "
+          f"at the last, {memory['rss_mib_after_compaction']:.0f} after the final compaction, max "
+          f"{memory['rss_mib_max']:.0f} MiB; table {memory['table_bytes'] / 1e6:.1f} MB",
+          flush=True)
+    load_after = os.getloadavg()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    doc = {"command": "bench/bench_study.py" + "".join(f" {a}" for a in sys.argv[1:]), "version": __version__,
+           "commit": commit, "date": time.strftime("%Y-%m-%d"), "cores": len(os.sched_getaffinity(0)),
+           "load_average_before": load_before, "load_average_after": load_after,
+           "throughput": {"one_worker": one, "two_workers": two, "ratio": ratio, "target_ratio": 1.8},
+           "overhead_target_fraction": 0.05, "memory": memory}
+    Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
