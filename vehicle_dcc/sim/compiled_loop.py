@@ -16,7 +16,8 @@ same kernels, called in the same order on the same floats:
 It runs the velocity-compensated corners and the passive HPS (the shipped controllers); a configuration
 with a corner law that is not compiled (the stroke-servo cascade) takes engine.run_inproc's Python loop.
 Why blocks: one call per block keeps Python out of the per-step path; the caller refills the sensor
-draws (model.sensors) and reports progress between blocks. Compiled once, cached to disk (cache=True).
+draws (model.sensors) and reports progress between blocks. Compiled once, cached to disk (cache=True,
+keyed on every kernel it calls: vehicle_dcc/kernel_cache.py).
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from numba import njit
 from ..control.cascade import (CNS_CURRENT, CNS_DISTURBANCE, CNS_FALLBACK, CNS_FAULTS, CNS_FORCE_ERROR,
                                CNS_SATURATED, CNS_SLIDING, CNS_STROKE_REFERENCE, force_loop_corner_step)
 from ..control.mpid import mpid_update
+from ..kernel_cache import key_on_callees
 from ..model.plant import ST_HEAVE_RATE, ST_PITCH, ST_PITCH_RATE, ST_ROLL, ST_ROLL_RATE, _advance, _fill_row
 from ..model.sensors import attitude_step, imu_values, sense_corners
 
@@ -109,6 +111,11 @@ def run_block(steps, start_step, mode,
     status[1] = delay_head
     status[2] = block_row
     status[3] = 1 if ok else 0
+
+
+# run_block inlines the plant, sensor, corner and central kernels of four other modules: its disk cache is
+# keyed on them too, or an edit there would not reach this loop (vehicle_dcc/kernel_cache.py).
+key_on_callees(run_block)
 
 
 class CompiledLoop:
