@@ -9,6 +9,7 @@ Variants (each on top of the configuration's own force_loop section, with dcc_co
   alpha_1           force_loop.rate_feedforward 1 (all of it cancelled: no residual damping)
   no_lead           force_loop.lead_time_s 0
   study_lead        the study's lead, tau_L 8.2 ms, N 3.18
+  no_gain_estimate  force_loop.valve_gain_adaptation_s 0 (the datasheet valve gain, no on-line estimate)
   stroke_servo      the old corner: impedance rule -> stroke set-point -> flow-linearised stroke servo
 Per road and variant: body-acceleration peak-to-peak and RMS as ratios to the HPS on the same plant, the
 valve's saturation fraction, and the valve current's r.m.s. above 20 Hz as a fraction of rated (the
@@ -39,6 +40,7 @@ VARIANTS = {
     "alpha_1": {"force_loop": {"dcc_corner_loop": VC, "rate_feedforward": 1.0}},
     "no_lead": {"force_loop": {"dcc_corner_loop": VC, "lead_time_s": 0.0}},
     "study_lead": {"force_loop": {"dcc_corner_loop": VC, "lead_time_s": 8.2e-3, "lead_ratio": 3.18}},
+    "no_gain_estimate": {"force_loop": {"dcc_corner_loop": VC, "valve_gain_adaptation_s": 0.0}},
     "stroke_servo": {"force_loop": {"dcc_corner_loop": "stroke_servo"}},
 }
 

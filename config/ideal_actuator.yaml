@@ -20,3 +20,5 @@
       imu_accel_noise_density: 0.0
       imu_gyro_noise_density: 0.0
       imu_attitude_error_rad: 0.0
+    force_loop:
+      adaptation_model_delay_samples: 0   # the valve-gain estimate's model of the board's timing (no delay here)

@@ -116,7 +116,8 @@
       # plant (config/stroke_servo_corners.yaml selects it again). The DCC gains: docs/corner-design.md.
       dcc_corner_loop: velocity_compensated
       servo_corner_loop: velocity_compensated
-      crossover_rad_s: 128.0       # w_f: the force loop's crossover, chosen apart from b (K_h / b ~ 400 rad/s)
+      crossover_rad_s: 112.0       # w_f: the force loop's crossover, chosen apart from b (K_h / b ~ 400 rad/s)
+                                   # (these gains: vehicle-dcc design-corner --samples 80 --seed 5, docs/corner-design.md)
       rate_feedforward: 0.7        # alpha: share of the oil column's stroke-rate reaction the valve cancels
       rate_filter_rad_s: 1000.0    # low-pass of the stroke's backward difference (the board's rate estimate)
       force_filter_rad_s: 62.0     # keeps the ~25 Hz wheel/oil-column mode out of the force loop
@@ -124,9 +125,20 @@
       lead_ratio: 3.18
       stiffness_n_m: 2.25e5        # the impedance realised: k, b, and the force integral's rate
       damping_n_s_m: 1.77e4
-      integral_rate_1_s: 0.2
+      integral_rate_1_s: 0.101806
       servo_crossover_rad_s: 40.0  # the M-PID corners (their impedance: servo.compliance_*)
       servo_rate_feedforward: 0.96
+      notch_frequency_rad_s: 0.0   # notch on the fed-back force at the wheel/oil-column mode (0 = off)
+      notch_damping: 0.242991
+      # On-line flow-gain estimate (control/force_loop.ValveGainEstimator): the stroke-rate feed-forward is
+      # scaled by the true valve gain, so a valve off its datasheet gain would over- or under-compensate the
+      # oil column; the board fits its valve's gain from its own pressures, stroke and command.
+      valve_gain_adaptation_s: 0.3
+      adaptation_band_rad_s: [2.0, 30.0]
+      adaptation_forgetting_s: 1.0
+      adaptation_excitation_m: 1.5e-4
+      adaptation_gain_bounds: [0.5, 3.0]
+      adaptation_model_delay_samples: 1
     mpid:
       kp_pitch: 0.2
       ki_pitch: 0.01

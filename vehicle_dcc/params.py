@@ -398,7 +398,7 @@ class ForceLoopParams:
         "reference + base impedance) | velocity_compensated (the force loop realising servo.compliance_* "
         "offset by the central reference)", choices=FORCE_LOOPS)
     crossover_rad_s: float = _param(
-        128.0, "DCC: force-loop crossover w_f [rad/s]; well below K_h / b so the spool lag and the sample "
+        112.0, "DCC: force-loop crossover w_f [rad/s]; well below K_h / b so the spool lag and the sample "
         "leave it phase margin", low=0.0, high=1.0e4, low_open=True)
     rate_feedforward: float = _param(
         0.7, "DCC: stroke-rate feed-forward alpha [-]: the fraction of the oil column's reaction to the "
@@ -424,13 +424,35 @@ class ForceLoopParams:
         1.77e4, "DCC: damping b of the realised impedance, on v_hat [N s/m] (the loop adds "
         "K_h (1 - alpha) / w_f to it)", low=0.0, high=1.0e8)
     integral_rate_1_s: float = _param(
-        0.2, "DCC: force-integral rate r_I [1/s]: the realised impedance is (k + b s) s / (s + r_I), so each "
+        0.101806, "DCC: force-integral rate r_I [1/s]: the realised impedance is (k + b s) s / (s + r_I), so each "
         "corner returns to its static load m_s g (the cascade's K_I / K_f); 0 = none", low=0.0, high=100.0)
     servo_crossover_rad_s: float = _param(
         40.0, "M-PID corners: force-loop crossover w_f [rad/s] (their impedance servo.compliance_*, a 5x "
         "stiffer damper than the DCC's, wants a lower one)", low=0.0, high=1.0e4, low_open=True)
     servo_rate_feedforward: float = _param(
         0.96, "M-PID corners: stroke-rate feed-forward alpha [-]", low=0.0, high=1.5)
+    notch_frequency_rad_s: float = _param(
+        0.0, "notch on the measured force the loop feeds back, against the ~23-26 Hz wheel/oil-column mode: "
+        "its frequency [rad/s]; 0 = off", low=0.0, high=1.0e4)
+    notch_damping: float = _param(
+        0.242991, "the notch's pole damping ratio (its width; its zeros sit on the unit circle) [-]", low=0.0,
+        high=10.0, low_open=True)
+    valve_gain_adaptation_s: float = _param(
+        0.3, "time constant of the corner's on-line estimate of its valve's flow gain over the datasheet's "
+        "(control/force_loop.ValveGainEstimator); the command is divided by the estimate; 0 = off, the "
+        "datasheet gain is used [s]", low=0.0, high=100.0)
+    adaptation_band_rad_s: tuple[float, ...] = _param(
+        (2.0, 30.0), "band [low, high] in which the flow balance x' + F'/K_h = g K_v u_v is fitted [rad/s]")
+    adaptation_forgetting_s: float = _param(
+        1.0, "memory of the estimate's correlation sums [s]", low=0.0, high=100.0, low_open=True)
+    adaptation_excitation_m: float = _param(
+        1.5e-4, "the estimate moves only while the band-passed commanded displacement's r.m.s. exceeds this "
+        "(below it the fit reads sensor noise) [m]", low=0.0)
+    adaptation_gain_bounds: tuple[float, ...] = _param(
+        (0.5, 3.0), "bounds [low, high] of the flow-gain estimate over the datasheet's [-]")
+    adaptation_model_delay_samples: int = _param(
+        1, "command delay the estimate's valve model assumes (the board's own, not the plant's) [samples]",
+        low=0, high=10)
 
 
 SHARED_SECTIONS: dict[str, type] = {
@@ -510,7 +532,10 @@ NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
         "actuator.stroke_max_m", "simulation.control_period_s", "sensors.stroke_rate_output", "dcc", "servo",
         "mpid.reference_latency_steps",
         # the velocity-compensated loop: the oil-column stiffness K_h, and its own section
-        "actuator.bulk_modulus_pa", "actuator.cap_volume_m3", "actuator.rod_volume_m3", "force_loop"),
+        "actuator.bulk_modulus_pa", "actuator.cap_volume_m3", "actuator.rod_volume_m3", "force_loop",
+        # the valve-gain estimate's model of the valve: the return pressure and the datasheet spool
+        "actuator.return_pressure_pa", "actuator.spool_model", "actuator.spool_time_constant_s",
+        "actuator.spool_natural_frequency_hz", "actuator.spool_damping_ratio"),
     "mpid_controller": (
         "vehicle.axle_positions_m", "vehicle.track_width_m", "vehicle.gravity_m_s2", "actuator.stroke_min_m",
         "actuator.stroke_max_m", "simulation.control_period_s", "dcc.reference_filter_rad_s", "dcc.stroke_margin_m",

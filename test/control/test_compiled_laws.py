@@ -27,6 +27,93 @@ from vehicle_dcc.signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FA
 from vehicle_dcc.sim.engine import run_inproc
 
 
+class ReferenceNotch:
+    """The force notch in plain Python: matched pole-zero, zeros on the unit circle at w, DC gain 1."""
+
+    def __init__(self, omega, zeta, period):
+        wt = omega * period
+        self.b1, self.b2 = -2.0 * math.cos(wt), 1.0
+        if zeta < 1.0:
+            r = math.exp(-zeta * wt)
+            self.a1, self.a2 = -2.0 * r * math.cos(wt * math.sqrt(1.0 - zeta * zeta)), r * r
+        else:
+            root = math.sqrt(zeta * zeta - 1.0)
+            p1, p2 = math.exp(-(zeta - root) * wt), math.exp(-(zeta + root) * wt)
+            self.a1, self.a2 = -(p1 + p2), p1 * p2
+        self.g = (1.0 + self.a1 + self.a2) / (1.0 + self.b1 + self.b2)
+        self.x1 = self.x2 = self.y1 = self.y2 = 0.0
+
+    def reset(self, value):
+        self.x1 = self.x2 = self.y1 = self.y2 = value
+
+    def update(self, x):
+        y = self.g * (x + self.b1 * self.x1 + self.b2 * self.x2) - self.a1 * self.y1 - self.a2 * self.y2
+        self.x2, self.x1, self.y2, self.y1 = self.x1, x, self.y1, y
+        return y
+
+
+class ReferenceValveGain:
+    """The valve flow-gain estimate in plain Python (control/force_loop.ValveGainEstimator's docstring):
+    the chambers' measured flow against the datasheet valve's for the commands sent, band-passed, their
+    least-squares ratio followed, bounded, frozen without excitation."""
+
+    def __init__(self, config):
+        fl, a = config.force_loop, config.actuator
+        self.period = period = config.simulation.control_period_s
+        lo, hi = fl.adaptation_band_rad_s
+        self.low, self.high = fl.adaptation_gain_bounds
+        self.kq, self.ps, self.pr = a.flow_gain_m3_s_a_sqrt_pa, a.supply_pressure_pa, a.return_pressure_pa
+        self.a1, self.a2 = a.cap_area_m2, a.rod_area_m2
+        self.area, self.beta = a.cap_area_m2 + a.rod_area_m2, a.bulk_modulus_pa
+        self.v01, self.v02 = a.cap_volume_m3, a.rod_volume_m3
+        self.hi, self.lo = math.exp(-hi * period), math.exp(-lo * period)
+        self.mem = math.exp(-period / fl.adaptation_forgetting_s)
+        self.track = 1.0 - math.exp(-period / fl.valve_gain_adaptation_s)
+        self.threshold = fl.adaptation_excitation_m ** 2
+        tau = {"first_order": a.spool_time_constant_s,
+               "second_order": 2.0 * a.spool_damping_ratio / (2.0 * math.pi * a.spool_natural_frequency_hz)
+               }.get(a.spool_model, 0.0)
+        self.spool = math.exp(-period / tau) if tau > 0.0 else 0.0
+        self.queue = [0.0] * fl.adaptation_model_delay_samples
+        self.opening = 0.0
+        self.w = self.phi = self.y = self.y_hi = self.y_lo = self.r = self.p = 0.0
+        self.x = self.p1 = self.p2 = 0.0
+        self.gain = 1.0
+        self.restart = True
+
+    def update(self, p1, p2, x):
+        if self.restart:
+            self.x, self.p1, self.p2 = x, p1, p2
+            self.y = self.y_hi = self.y_lo = self.w = self.phi = 0.0
+            self.restart = False
+        v1, v2 = self.v01 + self.a1 * x, self.v02 - self.a2 * x
+        self.y += (x - self.x) + (v1 * (p1 - self.p1) - v2 * (p2 - self.p2)) / (self.beta * self.area)
+        self.x, self.p1, self.p2 = x, p1, p2
+        self.y_hi = self.y + self.hi * (self.y_hi - self.y)
+        self.y_lo = self.y_hi + self.lo * (self.y_lo - self.y_hi)
+        z = self.y_hi - self.y_lo
+        u = self.opening
+        if u >= 0.0:
+            edges = math.sqrt(max(self.ps - p1, 0.0)) + math.sqrt(max(p2 - self.pr, 0.0))
+        else:
+            edges = math.sqrt(max(p1 - self.pr, 0.0)) + math.sqrt(max(self.ps - p2, 0.0))
+        q = self.kq * u * edges / self.area
+        self.w = q + self.hi * (self.w - q)
+        self.phi = self.lo * (self.phi + self.period * self.w)
+        self.r = self.mem * self.r + (1.0 - self.mem) * z * self.phi
+        self.p = self.mem * self.p + (1.0 - self.mem) * self.phi * self.phi
+        if self.p > self.threshold:
+            target = min(max(self.r / self.p, self.low), self.high)
+            self.gain += self.track * (target - self.gain)
+        return self.gain
+
+    def command(self, current):
+        if self.queue:
+            self.queue.append(current)
+            current = self.queue.pop(0)
+        self.opening = current + self.spool * (self.opening - current)
+
+
 class ReferenceCorner:
     """CornerController.update_values of a velocity-compensated corner, in plain Python."""
 
@@ -54,6 +141,9 @@ class ReferenceCorner:
         self.flow = FlowLinearizedServo(config)
         self.rate = StrokeRateEstimator(fl.rate_filter_rad_s, period)
         self.filter = FirstOrderLowPass(fl.force_filter_rad_s, period)
+        self.notch = (ReferenceNotch(fl.notch_frequency_rad_s, fl.notch_damping, period)
+                      if fl.notch_frequency_rad_s > 0.0 else None)
+        self.valve = ReferenceValveGain(config) if fl.valve_gain_adaptation_s > 0.0 else None
         self.areas = (a.cap_area_m2, a.rod_area_m2)
         self.pb = 4.0 * a.supply_pressure_pa
         self.xb = 4.0 * max(abs(a.stroke_min_m), abs(a.stroke_max_m))
@@ -67,9 +157,9 @@ class ReferenceCorner:
         self.out = dict(current=0.0, saturated=False, fallback=False, faults=0, force=0.0, error=0.0,
                         implied=0.0, xr_rate=0.0, demand=0.0)
 
-    def _law(self, force, stroke, xr, xr_rate):
+    def _law(self, force, stroke, xr, xr_rate, p1, p2):
         v_hat = self.rate.update(stroke)
-        filtered = self.filter.update(force)
+        filtered = self.filter.update(self.notch.update(force) if self.notch is not None else force)
         if self.ri > 0.0:
             dev = force - self.target
             if not ((dev > 0.0 and self.last_sign < 0) or (dev < 0.0 and self.last_sign > 0)):
@@ -86,8 +176,12 @@ class ReferenceCorner:
             self.lead_in, self.lead_out = error, shaped
         v = self.alpha * v_hat + self.gain * shaped
         u = v / self.flow.rate_gain(force, v >= 0.0)
+        if self.valve is not None:
+            u /= self.valve.update(p1, p2, stroke)
         self.last_sign = 1 if u > self.limit else (-1 if u < -self.limit else 0)
         u = min(max(u, -self.limit), self.limit)
+        if self.valve is not None and math.isfinite(u):
+            self.valve.command(u)
         implied = stroke + error / self.k if self.k > 0.0 else stroke
         return u, error, demand, implied
 
@@ -122,8 +216,12 @@ class ReferenceCorner:
         if self.resume:
             self.rate.reset(x1)
             self.filter.reset(force)
+            if self.notch is not None:
+                self.notch.reset(force)
+            if self.valve is not None:
+                self.valve.restart = True
             self.fresh, self.last_sign, self.resume = True, 0, False
-        u, error, demand, implied = self._law(force, x1, xr, xr_rate)
+        u, error, demand, implied = self._law(force, x1, xr, xr_rate, p1, p2)
         if not math.isfinite(u):
             return self._null(FAULT_NONFINITE_INPUT)
         self.out.update(current=u, saturated=self.last_sign != 0, fallback=False, faults=0, force=force, error=error,
@@ -135,15 +233,25 @@ def _configs():
     base = load_config()
     rng = np.random.default_rng(5)
     out = [("dcc", base), ("servo", base)]
-    for i in range(6):
+    for i in range(8):
         fl = {"lead_time_s": float(rng.choice([0.0, rng.uniform(0.002, 0.01)])),
               "lead_ratio": float(rng.uniform(1.5, 4.0)),
               "force_filter_rad_s": float(rng.choice([0.0, rng.uniform(20.0, 400.0)])),
               "rate_filter_rad_s": float(rng.uniform(0.0, 2000.0)),
               "integral_rate_1_s": float(rng.choice([0.0, rng.uniform(0.1, 20.0)])),
               "crossover_rad_s": float(rng.uniform(40.0, 200.0)),
-              "servo_crossover_rad_s": float(rng.uniform(40.0, 200.0))}
-        out.append(("dcc" if i % 2 == 0 else "servo", base.replace(force_loop=fl)))
+              "servo_crossover_rad_s": float(rng.uniform(40.0, 200.0)),
+              # the force notch (off, under and over critical damping) and the valve-gain estimate
+              "notch_frequency_rad_s": float(rng.choice([0.0, rng.uniform(100.0, 300.0)])),
+              "notch_damping": float(rng.choice([rng.uniform(0.1, 0.9), rng.uniform(1.1, 3.0)])),
+              "valve_gain_adaptation_s": float(0.0 if i == 7 else rng.uniform(0.01, 1.0)),
+              "adaptation_band_rad_s": [float(rng.uniform(0.5, 5.0)), float(rng.uniform(10.0, 60.0))],
+              "adaptation_forgetting_s": float(rng.uniform(0.1, 2.0)),
+              "adaptation_excitation_m": float(rng.choice([0.0, 1.0e-5, 1.5e-4])),
+              "adaptation_gain_bounds": [float(rng.uniform(0.3, 1.0)), float(rng.uniform(1.0, 4.0))],
+              "adaptation_model_delay_samples": int(rng.integers(0, 4))}
+        actuator = {"spool_model": ("none", "first_order", "second_order")[i % 3]}
+        out.append(("dcc" if i % 2 == 0 else "servo", base.replace(force_loop=fl, actuator=actuator)))
     return out
 
 
@@ -154,7 +262,7 @@ def test_compiled_corner_equals_the_reference_on_random_inputs(case):
     law, ref = CornerController("l1", config, mode), ReferenceCorner(config, mode)
     a = config.actuator
     p2 = 10.0e6
-    seen = set()
+    seen, estimates = set(), set()
     step = 0
     for k in range(3000):
         force = config.dcc.force_target_n + rng.normal(0.0, 8000.0) * (20.0 if k % 97 < 6 else 1.0)
@@ -183,9 +291,14 @@ def test_compiled_corner_equals_the_reference_on_random_inputs(case):
             (want, o["current"], o["saturated"], o["fallback"], o["faults"]), f"step {k}"
         assert (law.actuator_force_n, law.force_error_n, law.stroke_reference_m, law.stroke_reference_rate_m_s,
                 law.disturbance_estimate) == (o["force"], o["error"], o["implied"], o["xr_rate"], o["demand"]), k
+        if ref.valve is not None:
+            assert law.force_loop.valve_gain_estimate == ref.valve.gain, f"step {k}"
+            estimates.add(ref.valve.gain)
         seen.add((law.fallback, law.saturated, law.faults))
     assert (False, True, 0) in seen and (True, False, FAULT_NONFINITE_INPUT) in seen   # saturated and faulted
     assert any(f & FAULT_STALE_INPUT for _, _, f in seen)
+    if ref.valve is not None:
+        assert len(estimates) > 100   # the estimate moved (the comparison covers its fit, not a frozen 1.0)
 
 
 class ReferenceMpid:
@@ -266,3 +379,20 @@ def test_the_compiled_loop_records_what_the_python_loop_records(controller, vari
         assert fast.signals[key].dtype == slow.signals[key].dtype, key
         assert fast.signals[key].tobytes() == slow.signals[key].tobytes(), key
     assert controller == "hps" or np.any(fast.signals["current_a"] != 0.0)
+
+
+def test_the_compiled_loops_cache_key_follows_the_kernels_it_inlines(monkeypatch):
+    """numba keys a cached kernel on its own file; run_block inlines the corner law of another module, so
+    vehicle_dcc.kernel_cache adds a digest of every kernel it reaches (and of the numbers they read): a
+    changed index in control/force_loop.py, two modules away, must change run_block's key."""
+    from vehicle_dcc.control import force_loop
+    from vehicle_dcc.kernel_cache import callee_digest
+    from vehicle_dcc.sim.compiled_loop import run_block
+
+    before = callee_digest(run_block)
+    assert callee_digest(run_block) == before
+    monkeypatch.setattr(force_loop, "FLP_EST", force_loop.FLP_EST + 1)
+    assert callee_digest(run_block) != before
+    monkeypatch.undo()
+    assert callee_digest(run_block) == before
+    assert run_block._cache._index_key.__name__ == "index_key"   # the digest is in the key numba looks up

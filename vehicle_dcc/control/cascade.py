@@ -51,6 +51,7 @@ from numba import njit
 
 from ..corners import corner_index
 from ..errors import ConfigError
+from ..kernel_cache import key_on_callees
 from ..params import ProjectConfig
 from ..signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT,
                        MODE_DCC, MODE_SERVO, CornerCommand, CornerMeasurement, StrokeReferenceSample)
@@ -155,7 +156,7 @@ def force_loop_corner_step(cp, cs, fp, fs, step, cap_pressure_pa, rod_pressure_p
     if cs[CNS_RESUME] > 0.5:
         force_loop_reset(fp, fs, force, x1)
         cs[CNS_RESUME] = 0.0
-    current = force_loop_update(fp, fs, force, x1, xr, xr_rate)
+    current = force_loop_update(fp, fs, force, x1, xr, xr_rate, p1, p2)
     if not math.isfinite(current):
         return _hold_at_null_compiled(cs, FAULT_NONFINITE_INPUT)
     cs[CNS_CURRENT] = current
@@ -169,6 +170,9 @@ def force_loop_corner_step(cp, cs, fp, fs, step, cap_pressure_pa, rod_pressure_p
     cs[CNS_SLIDING] = 0.0
     cs[CNS_DISTURBANCE] = fs[FLS_FORCE_DEMAND]
     return current
+
+
+key_on_callees(force_loop_corner_step)   # it inlines control/force_loop's law (vehicle_dcc/kernel_cache.py)
 
 
 class CornerController:

@@ -9,12 +9,14 @@ parameter of its own. Per control sample, with the corner's own measurements onl
 
     F     = P1 A1 - P2 A2                              actuator force (the pressure sensors')
     v_hat = LPF_wd( (x[k] - x[k-1]) / T )              stroke rate from the stroke samples (StrokeRateEstimator)
-    F_l   = LPF_wF(F)                                  keeps the ~22 Hz wheel/oil-column mode out of the loop
+    F_l   = LPF_wF(NOTCH(F))                           keeps the ~22 Hz wheel/oil-column mode out of the loop
+                                                       (the notch is optional, off by default)
     I    += (F - m_s g) T                              force integral (anti-windup below)
     F_d   = m_s g - k (x - x_r) - b (v_hat - x_r') - r_I I        the impedance to realise
     e     = F_d - F_l                                  force-loop error (``force_error_n``)
     v     = alpha v_hat + (w_f / K_h) LEAD(e)          commanded stroke rate [m/s]
-    u     = v / K_v(F, sign v)                         clipped to +/- rated current
+    u     = v / (K_v(F, sign v) g_hat)                 clipped to +/- rated current; g_hat the valve's
+                                                       flow gain over the datasheet's (ValveGainEstimator)
 
 Since F' ~ K_h (v_valve - x'), the rate feed-forward ``alpha v_hat`` cancels the fraction alpha of the
 oil column's reaction to the stroke rate, and what is left is a first-order force loop F' ~ w_f (F_d - F)
@@ -46,8 +48,17 @@ sum, the law's algebra is evaluated on this sample's values and u is held over t
 Anti-windup: |r_I I| is bounded by what the stroke range can balance (k times the larger stroke limit),
 and I does not integrate further while the valve is saturated in the direction the integral pushes.
 
+Valve flow gain: alpha v_hat and w_f / K_h reach the oil column through the true valve's flow gain g
+times the datasheet's, leaving K_h (1 - g alpha) of the column; beyond g alpha = 1 the feed-forward is
+positive feedback. With ``force_loop.valve_gain_adaptation_s`` > 0 each corner estimates g on line from
+its own pressures, stroke and commands (:class:`ValveGainEstimator`) and divides u by the estimate;
+the optional :class:`Notch` on the fed-back force (``notch_frequency_rad_s``, off by default) sits
+before F_l. docs/controllers.md section 0.
+
 Restart: :meth:`reset` re-initialises every filter from the sample it is given (rate estimate 0, the
-lead in its steady state at the first error, the integral kept), so a resume after a fallback is bumpless.
+lead in its steady state at the first error, the notch in its steady state, the integral kept; the
+valve-gain estimate restarts its filters from the next sample and keeps its estimate and sums), so a
+resume after a fallback is bumpless.
 """
 from __future__ import annotations
 
@@ -104,6 +115,119 @@ class StrokeRateEstimator:
         return self.rate
 
 
+class Notch:
+    """Second-order notch, matched pole-zero: zeros at exp(+/- j w T) (on the unit circle), poles at
+    exp(-zeta w T) exp(+/- j w T sqrt(1 - zeta^2)) for zeta < 1 (a real pair otherwise), DC gain 1.
+
+    y[k] = g (x[k] + b1 x[k-1] + b2 x[k-2]) - a1 y[k-1] - a2 y[k-2]. The compiled law runs these
+    coefficients (FLP_NOTCH_*); :meth:`update` is the same filter in Python."""
+
+    __slots__ = ("b1", "b2", "a1", "a2", "g", "_x1", "_x2", "_y1", "_y2")
+
+    def __init__(self, omega_rad_s: float, zeta: float, period_s: float) -> None:
+        wt = omega_rad_s * period_s
+        if not (0.0 < wt < math.pi):
+            raise ConfigError(f"notch at {omega_rad_s!r} rad/s: must lie between 0 and the Nyquist frequency")
+        if not (zeta > 0.0 and math.isfinite(zeta)):
+            raise ConfigError(f"notch damping = {zeta!r}: must be finite and > 0")
+        self.b1, self.b2 = -2.0 * math.cos(wt), 1.0
+        if zeta < 1.0:
+            r = math.exp(-zeta * wt)
+            self.a1, self.a2 = -2.0 * r * math.cos(wt * math.sqrt(1.0 - zeta * zeta)), r * r
+        else:
+            s = math.sqrt(zeta * zeta - 1.0)
+            p1, p2 = math.exp(-(zeta - s) * wt), math.exp(-(zeta + s) * wt)
+            self.a1, self.a2 = -(p1 + p2), p1 * p2
+        self.g = (1.0 + self.a1 + self.a2) / (1.0 + self.b1 + self.b2)
+        self._x1 = self._x2 = self._y1 = self._y2 = 0.0
+
+    def reset(self, value: float) -> None:
+        """Steady state at ``value`` (the notch's DC gain is 1)."""
+        self._x1 = self._x2 = self._y1 = self._y2 = float(value)
+
+    def update(self, x: float) -> float:
+        y = self.g * (x + self.b1 * self._x1 + self.b2 * self._x2) - self.a1 * self._y1 - self.a2 * self._y2
+        self._x2, self._x1, self._y2, self._y1 = self._x1, x, self._y1, y
+        return y
+
+
+# The longest command delay the estimate's valve model can hold (force_loop.adaptation_model_delay_samples).
+ESTIMATOR_MAX_DELAY = 10
+
+
+class ValveGainEstimator:
+    """The constants of the corner's on-line estimate g_hat of its valve's true flow gain over the
+    datasheet's (validated here; the compiled law runs the estimate, FLP_EST_* / FLS_EST_*).
+
+    The valve's two metering edges pass q1 into the cap chamber and q2 out of the rod chamber; continuity
+    gives q1 + q2 = (A1 + A2) x' + (V1 p1' - V2 p2') / beta, and the flow law (eq. 3) gives
+    q1 + q2 = g kq u_v (sqrt(Ps - p1) + sqrt(p2 - Pr)) extending (sqrt(p1 - Pr) + sqrt(Ps - p2) retracting),
+    with u_v the spool opening the command sets (through the board's own command delay and the datasheet
+    spool lag) and g the valve's true flow gain over the datasheet's. Divided by A1 + A2 both sides are a
+    stroke rate; both go through the same band-pass H(s) = (s / (s + w_lo)) (w_hi / (s + w_hi)):
+
+        z   = H y,  y[k] = y[k-1] + dx + (V1 dp1 - V2 dp2) / (beta (A1 + A2))    measured (V at the stroke)
+        phi = H / s q,  q = kq u_v (...) / (A1 + A2)                               commanded, datasheet gain
+
+    discretely z = y_hi - LPF_lo(y_hi), y_hi = LPF_hi(y), and phi[k] = a_lo (phi[k-1] + T LPF_hi(q)), so that
+    z = g phi exactly for the ideal chambers (1 - LPF_lo = a_lo (1 - z^-1) / (1 - a_lo z^-1)). The band
+    removes the drift of the integrated flows (leakage, offsets) below w_lo and the spool / delay /
+    sensor-noise content above w_hi. g_hat = <z phi> / <phi phi> over an exponential memory of
+    ``adaptation_forgetting_s``, followed with time constant ``valve_gain_adaptation_s``, clipped to
+    ``adaptation_gain_bounds``, and frozen while <phi phi>^(1/2) is under ``adaptation_excitation_m``
+    (there the fit reads sensor noise). The corner divides its command by g_hat. With the estimate frozen
+    (the standing truck, the linearisation's 0.1 um perturbations) the law is the fixed-gain law.
+
+    The modelled opening u_v follows the commands the law sent (after its clip): delayed by
+    ``adaptation_model_delay_samples`` (the board's own timing, not the plant's) and through the datasheet
+    spool as a first-order lag (a second-order spool by its equivalent time constant 2 zeta / w_n).
+    """
+
+    __slots__ = ("period", "kq", "supply", "ret", "cap_area", "rod_area", "area", "beta", "cap_volume",
+                 "rod_volume", "high_decay", "low_decay", "memory", "track", "low", "high", "threshold", "spool",
+                 "delay")
+
+    def __init__(self, config: ProjectConfig) -> None:
+        fl, a = config.force_loop, config.actuator
+        period = config.simulation.control_period_s
+        band, bounds = tuple(fl.adaptation_band_rad_s), tuple(fl.adaptation_gain_bounds)
+        if len(band) != 2:
+            raise ConfigError(f"force_loop.adaptation_band_rad_s = {list(band)}: needs [low, high]")
+        if len(bounds) != 2:
+            raise ConfigError(f"force_loop.adaptation_gain_bounds = {list(bounds)}: needs [low, high]")
+        lo, hi = (float(v) for v in band)
+        low, high = (float(v) for v in bounds)
+        if not (0.0 < lo < hi and math.isfinite(hi)):
+            raise ConfigError(f"force_loop.adaptation_band_rad_s = {[lo, hi]}: needs 0 < low < high")
+        if not (0.0 < low <= 1.0 <= high and math.isfinite(high)):
+            raise ConfigError(f"force_loop.adaptation_gain_bounds = {[low, high]}: needs 0 < low <= 1 <= high")
+        if not (fl.valve_gain_adaptation_s > 0.0):
+            raise ConfigError(f"force_loop.valve_gain_adaptation_s = {fl.valve_gain_adaptation_s!r}: the estimate "
+                              "needs a time constant > 0")
+        delay = int(fl.adaptation_model_delay_samples)
+        if not 0 <= delay <= ESTIMATOR_MAX_DELAY:
+            raise ConfigError(f"force_loop.adaptation_model_delay_samples = {delay}: must be 0 to "
+                              f"{ESTIMATOR_MAX_DELAY}")
+        self.period = period
+        self.kq = a.flow_gain_m3_s_a_sqrt_pa
+        self.supply, self.ret = a.supply_pressure_pa, a.return_pressure_pa
+        self.cap_area, self.rod_area = a.cap_area_m2, a.rod_area_m2
+        self.area = a.cap_area_m2 + a.rod_area_m2
+        self.beta = a.bulk_modulus_pa
+        self.cap_volume, self.rod_volume = a.cap_volume_m3, a.rod_volume_m3
+        self.high_decay = math.exp(-hi * period)
+        self.low_decay = math.exp(-lo * period)
+        self.memory = math.exp(-period / fl.adaptation_forgetting_s)
+        self.track = 1.0 - math.exp(-period / fl.valve_gain_adaptation_s)
+        self.low, self.high = low, high
+        self.threshold = fl.adaptation_excitation_m ** 2
+        first = a.spool_time_constant_s
+        second = 2.0 * a.spool_damping_ratio / (2.0 * math.pi * a.spool_natural_frequency_hz)
+        tau = {"first_order": first, "second_order": second}.get(a.spool_model, 0.0)
+        self.spool = math.exp(-period / tau) if tau > 0.0 else 0.0
+        self.delay = delay
+
+
 # --- The compiled law's packed layouts (VelocityCompensatedForceLoop.params / .state) ----------------
 # Parameters: set at construction from the configuration.
 FLP_TARGET = 0          # m_s g [N]
@@ -127,7 +251,32 @@ FLP_SUPPLY_ROD = 17     # Ps A2 [N]
 FLP_FLOW_GAIN = 18      # k_q
 FLP_INV_CUBES = 19      # 1 / (A1^3 + A2^3)
 FLP_FLOOR = 20          # the flow law's load floor [N]
-FLP_COUNT = 21
+FLP_NOTCH = 21          # 1.0: the notch on the fed-back force is on (Notch's coefficients next)
+FLP_NOTCH_B1 = 22
+FLP_NOTCH_B2 = 23
+FLP_NOTCH_A1 = 24
+FLP_NOTCH_A2 = 25
+FLP_NOTCH_G = 26
+FLP_EST = 27            # 1.0: the valve-gain estimate is on (ValveGainEstimator's constants next)
+FLP_EST_KQ = 28
+FLP_EST_SUPPLY = 29     # Ps [Pa]
+FLP_EST_RETURN = 30     # Pr [Pa]
+FLP_EST_CAP_AREA = 31
+FLP_EST_ROD_AREA = 32
+FLP_EST_AREA = 33       # A1 + A2
+FLP_EST_BETA = 34
+FLP_EST_CAP_VOLUME = 35
+FLP_EST_ROD_VOLUME = 36
+FLP_EST_HIGH_DECAY = 37  # exp(-w_hi T)
+FLP_EST_LOW_DECAY = 38   # exp(-w_lo T)
+FLP_EST_MEMORY = 39      # exp(-T / forgetting)
+FLP_EST_TRACK = 40       # 1 - exp(-T / valve_gain_adaptation_s)
+FLP_EST_LOW = 41         # the estimate's bounds
+FLP_EST_HIGH = 42
+FLP_EST_THRESHOLD = 43   # excitation threshold squared [m^2]
+FLP_EST_SPOOL = 44       # exp(-T / tau_spool) of the modelled spool (0: none)
+FLP_EST_DELAY = 45       # the modelled command delay [samples]
+FLP_COUNT = 46
 # State: the filters, the integral, and the telemetry of the last update.
 FLS_RATE_PREVIOUS = 0   # the rate estimator's last stroke sample [m]
 FLS_RATE = 1            # its estimate v_hat [m/s]
@@ -147,7 +296,26 @@ FLS_RATE_ESTIMATE = 14
 FLS_RATE_COMMAND = 15
 FLS_IMPLIED_STROKE = 16
 FLS_SATURATED = 17
-FLS_COUNT = 18
+FLS_NOTCH_X1 = 18       # the notch's last two inputs and outputs
+FLS_NOTCH_X2 = 19
+FLS_NOTCH_Y1 = 20
+FLS_NOTCH_Y2 = 21
+FLS_EST_RESTART = 22    # 1.0: the estimate restarts its filters from the next sample's pressures and stroke
+FLS_EST_GAIN = 23       # g_hat (1.0 with the estimate off)
+FLS_EST_OPENING = 24    # the modelled spool opening [A]
+FLS_EST_W = 25          # LPF_hi(q)
+FLS_EST_PHI = 26        # phi
+FLS_EST_Y = 27          # y, y_hi, LPF_lo(y_hi)
+FLS_EST_Y_HIGH = 28
+FLS_EST_Y_LOW = 29
+FLS_EST_R = 30          # <z phi>, <phi phi>
+FLS_EST_P = 31
+FLS_EST_X = 32          # the last sample's stroke and pressures
+FLS_EST_P1 = 33
+FLS_EST_P2 = 34
+FLS_EST_HEAD = 35       # the delay ring's oldest slot
+FLS_EST_RING = 36       # ESTIMATOR_MAX_DELAY slots: the commands sent, oldest at FLS_EST_HEAD
+FLS_COUNT = FLS_EST_RING + ESTIMATOR_MAX_DELAY
 
 
 @njit(cache=True, error_model="numpy")
@@ -168,13 +336,97 @@ def force_loop_reset(p, s, force_n, stroke_m):
     s[FLS_FILTER_READY] = 1.0
     s[FLS_LEAD_FRESH] = 1.0
     s[FLS_LAST_SIGN] = 0.0
+    s[FLS_NOTCH_X1] = force_n
+    s[FLS_NOTCH_X2] = force_n
+    s[FLS_NOTCH_Y1] = force_n
+    s[FLS_NOTCH_Y2] = force_n
+    s[FLS_EST_RESTART] = 1.0   # the valve-gain estimate restarts its filters on the next pressures
     s[FLS_INITIALIZED] = 1.0
 
 
 @njit(cache=True, error_model="numpy")
-def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s):
+def valve_gain_restart(p, s, cap_pressure_pa, rod_pressure_pa, stroke_m):
+    """Restart the estimate's filters from this sample (the estimate, its sums and the modelled valve
+    are kept)."""
+    s[FLS_EST_X] = stroke_m
+    s[FLS_EST_P1] = cap_pressure_pa
+    s[FLS_EST_P2] = rod_pressure_pa
+    s[FLS_EST_Y] = 0.0
+    s[FLS_EST_Y_HIGH] = 0.0
+    s[FLS_EST_Y_LOW] = 0.0
+    s[FLS_EST_W] = 0.0
+    s[FLS_EST_PHI] = 0.0
+    s[FLS_EST_RESTART] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def valve_gain_update(p, s, cap_pressure_pa, rod_pressure_pa, stroke_m):
+    """This sample's estimate g_hat (ValveGainEstimator), from its pressures and stroke and the modelled
+    opening of the commands already sent (:func:`valve_gain_command`)."""
+    if s[FLS_EST_RESTART] > 0.5:
+        valve_gain_restart(p, s, cap_pressure_pa, rod_pressure_pa, stroke_m)
+    p1, p2, x = cap_pressure_pa, rod_pressure_pa, stroke_m
+    v1 = p[FLP_EST_CAP_VOLUME] + p[FLP_EST_CAP_AREA] * x
+    v2 = p[FLP_EST_ROD_VOLUME] - p[FLP_EST_ROD_AREA] * x
+    s[FLS_EST_Y] = s[FLS_EST_Y] + ((x - s[FLS_EST_X]) + (v1 * (p1 - s[FLS_EST_P1]) - v2 * (p2 - s[FLS_EST_P2]))
+                                   / (p[FLP_EST_BETA] * p[FLP_EST_AREA]))
+    s[FLS_EST_X] = x
+    s[FLS_EST_P1] = p1
+    s[FLS_EST_P2] = p2
+    high, low = p[FLP_EST_HIGH_DECAY], p[FLP_EST_LOW_DECAY]
+    y = s[FLS_EST_Y]
+    y_high = y + high * (s[FLS_EST_Y_HIGH] - y)
+    s[FLS_EST_Y_HIGH] = y_high
+    y_low = y_high + low * (s[FLS_EST_Y_LOW] - y_high)
+    s[FLS_EST_Y_LOW] = y_low
+    z = y_high - y_low
+    u = s[FLS_EST_OPENING]
+    supply, ret = p[FLP_EST_SUPPLY], p[FLP_EST_RETURN]
+    if u >= 0.0:
+        edges = math.sqrt(max(supply - p1, 0.0)) + math.sqrt(max(p2 - ret, 0.0))
+    else:
+        edges = math.sqrt(max(p1 - ret, 0.0)) + math.sqrt(max(supply - p2, 0.0))
+    q = p[FLP_EST_KQ] * u * edges / p[FLP_EST_AREA]
+    w = q + high * (s[FLS_EST_W] - q)
+    s[FLS_EST_W] = w
+    phi = low * (s[FLS_EST_PHI] + p[FLP_PERIOD] * w)
+    s[FLS_EST_PHI] = phi
+    memory = p[FLP_EST_MEMORY]
+    r = memory * s[FLS_EST_R] + (1.0 - memory) * z * phi
+    pp = memory * s[FLS_EST_P] + (1.0 - memory) * phi * phi
+    s[FLS_EST_R] = r
+    s[FLS_EST_P] = pp
+    if pp > p[FLP_EST_THRESHOLD]:
+        target = r / pp
+        if target < p[FLP_EST_LOW]:
+            target = p[FLP_EST_LOW]
+        elif target > p[FLP_EST_HIGH]:
+            target = p[FLP_EST_HIGH]
+        gain = s[FLS_EST_GAIN]
+        s[FLS_EST_GAIN] = gain + p[FLP_EST_TRACK] * (target - gain)
+    return s[FLS_EST_GAIN]
+
+
+@njit(cache=True, error_model="numpy")
+def valve_gain_command(p, s, current_a):
+    """The current sent this sample: it reaches the modelled spool after the modelled delay."""
+    delay = int(p[FLP_EST_DELAY])
+    if delay > 0:
+        head = int(s[FLS_EST_HEAD])
+        applied = s[FLS_EST_RING + head]
+        s[FLS_EST_RING + head] = current_a
+        s[FLS_EST_HEAD] = (head + 1) % delay
+    else:
+        applied = current_a
+    s[FLS_EST_OPENING] = applied + p[FLP_EST_SPOOL] * (s[FLS_EST_OPENING] - applied)
+
+
+@njit(cache=True, error_model="numpy")
+def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s, cap_pressure_pa,
+                      rod_pressure_pa):
     """One control step of the law (module docstring) on the packed parameters ``p`` and state ``s``:
-    this sample's force and stroke (and servo-mode reference) -> current [A]."""
+    this sample's force and stroke (and servo-mode reference; the two chamber pressures the force was
+    measured from, for the valve-gain estimate) -> current [A]."""
     if s[FLS_INITIALIZED] == 0.0:
         force_loop_reset(p, s, force_n, stroke_m)
     # v_hat: backward difference, low-passed exactly with the difference held (StrokeRateEstimator)
@@ -188,15 +440,24 @@ def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s):
         s[FLS_RATE] = difference + p[FLP_RATE_DECAY] * (s[FLS_RATE] - difference)
     v_hat = s[FLS_RATE]
     # F_l: the exact first-order step, output after this sample (prefilter.FirstOrderLowPass)
+    # the optional notch on the fed-back force (Notch), before the low-pass
+    fed = force_n
+    if p[FLP_NOTCH] > 0.5:
+        fed = (p[FLP_NOTCH_G] * (force_n + p[FLP_NOTCH_B1] * s[FLS_NOTCH_X1] + p[FLP_NOTCH_B2] * s[FLS_NOTCH_X2])
+               - p[FLP_NOTCH_A1] * s[FLS_NOTCH_Y1] - p[FLP_NOTCH_A2] * s[FLS_NOTCH_Y2])
+        s[FLS_NOTCH_X2] = s[FLS_NOTCH_X1]
+        s[FLS_NOTCH_X1] = force_n
+        s[FLS_NOTCH_Y2] = s[FLS_NOTCH_Y1]
+        s[FLS_NOTCH_Y1] = fed
     if s[FLS_FILTER_READY] == 0.0:
-        s[FLS_FILTER_VALUE] = force_n
+        s[FLS_FILTER_VALUE] = fed
         s[FLS_FILTER_READY] = 1.0
     if p[FLP_FILTER_OMEGA] == 0.0:
-        s[FLS_FILTER_VALUE] = force_n
-        filtered = force_n
+        s[FLS_FILTER_VALUE] = fed
+        filtered = fed
     else:
         value = s[FLS_FILTER_VALUE]
-        value += p[FLP_FILTER_GAIN] * (force_n - value)
+        value += p[FLP_FILTER_GAIN] * (fed - value)
         s[FLS_FILTER_VALUE] = value
         filtered = value
     target = p[FLP_TARGET]
@@ -226,6 +487,9 @@ def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s):
         shaped = error
     v = p[FLP_ALPHA] * v_hat + p[FLP_GAIN] * shaped
     u = v / rate_gain(p, force_n, v >= 0.0)
+    estimate = p[FLP_EST] > 0.5
+    if estimate:
+        u /= valve_gain_update(p, s, cap_pressure_pa, rod_pressure_pa, stroke_m)
     limit = p[FLP_LIMIT]
     if u > limit:
         u = limit
@@ -235,6 +499,8 @@ def force_loop_update(p, s, force_n, stroke_m, reference_m, reference_rate_m_s):
         s[FLS_LAST_SIGN] = -1.0
     else:
         s[FLS_LAST_SIGN] = 0.0
+    if estimate and math.isfinite(u):   # a non-finite u is not sent (the corner holds the valve at null)
+        valve_gain_command(p, s, u)
     s[FLS_SATURATED] = 1.0 if s[FLS_LAST_SIGN] != 0.0 else 0.0
     s[FLS_FORCE_ERROR] = error
     s[FLS_FORCE_DEMAND] = demand
@@ -256,10 +522,14 @@ class VelocityCompensatedForceLoop:
     ``params`` (FLP_*, set here from the configuration) and ``state`` (FLS_*). The ROS corner node and the
     in-process engine run this very kernel, so both give the same floats.
 
+    With ``force_loop.notch_frequency_rad_s`` > 0 the fed-back force passes a :class:`Notch` before the
+    low-pass; with ``force_loop.valve_gain_adaptation_s`` > 0 the command is divided by the on-line valve
+    flow-gain estimate (:class:`ValveGainEstimator`, its state in the same ``state`` vector, FLS_EST_*).
+
     Telemetry after :meth:`update`: ``force_error_n`` (F_d - F_l), ``force_demand_n`` (F_d),
     ``filtered_force_n`` (F_l), ``rate_estimate_m_s`` (v_hat), ``rate_command_m_s`` (v),
     ``implied_stroke_m`` (the stroke at which the realised spring balances F_l: x + e / k, or x if k = 0),
-    ``integral_n_s`` (I) and ``saturated``.
+    ``integral_n_s`` (I), ``saturated`` and ``valve_gain_estimate`` (g_hat).
     """
 
     __slots__ = ("params", "state")
@@ -301,8 +571,28 @@ class VelocityCompensatedForceLoop:
         p[FLP_FLOW_GAIN] = flow._kq
         p[FLP_INV_CUBES] = flow._inv_cubes
         p[FLP_FLOOR] = flow._floor
+        if fl.notch_frequency_rad_s > 0.0:
+            notch = Notch(fl.notch_frequency_rad_s, fl.notch_damping, period)
+            p[FLP_NOTCH] = 1.0
+            p[FLP_NOTCH_B1], p[FLP_NOTCH_B2] = notch.b1, notch.b2
+            p[FLP_NOTCH_A1], p[FLP_NOTCH_A2], p[FLP_NOTCH_G] = notch.a1, notch.a2, notch.g
+        if fl.valve_gain_adaptation_s > 0.0:
+            e = ValveGainEstimator(config)
+            p[FLP_EST] = 1.0
+            p[FLP_EST_KQ] = e.kq
+            p[FLP_EST_SUPPLY], p[FLP_EST_RETURN] = e.supply, e.ret
+            p[FLP_EST_CAP_AREA], p[FLP_EST_ROD_AREA], p[FLP_EST_AREA] = e.cap_area, e.rod_area, e.area
+            p[FLP_EST_BETA] = e.beta
+            p[FLP_EST_CAP_VOLUME], p[FLP_EST_ROD_VOLUME] = e.cap_volume, e.rod_volume
+            p[FLP_EST_HIGH_DECAY], p[FLP_EST_LOW_DECAY] = e.high_decay, e.low_decay
+            p[FLP_EST_MEMORY], p[FLP_EST_TRACK] = e.memory, e.track
+            p[FLP_EST_LOW], p[FLP_EST_HIGH] = e.low, e.high
+            p[FLP_EST_THRESHOLD] = e.threshold
+            p[FLP_EST_SPOOL] = e.spool
+            p[FLP_EST_DELAY] = float(e.delay)
         self.params = p
         s = np.zeros(FLS_COUNT)
+        s[FLS_EST_GAIN] = 1.0
         s[FLS_LEAD_FRESH] = 1.0
         s[FLS_FORCE_DEMAND] = p[FLP_TARGET]
         s[FLS_FILTERED_FORCE] = p[FLP_TARGET]
@@ -317,16 +607,28 @@ class VelocityCompensatedForceLoop:
     integral_n_s = _state_property(FLS_INTEGRAL)
     saturated = _state_property(FLS_SATURATED, bool)
     initialized = _state_property(FLS_INITIALIZED, bool)
+    valve_gain_estimate = _state_property(FLS_EST_GAIN, doc="g_hat: the valve's flow gain over the datasheet's "
+                                          "(1.0 with force_loop.valve_gain_adaptation_s 0)")
+
+    @property
+    def estimates_valve_gain(self) -> bool:
+        return bool(self.params[FLP_EST] > 0.5)
 
     def reset(self, force_n: float, stroke_m: float) -> None:
         """Restart the filters from this sample (bumpless); the force integral is kept."""
         force_loop_reset(self.params, self.state, float(force_n), float(stroke_m))
 
     def update(self, force_n: float, stroke_m: float, reference_m: float = 0.0,
-               reference_rate_m_s: float = 0.0) -> float:
-        """One control step: this sample's force and stroke (and servo-mode reference) -> current [A]."""
+               reference_rate_m_s: float = 0.0, cap_pressure_pa: float | None = None,
+               rod_pressure_pa: float | None = None) -> float:
+        """One control step: this sample's force and stroke (and servo-mode reference) -> current [A].
+        The valve-gain estimate (``force_loop.valve_gain_adaptation_s`` > 0) needs the two pressures."""
+        if cap_pressure_pa is None or rod_pressure_pa is None:
+            if self.estimates_valve_gain:
+                raise ConfigError("the valve-gain estimate needs the chamber pressures")
+            cap_pressure_pa = rod_pressure_pa = 0.0
         return force_loop_update(self.params, self.state, float(force_n), float(stroke_m), float(reference_m),
-                                 float(reference_rate_m_s))
+                                 float(reference_rate_m_s), float(cap_pressure_pa), float(rod_pressure_pa))
 
 
 def _lead_coefficients(tau_s: float, ratio: float, period_s: float) -> tuple[float, float, float]:

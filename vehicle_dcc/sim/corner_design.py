@@ -15,7 +15,8 @@ Procedure
    obstacles (a 0.10 m x 1.0 m raised-cosine bump at 10 km/h, a 0.08 m x 0.8 m triangle at 30 km/h). None
    is a test scenario, none is in the ISO sweep the tests use (other seeds).
 2. Candidates: the centre design (the configured ``force_loop`` gains), then ``samples`` log-uniform draws
-   around the best design so far (each gain x/÷ ``SPREAD``; alpha drawn on 1 - alpha), seeded.
+   around the best design so far (1 to ``PERTURBED_PER_DRAW`` gains moved, each x/÷ ``SPREAD``; alpha drawn
+   on 1 - alpha), seeded. Structure (the valve-gain estimate) is taken from the configuration.
 3. Objective: the worst ratio to HPS over the design roads at up to 30 km/h of body-acceleration PTP, RMS
    and W_k RMS (the largest of the three, on the worst road): a design must not buy comfort on one road
    with discomfort on another. The 60 km/h roads are the envelope: constraints only, at most
@@ -25,6 +26,9 @@ Procedure
    ``HF_STROKE_DESIGN_M``, the threshold, but only where the HPS's own stroke above 20 Hz stays under
    ``ROAD_HF_STROKE_M``: on rough roads at speed it reads the road, not the loop), valve saturated at most
    ``SATURATION_DESIGN`` of the steps, and the stroke inside the travel minus the set-point margin.
+   A candidate that would become the best feasible design must also pass the margin screen
+   (``margin_screen``): the margins' flat step settles with the force-loop gain at +4 dB, the valve at +6 dB
+   and 2 extra samples of delay, one at a time.
 5. The feasible candidates are checked for their margins in objective order (vehicle_dcc.sim.margins):
    simulated extra-delay margin >= 2 samples, valve-gain margin >= 6 dB, force-gain margin >= 4 dB, linear
    phase margin >= 40 deg. The first that passes is the design.
@@ -62,8 +66,17 @@ GAINS: dict[str, tuple[float, float]] = {
     "stiffness_n_m": (5.0e4, 6.0e5),
     "damping_n_s_m": (2.0e3, 8.0e4),
     "integral_rate_1_s": (0.0, 2.0),
+    "notch_frequency_rad_s": (0.0, 300.0),
+    "notch_damping": (0.1, 1.0),
 }
 SPREAD = 2.0
+# Each draw moves this many gains at most (1 to PERTURBED_PER_DRAW, chosen at random), the rest stay at the
+# best design so far: with all ten moved at once (x/÷ 2 each) nearly every draw was worse than its centre
+# (50 draws from the centre: none better).
+PERTURBED_PER_DRAW = 3
+# A gain at 0 (a part switched off) is drawn back on half the time, uniformly in this range (default: the
+# lowest 5 % of its bounds); the notch is only meaningful around the wheel/oil-column mode (~140-170 rad/s).
+SWITCH_ON_RANGE = {"notch_frequency_rad_s": (120.0, 250.0)}
 
 HF_CURRENT_DESIGN = 0.08
 HF_STROKE_DESIGN_M = 0.3e-3
@@ -73,6 +86,11 @@ DELAY_MARGIN_SAMPLES = 2
 VALVE_GAIN_MARGIN_DB = 6.0
 FORCE_GAIN_MARGIN_DB = 4.0
 PHASE_MARGIN_DEG = 40.0
+# The margin screen every candidate that would become the best feasible one must pass during the search
+# (three 6 s flat-road runs, the simulated margins' flat-step road and detector): the force-loop gain at
+# the required margin, the valve gain at the required margin and the required extra delay, one at a time.
+# The full margins (both roads, bisected, and the linear ones) are still checked at the end.
+SCREEN = True
 
 
 def design_set():
@@ -174,21 +192,47 @@ def evaluate(config, gains: dict[str, float], roads, hps: dict[str, dict[str, fl
     return Evaluation(dict(gains), worst, worst_road, violations, per_road, excess)
 
 
+def margin_screen(config, gains: dict[str, float]) -> list[str]:
+    """The quick margin screen of a candidate (see SCREEN): the list of what it fails (empty: passes)."""
+    from ..control.force_loop import scale_force_loop_gain  # noqa: PLC0415
+    from .margin_search import judge  # noqa: PLC0415
+
+    candidate = dcc_design_config(config, gains)
+    delay = candidate.simulation.command_delay_samples + DELAY_MARGIN_SAMPLES
+    cases = (("force gain +%.0f dB" % FORCE_GAIN_MARGIN_DB,
+              scale_force_loop_gain(candidate, 10.0 ** (FORCE_GAIN_MARGIN_DB / 20.0))),
+             ("valve gain +%.0f dB" % VALVE_GAIN_MARGIN_DB,
+              candidate.replace(tolerances={"flow_gain_factor": candidate.tolerances.flow_gain_factor
+                                            * 10.0 ** (VALVE_GAIN_MARGIN_DB / 20.0)})),
+             ("+%d samples of delay" % DELAY_MARGIN_SAMPLES, candidate.replace(simulation={"command_delay_samples": delay})))
+    fails = []
+    for name, variant in cases:
+        if judge(variant, "dcc", "flat")["limit_cycle"]:
+            fails.append(f"margin screen: limit cycle at {name}")
+            break
+    return fails
+
+
 def centre_gains(config) -> dict[str, float]:
     fl = config.force_loop
     return {key: float(getattr(fl, key)) for key in GAINS}
 
 
-def draw_gains(rng: np.random.Generator, centre: dict[str, float]) -> dict[str, float]:
-    """One log-uniform draw around ``centre`` (alpha on 1 - alpha), inside GAINS' bounds."""
+def draw_gains(rng: np.random.Generator, centre: dict[str, float], keys=None) -> dict[str, float]:
+    """One log-uniform draw around ``centre`` (alpha on 1 - alpha), inside GAINS' bounds; only ``keys`` move
+    (default: every gain)."""
     out = {}
     for key, (low, high) in GAINS.items():
         value = centre[key]
+        if keys is not None and key not in keys:
+            out[key] = float(value)
+            continue
         factor = math.exp(rng.uniform(-math.log(SPREAD), math.log(SPREAD)))
         if key == "rate_feedforward":
             value = 1.0 - (1.0 - value) * factor
         elif value == 0.0:
-            value = 0.0 if rng.uniform() < 0.5 else low + (high - low) * 0.05 * rng.uniform()
+            on_low, on_high = SWITCH_ON_RANGE.get(key, (low, low + (high - low) * 0.05))
+            value = 0.0 if rng.uniform() < 0.5 else on_low + (on_high - on_low) * rng.uniform()
         else:
             value *= factor
         out[key] = float(min(max(value, low), high))
@@ -228,13 +272,22 @@ def search(config, *, samples: int = 60, seed: int = 0, margin_candidates: int =
     hps = hps_baselines(config, roads)
     rng = np.random.Generator(np.random.PCG64(seed))
     best = evaluate(config, centre_gains(config), roads, hps)
+    if SCREEN and best.feasible:
+        best.violations += margin_screen(config, best.gains)
+        if not best.feasible:
+            best.excess = max(best.excess, 0.5)
     evaluations = [best]
     feasible = [best] if best.feasible else []
     for i in range(samples):
-        candidate = evaluate(config, draw_gains(rng, best.gains), roads, hps,
+        keys = list(rng.choice(list(GAINS), size=int(rng.integers(1, PERTURBED_PER_DRAW + 1)), replace=False))
+        candidate = evaluate(config, draw_gains(rng, best.gains, keys), roads, hps,
                              stop_above=min((e.objective for e in feasible), default=math.inf) * 1.1)
         evaluations.append(candidate)
         complete = len(candidate.roads) == len(roads)
+        if SCREEN and complete and candidate.feasible and candidate.score < best.score:
+            candidate.violations += margin_screen(config, candidate.gains)
+            if not candidate.feasible:
+                candidate.excess = max(candidate.excess, 0.5)   # ranks behind every feasible design
         if candidate.feasible and complete:
             feasible.append(candidate)
         if complete and candidate.score < best.score:
