@@ -33,7 +33,10 @@ Model (paper Section 2, reading.md §1; docs/physics.md has every equation and i
 * Road: wheel i sees the road at x = v t + (x_i - x_front) (vehicle_dcc.model.road conventions).
 
 Integration: fixed-step classical RK4, ``SimulationParams.substeps`` sub-steps per control period,
-zero-order-hold currents; deterministic (no adaptive steps, no randomness).
+zero-order-hold currents; deterministic (no adaptive steps, no randomness). The kernel (``_advance_with``)
+does the floating-point operations of one ``_rates`` call per stage in the same order, and skips only
+what never reaches the state: the stages' auxiliary outputs, and repeated road look-ups at a time
+already evaluated (the road depends on time alone). Its results are bit-identical to those calls.
 
 Why numba: the model is ~30 states with per-corner branches (valve sign, tire lift-off, end stops,
 pressure bounds). Vectorised numpy costs ~113 us per RK4 step at this size (per-call overhead of
@@ -193,7 +196,7 @@ class StateLayout:
         return self.block(BLOCK_SPOOL_RATE)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _road_input(t, road_x, track, tables, ramps, x0, dx, speed):
     """Height and height rate of one track at road position ``road_x`` and time ``t``."""
     points = tables.shape[2]
@@ -228,9 +231,31 @@ def _road_input(t, road_x, track, tables, ramps, x0, dx, speed):
     return height, rate
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _road_inputs(t, geo, tables, ramps, x0, dx, speed, q, q_rate):
+    """Road height and height rate under every wheel at time ``t`` into ``q``, ``q_rate`` (they depend on
+    ``t`` and the corner only, not on the state: RK4's two mid-point stages share one evaluation)."""
+    for i in range(geo.shape[1]):
+        q[i], q_rate[i] = _road_input(t, speed * t + geo[GEO_ROAD_OFFSET, i], int(geo[GEO_TRACK, i]),
+                                      tables, ramps, x0, dx, speed)
+
+
 @njit(cache=True, error_model="numpy")
 def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
     """Time derivative of the state (eqs. 1-3) into ``out``; per-corner forces into ``aux``."""
+    n = geo.shape[1]
+    q = np.empty(n)
+    q_rate = np.empty(n)
+    _road_inputs(t, geo, tables, ramps, prm[PRM_ROAD_X0], prm[PRM_ROAD_DX], prm[PRM_SPEED], q, q_rate)
+    _rates_at(state, currents, prm, geo, q, q_rate, out, aux, True)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rates_at(state, currents, prm, geo, road, road_rate, out, aux, with_aux):
+    """:func:`_rates` with the road inputs under the wheels given (``road``, ``road_rate``, per corner);
+    ``with_aux`` false skips the auxiliary outputs (RK4's stages need only the derivative). Inlined where
+    it is called: the flag is a constant there, and a stage is not a call whose nine array arguments are
+    reference-counted (atomic operations) on entry and exit, which cost the kernel a third of its time."""
     n = geo.shape[1]
     heave = state[ST_HEAVE]
     pitch = state[ST_PITCH]
@@ -274,9 +299,6 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
     spring_k = prm[PRM_SPRING_STIFFNESS]
     spring_b = prm[PRM_SPRING_DAMPING]
     inv_unsprung = 1.0 / prm[PRM_UNSPRUNG_MASS]
-    speed = prm[PRM_SPEED]
-    road_x0 = prm[PRM_ROAD_X0]
-    road_dx = prm[PRM_ROAD_DX]
     force_sum = 0.0
     pitch_moment = 0.0
     roll_moment = 0.0
@@ -370,8 +392,8 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
             out[cap0 + i] = 0.0
             out[rod0 + i] = 0.0
         deviation = force + friction + stop - static_force   # dF_i = F_ui - m_si g (eq. 1)
-        q, q_rate = _road_input(t, speed * t + geo[GEO_ROAD_OFFSET, i], int(geo[GEO_TRACK, i]),
-                                tables, ramps, road_x0, road_dx, speed)
+        q = road[i]
+        q_rate = road_rate[i]
         # Tire: a spring-damper in contact only while its spring is compressed, and never pulling:
         # zero force once the wheel leaves the road (no damper force before touch-down either).
         tire_spring = tire_static + tire_k * (q - wheel)
@@ -381,18 +403,19 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
         force_sum += deviation
         pitch_moment += x_i * deviation
         roll_moment += y_i * deviation
-        aux[AUX_SUSPENSION_DEVIATION, i] = deviation
-        aux[AUX_ACTUATOR_FORCE, i] = force
-        aux[AUX_END_STOP_FORCE, i] = stop
-        aux[AUX_TIRE_FORCE, i] = tire
-        aux[AUX_ROAD_HEIGHT, i] = q
-        aux[AUX_ROAD_RATE, i] = q_rate
-        aux[AUX_STROKE, i] = stroke
-        aux[AUX_STROKE_RATE, i] = stroke_rate
-        aux[AUX_VALVE_OPENING, i] = u
-        aux[AUX_SUPPLY_FLOW, i] = supply_flow
-        aux[AUX_VALVE_POWER, i] = valve_power
-        aux[AUX_FRICTION_FORCE, i] = friction
+        if with_aux:
+            aux[AUX_SUSPENSION_DEVIATION, i] = deviation
+            aux[AUX_ACTUATOR_FORCE, i] = force
+            aux[AUX_END_STOP_FORCE, i] = stop
+            aux[AUX_TIRE_FORCE, i] = tire
+            aux[AUX_ROAD_HEIGHT, i] = q
+            aux[AUX_ROAD_RATE, i] = q_rate
+            aux[AUX_STROKE, i] = stroke
+            aux[AUX_STROKE_RATE, i] = stroke_rate
+            aux[AUX_VALVE_OPENING, i] = u
+            aux[AUX_SUPPLY_FLOW, i] = supply_flow
+            aux[AUX_VALVE_POWER, i] = valve_power
+            aux[AUX_FRICTION_FORCE, i] = friction
     out[ST_HEAVE] = heave_rate
     out[ST_PITCH] = pitch_rate
     out[ST_ROLL] = roll_rate
@@ -401,7 +424,7 @@ def _rates(t, state, currents, prm, geo, tables, ramps, out, aux):
     out[ST_ROLL_RATE] = roll_moment / prm[PRM_ROLL_INERTIA]      # eq. (1), roll
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp_pressures(state, prm, n):
     cap0 = _block(BLOCK_CAP_PRESSURE, n)
     lo = prm[PRM_MIN_PRESSURE]
@@ -420,12 +443,29 @@ def _clamp_pressures(state, prm, n):
                 state[spool_rate0 + i] = 0.0
 
 
+WORK_ROWS = 11   # the kernel's scratch rows: k1..k4, the trial state, the road under the wheels at 3 times
+
+
 @njit(cache=True, error_model="numpy")
 def _advance(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, substeps, end_rates, aux):
     """One control period: saturate ``commanded`` into ``currents`` (zero in passive mode, unsaturated
     force offsets [N] in ideal mode), then
     ``substeps`` RK4 steps of size ``h`` from ``t0`` holding them (ZOH), in place; finally the rates
     and auxiliaries at the new state. Returns False, touching nothing, if a command is not finite."""
+    return _advance_with(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, substeps, end_rates,
+                         aux, np.empty((WORK_ROWS, state.size)))
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_with(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, substeps, end_rates, aux,
+                  work):
+    """:func:`_advance` with its scratch arrays given (``work``: WORK_ROWS rows of at least state.size), so
+    a caller that steps many periods allocates them once.
+
+    The same floating-point operations in the same order as one :func:`_rates` call per RK4 stage, less
+    what does not reach the state: the stages skip the auxiliary outputs (only the final evaluation at
+    the new state writes ``aux``), and the road under the wheels, a function of time alone, is evaluated
+    once per distinct time (below)."""
     n = geo.shape[1]
     for i in range(n):
         if not math.isfinite(commanded[i]):
@@ -438,28 +478,49 @@ def _advance(state, commanded, rated, currents, prm, geo, tables, ramps, t0, h, 
         else:
             currents[i] = min(max(commanded[i], -rated), rated) if active else 0.0
     size = state.size
-    k1 = np.empty(size)
-    k2 = np.empty(size)
-    k3 = np.empty(size)
-    k4 = np.empty(size)
-    trial = np.empty(size)
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    trial = work[4]
+    # The road under the wheels at a sub-step's start, middle and end. It depends on time only, so the two
+    # mid-point stages share one evaluation, and a sub-step's end is the next one's start whenever the two
+    # times are the same float.
+    q_start, r_start, q_mid, r_mid, q_end, r_end = work[5], work[6], work[7], work[8], work[9], work[10]
+    x0 = prm[PRM_ROAD_X0]
+    dx = prm[PRM_ROAD_DX]
+    speed = prm[PRM_SPEED]
+    t_end = t0
+    _road_inputs(t0, geo, tables, ramps, x0, dx, speed, q_end, r_end)
     for step in range(substeps):
         t = t0 + step * h
-        _rates(t, state, currents, prm, geo, tables, ramps, k1, aux)
+        if t == t_end:
+            for i in range(n):
+                q_start[i] = q_end[i]
+                r_start[i] = r_end[i]
+        else:
+            _road_inputs(t, geo, tables, ramps, x0, dx, speed, q_start, r_start)
+        _road_inputs(t + 0.5 * h, geo, tables, ramps, x0, dx, speed, q_mid, r_mid)
+        t_end = t + h
+        _road_inputs(t_end, geo, tables, ramps, x0, dx, speed, q_end, r_end)
+        _rates_at(state, currents, prm, geo, q_start, r_start, k1, aux, False)
         for j in range(size):
             trial[j] = state[j] + 0.5 * h * k1[j]
-        _rates(t + 0.5 * h, trial, currents, prm, geo, tables, ramps, k2, aux)
+        _rates_at(trial, currents, prm, geo, q_mid, r_mid, k2, aux, False)
         for j in range(size):
             trial[j] = state[j] + 0.5 * h * k2[j]
-        _rates(t + 0.5 * h, trial, currents, prm, geo, tables, ramps, k3, aux)
+        _rates_at(trial, currents, prm, geo, q_mid, r_mid, k3, aux, False)
         for j in range(size):
             trial[j] = state[j] + h * k3[j]
-        _rates(t + h, trial, currents, prm, geo, tables, ramps, k4, aux)
+        _rates_at(trial, currents, prm, geo, q_end, r_end, k4, aux, False)
         for j in range(size):
             state[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if active:
             _clamp_pressures(state, prm, n)
-    _rates(t0 + substeps * h, state, currents, prm, geo, tables, ramps, end_rates, aux)
+    t = t0 + substeps * h
+    if t != t_end:
+        _road_inputs(t, geo, tables, ramps, x0, dx, speed, q_end, r_end)
+    _rates_at(state, currents, prm, geo, q_end, r_end, end_rates, aux, True)
     return True
 
 
@@ -686,9 +747,10 @@ class Plant:
                                   pressure_total)
         # Load (or compile) the numba kernels now, not inside an engine's timed step loop: one period on
         # scratch copies, which leaves this plant's state untouched.
-        _advance(self.state.copy(), np.zeros(n), self.rated_current_a, np.zeros(n), self._prm, self._geo,
-                 self._tables, self._ramps, 0.0, self.integration_step_s, 1, np.zeros(self.layout.size),
-                 np.zeros((AUX_COUNT, n)))
+        self._work = np.zeros((WORK_ROWS, self.layout.size))
+        _advance_with(self.state.copy(), np.zeros(n), self.rated_current_a, np.zeros(n), self._prm, self._geo,
+                      self._tables, self._ramps, 0.0, self.integration_step_s, 1, np.zeros(self.layout.size),
+                      np.zeros((AUX_COUNT, n)), self._work)
         self._signal_row()
         self._aux_step = self._row_step = -1   # evaluate afresh on first use (a caller may set the state)
         self.sensors = SensorModel(config, n)
@@ -733,9 +795,9 @@ class Plant:
             self._delay_ring[head] = currents
             self._delay_head = (head + 1) % self._delay_ring.shape[0]
             currents = delayed
-        ok = _advance(self.state, currents, self.rated_current_a, self.currents_a, self._prm, self._geo,
-                      self._tables, self._ramps, self.time_s, self.integration_step_s, self.substeps,
-                      self._rates_buf, self._aux)
+        ok = _advance_with(self.state, currents, self.rated_current_a, self.currents_a, self._prm, self._geo,
+                           self._tables, self._ramps, self.time_s, self.integration_step_s, self.substeps,
+                           self._rates_buf, self._aux, self._work)
         if not ok:
             bad = [cid for cid, c in zip(self.geometry.ids, currents) if not math.isfinite(c)]
             raise ValueError(f"currents_a is not finite at corner(s) {', '.join(bad)}")
@@ -754,6 +816,7 @@ class Plant:
         return {"state": self.state, "applied": self.currents_a, "prm": self._prm, "geo": self._geo,
                 "tables": self._tables, "ramps": self._ramps, "period": self.control_period_s,
                 "h": self.integration_step_s, "substeps": self.substeps, "rates": self._rates_buf, "aux": self._aux,
+                "work": self._work,
                 "rated": self.rated_current_a, "delay_ring": ring, "delay_head": self._delay_head,
                 "active": self.suspension == "active", "passive_offset": offset, "passive_area_sum": area_sum,
                 "pressure_total": total, "row": self._row, "log_width": self._log_width,
