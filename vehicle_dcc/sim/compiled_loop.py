@@ -10,7 +10,7 @@ same kernels, called in the same order on the same floats:
                                                           step k applies what step k - L computed)
     u_i   = corner law i (its own readings only)         (control.cascade.force_loop_corner_step)
     record row k and the corners' commands
-    advance: the delay ring, then one period of RK4     (model.plant._advance)
+    advance: the delay ring, then one period of RK4     (model.plant._advance_with)
     the next step's draws and the IMU attitude drift    (model.sensors.attitude_step)
 
 It runs the velocity-compensated corners and the passive HPS (the shipped controllers); a configuration
@@ -28,7 +28,7 @@ from ..control.cascade import (CNS_CURRENT, CNS_DISTURBANCE, CNS_FALLBACK, CNS_F
                                CNS_SATURATED, CNS_SLIDING, CNS_STROKE_REFERENCE, force_loop_corner_step)
 from ..control.mpid import mpid_update
 from ..kernel_cache import key_on_callees
-from ..model.plant import ST_HEAVE_RATE, ST_PITCH, ST_PITCH_RATE, ST_ROLL, ST_ROLL_RATE, _advance, _fill_row
+from ..model.plant import ST_HEAVE_RATE, ST_PITCH, ST_PITCH_RATE, ST_ROLL, ST_ROLL_RATE, _advance_with, _fill_row
 from ..model.sensors import attitude_step, imu_values, sense_corners
 
 MODE_HPS, MODE_DCC, MODE_MPID = 0, 1, 2
@@ -40,7 +40,7 @@ COMMAND_COLUMNS = np.array(_COMMAND_COLUMNS, dtype=np.int64)
 
 @njit(cache=True, error_model="numpy")
 def run_block(steps, start_step, mode,
-              state, applied, prm, geo, tables, ramps, period, h, substeps, rates, aux, rated,
+              state, applied, prm, geo, tables, ramps, period, h, substeps, rates, aux, work, rated,
               delay_ring, delay_head, active, passive_offset, passive_area_sum, pressure_total, row, log_width,
               cap0, rod0, stroke0, rate0, sensor_prm, sensors_ideal, draws_now, block, block_row, attitude,
               cp, cs, fp, fs, mp, ms, latency, ref_ring, command_columns,
@@ -99,7 +99,7 @@ def run_block(steps, start_step, mode,
                 delay_ring[delay_head, i] = command[i]
             delay_head = (delay_head + 1) % depth
             use = delayed
-        if not _advance(state, use, rated, applied, prm, geo, tables, ramps, t, h, substeps, rates, aux):
+        if not _advance_with(state, use, rated, applied, prm, geo, tables, ramps, t, h, substeps, rates, aux, work):
             ok = False
             break
         done += 1
@@ -171,10 +171,10 @@ class CompiledLoop:
         cap0, rod0, stroke0, rate0 = a["sensor_offsets"]
         run_block(steps, plant.step, self.mode,
                   a["state"], a["applied"], a["prm"], a["geo"], a["tables"], a["ramps"], a["period"], a["h"],
-                  a["substeps"], a["rates"], a["aux"], a["rated"], a["delay_ring"], a["delay_head"], a["active"],
-                  a["passive_offset"], a["passive_area_sum"], a["pressure_total"], a["row"], a["log_width"],
-                  cap0, rod0, stroke0, rate0, sensors.params_vector, ideal, sensors.draws, sensors.block,
-                  sensors.block_row, sensors.attitude_error_rad,
+                  a["substeps"], a["rates"], a["aux"], a["work"], a["rated"], a["delay_ring"], a["delay_head"],
+                  a["active"], a["passive_offset"], a["passive_area_sum"], a["pressure_total"], a["row"],
+                  a["log_width"], cap0, rod0, stroke0, rate0, sensors.params_vector, ideal, sensors.draws,
+                  sensors.block, sensors.block_row, sensors.attitude_error_rad,
                   self.cp, self.cs, self.fp, self.fs, self.mp, self.ms, self.latency, self.ref_ring, COMMAND_COLUMNS,
                   data, commands, self.samples, self.imu, self.mpid_out, self.command, self.delayed, self.status)
         done, head, _, ok = (int(v) for v in self.status)
