@@ -65,3 +65,22 @@ def test_a_spread_draw_changes_the_plant_and_calibrates_the_force_target():
 def test_generated_roads_name_what_they_are():
     assert iso_road("C", 40.0, 12).name == "iso_C_40kmh_s12"
     assert len(iso_sweep()) == 24 and len(_seeds(iso_sweep())) == 24
+
+
+def test_the_margin_screen_passes_the_shipped_gains_and_names_what_a_hot_loop_fails():
+    """design-corner's screen (three 6 s flat-step runs): the shipped design holds +4 dB of force-loop gain,
+    +6 dB of valve and 2 extra samples; at twice its crossover the force gain +4 dB limit-cycles (the ~25 Hz
+    wheel/oil-column mode) and the screen says so."""
+    centre = corner_design.centre_gains(CONFIG)
+    assert corner_design.margin_screen(CONFIG, centre) == []
+    hot = corner_design.margin_screen(CONFIG, {**centre, "crossover_rad_s": 2.0 * centre["crossover_rad_s"]})
+    assert hot == ["margin screen: limit cycle at force gain +4 dB"]
+
+
+def test_draws_move_only_the_gains_they_are_given():
+    centre = corner_design.centre_gains(CONFIG)
+    rng = np.random.Generator(np.random.PCG64(8))
+    for _ in range(20):
+        gains = corner_design.draw_gains(rng, centre, ["stiffness_n_m", "notch_frequency_rad_s"])
+        assert {k for k in centre if gains[k] != centre[k]} <= {"stiffness_n_m", "notch_frequency_rad_s"}
+        assert gains["notch_frequency_rad_s"] == 0.0 or 120.0 <= gains["notch_frequency_rad_s"] <= 250.0
