@@ -207,6 +207,7 @@ DATA = ROOT / "docs" / "data"
 ABLATION_NAMES = {"design": "the shipped loop", "no_force_lowpass": "no force low-pass (w_F = 0)",
                   "alpha_0": "no rate feed-forward (alpha = 0)", "alpha_1": "full rate feed-forward (alpha = 1)",
                   "no_lead": "no lead (as shipped)", "study_lead": "lead 8.2 ms, N 3.18",
+                  "no_gain_estimate": "no valve-gain estimate (datasheet gain)",
                   "stroke_servo": "the stroke-servo cascade"}
 
 

@@ -412,9 +412,9 @@ class ForceLoopParams:
         "column mode out of it; 0 = unfiltered [rad/s]", low=0.0, high=1.0e4)
     lead_time_s: float = _param(
         0.0, "lead (1 + s tau_L) / (1 + s tau_L / N) on the force error against the spool lag: tau_L [s]; "
-        "0 = no lead. Off by default: the study's 8.2 ms, N 3.18 limit-cycles at ~30 Hz on the shipped plant "
-        "(5 ms spool + 1 sample of command delay; N 1.5 is stable but lowers the crossover's gain margin, "
-        "docs/data/ablation.json)", low=0.0, high=1.0)
+        "0 = no lead. Off by default: the study's 8.2 ms, N 3.18 limit-cycled at ~30 Hz on the shipped plant "
+        "(5 ms spool + 1 sample of command delay) with the study's 128 rad/s crossover, and at the shipped "
+        "112 rad/s buys no comfort (docs/data/ablation.json)", low=0.0, high=1.0)
     lead_ratio: float = _param(
         3.18, "lead ratio N (zero-to-pole distance; the high-frequency gain) [-]; used when lead_time_s > 0",
         low=1.0, high=100.0)

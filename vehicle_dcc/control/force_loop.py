@@ -26,7 +26,8 @@ counts in. K_v(F, sign v) is the flow law's steady rate gain at the measured loa
 (FlowLinearizedServo.rate_gain), so u inverts the valve's square-root characteristic. LEAD =
 (1 + s tau_L) / (1 + s tau_L / N) adds phase against the spool lag near w_f (tau_L = 0: off, the
 default: on the shipped plant, 5 ms spool and one sample of command delay, the study's lead limit-cycled
-at ~30 Hz and a milder one only lowered the gain margin; docs/data/ablation.json).
+at ~30 Hz with the study's 128 rad/s crossover, and at the shipped 112 rad/s buys no comfort;
+docs/data/ablation.json).
 In DCC mode x_r = 0 (the static equilibrium) and the set is ``force_loop.*``; in servo (M-PID) mode
 x_r, x_r' are the central stroke reference, k, b the HPS spring-damper of ``servo.compliance_*``, r_I = 0,
 and w_f, alpha the ``force_loop.servo_*`` overrides.
