@@ -1,8 +1,9 @@
 """The realism issue's control-quality targets on the built-in (realistic) plant, as deterministic simulations.
 
 Each assert is a number the issue sets. Where the project does not meet one, the test checks what it does
-reach and the README and docs/controllers.md say by how much it misses (the ISO sweep at 40-60 km/h, the
-valve-gain margin). The published numbers themselves are pinned in test_results_pins.py.
+reach and the README and docs/controllers.md say by how much it misses (four test-road ratios a little above
+0.65 / 0.70, the ISO sweep at 40-60 km/h). The published numbers themselves are pinned in
+test_results_pins.py.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 
 from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import load_config
-from vehicle_dcc.sim import spread
+from vehicle_dcc.sim import margin_search, margins, spread
 from vehicle_dcc.sim.engine import run_inproc
 from vehicle_dcc.sim.road_families import ISO_CLASSES, SWEEP_SEEDS, iso_road
 
@@ -35,9 +36,11 @@ def _no_limit_cycle(m: dict) -> None:
 
 
 TARGET = {"body_accel_ptp": 0.65, "body_accel_rms": 0.70}
-# Where the shipped corner misses the issue's ratio, what it reaches (README and docs/controllers.md say so):
-# the compromise between comfort and the valve-gain margin (alpha 0.7; docs/corner-design.md).
-REACHED = {("unpaved30", "body_accel_rms"): 0.73, ("bump10", "body_accel_ptp"): 0.66}
+# Where the shipped corner (design D1, docs/corner-design.md) misses the issue's ratio, what it reaches
+# (docs/data/results.json; README and docs/results.md say so): the force-loop crossover was lowered from
+# 128 to 112 rad/s for the 4 dB force-gain margin, which costs a little comfort on these roads.
+REACHED = {("convex7", "body_accel_rms"): 0.71, ("unpaved30", "body_accel_ptp"): 0.67,
+           ("unpaved30", "body_accel_rms"): 0.72, ("bump10", "body_accel_ptp"): 0.68}
 
 
 @pytest.mark.parametrize("scenario", ROADS)
@@ -77,6 +80,42 @@ def test_dcc_is_below_hps_on_every_iso_road_up_to_30_km_h(iso, speed, seed):
     for key in ("body_accel_ptp", "body_accel_rms", "body_accel_wk_rms"):
         assert dcc[key] < hps[key], key
     _no_limit_cycle(dcc)
+
+
+# The issue's margins, as point checks at exactly the required values on the simulated margins' own roads
+# and detector (vehicle_dcc.sim.margin_search.judge; `vehicle-dcc margins` bisects for the largest values,
+# docs/data/margins.json): 1 and 2 extra samples of delay, the valve at +6 dB with the flow-gain estimate on
+# (the built-in default), the DCC's force-loop gain at +4 dB.
+DELAY_MARGIN_SAMPLES, VALVE_GAIN_MARGIN_DB, FORCE_GAIN_MARGIN_DB, PHASE_MARGIN_DEG = 2, 6.0, 4.0, 40.0
+
+
+def _margin_cases(controller: str) -> dict:
+    delay = CONFIG.simulation.command_delay_samples
+    cases = {f"delay +{k}": CONFIG.replace(simulation={"command_delay_samples": delay + k})
+             for k in range(1, DELAY_MARGIN_SAMPLES + 1)}
+    cases[f"valve +{VALVE_GAIN_MARGIN_DB:g} dB"] = CONFIG.replace(
+        tolerances={"flow_gain_factor": CONFIG.tolerances.flow_gain_factor * 10.0 ** (VALVE_GAIN_MARGIN_DB / 20.0)})
+    if controller == "dcc":
+        cases[f"force gain +{FORCE_GAIN_MARGIN_DB:g} dB"] = margin_search.scale_force_gain(
+            CONFIG, 10.0 ** (FORCE_GAIN_MARGIN_DB / 20.0))
+    return cases
+
+
+@pytest.mark.parametrize("road", ["flat", "rough"])
+@pytest.mark.parametrize("controller", ["dcc", "mpid"])
+def test_the_corners_hold_the_issue_margins_by_simulation(controller, road):
+    nominal = margin_search.judge(CONFIG, controller, road)
+    assert not nominal["limit_cycle"], nominal
+    cycling = [name for name, config in _margin_cases(controller).items()
+               if margin_search.judge(config, controller, road, reference=nominal)["limit_cycle"]]
+    assert cycling == []
+
+
+@pytest.mark.parametrize("controller", ["dcc", "mpid"])
+def test_the_linearised_corner_keeps_the_issue_phase_margin(controller):
+    linear = margins.linear_margins(CONFIG, controller)
+    assert linear["closed_loop_stable"]
+    assert linear["phase_margin_deg"] >= PHASE_MARGIN_DEG, linear["phase_margin_deg"]
 
 
 def test_parameter_spread_draws_stay_free_of_limit_cycles():
