@@ -572,8 +572,9 @@ class VelocityCompensatedForceLoop:
         p[FLP_FLOW_GAIN] = flow._kq
         p[FLP_INV_CUBES] = flow._inv_cubes
         p[FLP_FLOOR] = flow._floor
-        if fl.notch_frequency_rad_s > 0.0:
-            notch = Notch(fl.notch_frequency_rad_s, fl.notch_damping, period)
+        notch_frequency, notch_damping = fl.notch_frequency_rad_s, fl.notch_damping   # the node declares both
+        if notch_frequency > 0.0:
+            notch = Notch(notch_frequency, notch_damping, period)
             p[FLP_NOTCH] = 1.0
             p[FLP_NOTCH_B1], p[FLP_NOTCH_B2] = notch.b1, notch.b2
             p[FLP_NOTCH_A1], p[FLP_NOTCH_A2], p[FLP_NOTCH_G] = notch.a1, notch.a2, notch.g
