@@ -491,10 +491,9 @@ def _advance_with(state, commanded, rated, currents, prm, geo, tables, ramps, t0
     dx = prm[PRM_ROAD_DX]
     speed = prm[PRM_SPEED]
     t_end = t0
-    _road_inputs(t0, geo, tables, ramps, x0, dx, speed, q_end, r_end)
     for step in range(substeps):
         t = t0 + step * h
-        if t == t_end:
+        if step > 0 and t == t_end:
             for i in range(n):
                 q_start[i] = q_end[i]
                 r_start[i] = r_end[i]
@@ -503,16 +502,21 @@ def _advance_with(state, commanded, rated, currents, prm, geo, tables, ramps, t0
         _road_inputs(t + 0.5 * h, geo, tables, ramps, x0, dx, speed, q_mid, r_mid)
         t_end = t + h
         _road_inputs(t_end, geo, tables, ramps, x0, dx, speed, q_end, r_end)
-        _rates_at(state, currents, prm, geo, q_start, r_start, k1, aux, False)
-        for j in range(size):
-            trial[j] = state[j] + 0.5 * h * k1[j]
-        _rates_at(trial, currents, prm, geo, q_mid, r_mid, k2, aux, False)
-        for j in range(size):
-            trial[j] = state[j] + 0.5 * h * k2[j]
-        _rates_at(trial, currents, prm, geo, q_mid, r_mid, k3, aux, False)
-        for j in range(size):
-            trial[j] = state[j] + h * k3[j]
-        _rates_at(trial, currents, prm, geo, q_end, r_end, k4, aux, False)
+        # The four stages through one inlined evaluation (one copy of it to compile, not four).
+        for stage in range(4):
+            if stage == 0:
+                src, road, road_rate, k = state, q_start, r_start, k1
+            elif stage == 1:
+                src, road, road_rate, k = trial, q_mid, r_mid, k2
+            elif stage == 2:
+                src, road, road_rate, k = trial, q_mid, r_mid, k3
+            else:
+                src, road, road_rate, k = trial, q_end, r_end, k4
+            _rates_at(src, currents, prm, geo, road, road_rate, k, aux, False)
+            if stage < 3:
+                weight = h if stage == 2 else 0.5 * h   # trial = state + (h/2) k1, + (h/2) k2, + h k3
+                for j in range(size):
+                    trial[j] = state[j] + weight * k[j]
         for j in range(size):
             state[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if active:
