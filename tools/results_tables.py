@@ -284,6 +284,26 @@ def study_bench_table(bench: dict) -> list[str]:
             f"| measured | {bench['date']}, commit {bench['commit']}, `{bench['command']}` | |"]
 
 
+def engine_bench_table(bench: dict) -> list[str]:
+    """docs/data/engine_bench.json (bench/bench_engine.py): in-process speed per profile, the bare plant kernel
+    measured in the same run, CPU time of the process, best of the repeats."""
+    if not bench:
+        return ["(no docs/data/engine_bench.json: run bench/bench_engine.py --json docs/data/engine_bench.json)"]
+    targets = bench["targets"]["rtf_cpu"]
+    machine = bench["machine"]
+    loads = machine["load_average_before"] + machine["load_average_after"]
+    lines = ["| profile | bare plant kernel | DCC (of the kernel) | M-PID | HPS |", "|---|---|---|---|---|"]
+    for profile, p in bench["profiles"].items():
+        lines.append(f"| {profile} | {p['kernel']['rtf_cpu']:.0f}x | {p['dcc']['rtf_cpu']:.0f}x "
+                     f"({p['dcc']['over_kernel']:.2f}) | {p['mpid']['rtf_cpu']:.0f}x | {p['hps']['rtf_cpu']:.0f}x |")
+    lines.append(f"| target | | >= {targets['dcc']:g}x (>= {bench['targets']['dcc_over_kernel']:g}) | "
+                 f">= {targets['mpid']:g}x | >= {targets['hps']:g}x |")
+    lines.append(f"| measured | {bench['date']}, commit {bench['commit']}, {bench['scenario']} "
+                 f"{bench['profiles'][next(iter(bench['profiles']))]['sim_time_s']:g} s, best of {bench['repeat']}, "
+                 f"load average {min(loads):.1f}-{max(loads):.1f} on {machine['cpus']} cores | | | |")
+    return lines
+
+
 def _load(name: str) -> dict:
     path = DATA / name
     return json.loads(path.read_text()) if path.is_file() else {}
@@ -297,7 +317,8 @@ def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
             "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
             "period": period_table(_load("corner_period.json")), "spread": spread_table(_load("spread.json")),
-            "study_bench": study_bench_table(_load("study_bench.json"))}
+            "study_bench": study_bench_table(_load("study_bench.json")),
+            "engine_bench": engine_bench_table(_load("engine_bench.json"))}
 
 
 def replace_blocks(text: str, generated: dict[str, list[str]]) -> str:
