@@ -56,6 +56,10 @@ its own pressures, stroke and commands (:class:`ValveGainEstimator`) and divides
 the optional :class:`Notch` on the fed-back force (``notch_frequency_rad_s``, off by default) sits
 before F_l. docs/controllers.md section 0.
 
+Why one module: the law, its filters' constants (Notch, ValveGainEstimator) and the compiled kernels share
+one packed layout (FLP_* / FLS_*); split over files, an index change in one would have to be followed in the
+others by hand, and each kernel's disk cache is keyed on its own file.
+
 Restart: :meth:`reset` re-initialises every filter from the sample it is given (rate estimate 0, the
 lead in its steady state at the first error, the notch in its steady state, the integral kept; the
 valve-gain estimate restarts its filters from the next sample and keeps its estimate and sums), so a
