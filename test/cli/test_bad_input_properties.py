@@ -237,13 +237,10 @@ def test_fault_spec_parses_to_what_it_says_or_is_rejected_naming_it(spec):
     assert parsed.restart_after_s == (extra if kind == "kill" else None), (spec, parsed)
     assert parsed.delay_s == (extra if kind == "delay" else None), (spec, parsed)
     assert extra is None or kind in ("kill", "delay"), (spec, parsed)
-    # and its text (what launch hands to the plant) parses back to the same fault. Not exactly: str()
-    # writes the times with "%g", six significant digits (reported: 1234.5678 s comes back as 1234.57 s).
+    # and its text (what launch hands to the plant) parses back to the same fault, float for float.
     again = parse_fault(str(parsed), 3)
-    assert (again.kind, again.target) == (parsed.kind, parsed.target)
-    for a, b in ((again.time_s, parsed.time_s), (again.restart_after_s, parsed.restart_after_s),
-                 (again.delay_s, parsed.delay_s)):
-        assert (a is None and b is None) or math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-300), (spec, str(parsed))
+    assert (again.kind, again.target, again.time_s, again.restart_after_s, again.delay_s) == \
+        (parsed.kind, parsed.target, parsed.time_s, parsed.restart_after_s, parsed.delay_s), (spec, str(parsed))
 
 
 # --------------------------------------------------------------------------- CLI flags

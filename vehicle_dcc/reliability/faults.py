@@ -43,6 +43,8 @@ import math
 import re
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..corners import corner_ids
 from ..errors import ConfigError
 
@@ -67,9 +69,16 @@ class FaultSpec:
         return self.kind in SENSOR_KINDS
 
     def __str__(self) -> str:
-        text = f"{self.kind}:{self.target}@{self.time_s:g}"
+        # Positional and shortest-exact: launch hands this text to the plant, so it must parse back to the
+        # same floats. "%g" lost digits (1234.5678 s became 1234.57 s) and wrote 1e+06, whose "+" the
+        # grammar reads as the start of EXTRA.
+        text = f"{self.kind}:{self.target}@{_seconds(self.time_s)}"
         extra = self.restart_after_s if self.restart_after_s is not None else self.delay_s
-        return text if extra is None else f"{text}+{extra:g}"
+        return text if extra is None else f"{text}+{_seconds(extra)}"
+
+
+def _seconds(value: float) -> str:
+    return np.format_float_positional(value, trim="-")
 
 
 def parse_fault(spec: str, axles: int) -> FaultSpec:
