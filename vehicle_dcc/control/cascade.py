@@ -57,6 +57,7 @@ from ..signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERE
                        MODE_DCC, MODE_SERVO, CornerCommand, CornerMeasurement, StrokeReferenceSample)
 from .force_loop import (FLS_FORCE_DEMAND, FLS_FORCE_ERROR, FLS_IMPLIED_STROKE, FLS_SATURATED, StrokeRateEstimator,
                          VelocityCompensatedForceLoop, force_loop_reset, force_loop_update)
+from ._math import take_step
 from .impedance import GeneralizedImpedanceRule, stroke_limits_m
 from .observer import FiniteTimeDisturbanceObserver
 from .prefilter import CriticallyDampedPrefilter, FirstOrderLowPass
@@ -123,12 +124,7 @@ def force_loop_corner_step(cp, cs, fp, fs, step, cap_pressure_pa, rod_pressure_p
     the safe output, the reference clamp and the law (control/force_loop.force_loop_update) on the corner's
     packed parameters ``cp`` / state ``cs`` (CNP_* / CNS_*) and the law's ``fp`` / ``fs``. Returns the
     current [A]; the rest of the command is in ``cs``. Both engines call this one kernel."""
-    faults = 0
-    if cs[CNS_HAS_LAST] > 0.5 and step <= cs[CNS_LAST_STEP]:
-        faults |= FAULT_STALE_INPUT
-    else:
-        cs[CNS_LAST_STEP] = step
-        cs[CNS_HAS_LAST] = 1.0
+    faults = take_step(cs, CNS_HAS_LAST, CNS_LAST_STEP, step)
     p1, p2, x1, x2 = cap_pressure_pa, rod_pressure_pa, stroke_m, stroke_rate_m_s
     pb, xb, vb = cp[CNP_PRESSURE_BOUND], cp[CNP_STROKE_BOUND], cp[CNP_RATE_BOUND]
     if not (-pb <= p1 <= pb and -pb <= p2 <= pb and -xb <= x1 <= xb and -vb <= x2 <= vb):
@@ -293,10 +289,16 @@ class CornerController:
         (_, _, _, _, current, saturated, fallback, faults, force, force_error, reference, reference_rate, sliding,
          disturbance) = self.compiled_state.tolist()
         self.step = step
+        self._report(current, saturated > 0.5, fallback > 0.5, int(faults), force, force_error, reference,
+                     reference_rate, sliding, disturbance)
+
+    def _report(self, current, saturated, fallback, faults, force, force_error, reference, reference_rate, sliding,
+                disturbance) -> None:
+        """The command and telemetry of a step into the attributes :meth:`update` reads (either law path)."""
         self.current_a = current
-        self.saturated = saturated > 0.5
-        self.fallback = fallback > 0.5
-        self.faults = int(faults)
+        self.saturated = saturated
+        self.fallback = fallback
+        self.faults = faults
         self.actuator_force_n = force
         self.force_error_n = force_error
         self.stroke_reference_m = reference
@@ -412,14 +414,5 @@ class CornerController:
             return self._hold_at_null(FAULT_NONFINITE_INPUT)
         if loop != "flow_linearized":
             self.observer.update(measured, current)
-        self.current_a = current
-        self.saturated = saturated
-        self.fallback = False
-        self.faults = 0
-        self.actuator_force_n = force
-        self.force_error_n = force_error
-        self.stroke_reference_m = xd
-        self.stroke_reference_rate_m_s = xd_rate
-        self.sliding_variable = sliding
-        self.disturbance_estimate = disturbance
+        self._report(current, saturated, False, 0, force, force_error, xd, xd_rate, sliding, disturbance)
         return current

@@ -32,7 +32,8 @@ import numpy as np
 from numba import njit
 
 from ..params import ProjectConfig
-from ..signals import FAULT_NONFINITE_INPUT, FAULT_STALE_INPUT, ImuSample, StrokeReferenceSample
+from ..signals import FAULT_NONFINITE_INPUT, ImuSample, StrokeReferenceSample
+from ._math import take_step
 from .impedance import stroke_limits_m
 from .prefilter import CriticallyDampedPrefilter
 
@@ -106,12 +107,7 @@ def mpid_update(p, s, step, qx, qy, qz, qw, out):
     """One step of the central law (module docstring) on the packed ``p`` / ``s``: the IMU's orientation
     -> every corner's (x, x', x'') into ``out`` (n, 3). Both engines call this kernel."""
     n = out.shape[0]
-    faults = 0
-    if s[MPS_HAS_LAST] > 0.5 and step <= s[MPS_LAST_STEP]:
-        faults |= FAULT_STALE_INPUT
-    else:
-        s[MPS_LAST_STEP] = step
-        s[MPS_HAS_LAST] = 1.0
+    faults = take_step(s, MPS_HAS_LAST, MPS_LAST_STEP, step)
     if not (math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz) and math.isfinite(qw)):
         faults |= FAULT_NONFINITE_INPUT
     s[MPS_FAULTS] = faults
