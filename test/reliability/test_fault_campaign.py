@@ -215,3 +215,24 @@ def test_a_restarted_node_that_never_comes_up_is_reported_not_waited_for(tmp_pat
     finally:
         node.process.kill()
         node.process.wait()
+
+
+def test_a_restarted_central_node_waits_until_every_corner_shows_its_reference_from_a_named_writer(tmp_path):
+    # The check wait_for_restarted makes in the hold after a central restart, on the corners' stats files
+    # (corner_controller's totals): the race it closes (a corner seeing the new writer without a name) shows
+    # in the full-graph test above only when it happens, so the rule itself is checked here on files.
+    import json
+
+    from vehicle_dcc.ros.watch import _reference_not_taken
+
+    def stats(corner, newest, named):
+        path = tmp_path / f"corner_stats_{corner}.json"
+        path.write_text(json.dumps({"newest_reference_step": newest, "reference_writers_named": named}))
+        return path
+
+    ready = [stats("l1", 299, True), stats("r1", 305, True)]
+    assert _reference_not_taken(ready, 299) is None
+    assert _reference_not_taken(ready + [stats("l2", 298, True)], 299) == "l2"     # an older reference only
+    assert _reference_not_taken(ready + [stats("r2", 299, False)], 299) == "r2"    # a writer it cannot name
+    assert _reference_not_taken(ready + [stats("l3", None, True)], 299) == "l3"    # none accepted yet
+    assert _reference_not_taken(ready + [tmp_path / "corner_stats_r3.json"], 299) == "r3"  # not written yet
