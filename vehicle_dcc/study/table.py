@@ -137,8 +137,8 @@ def _sources(out: Path) -> list[Path]:
 def _read(path: Path):
     import pyarrow.parquet as pq  # noqa: PLC0415
 
-    try:
-        return pq.read_table(path)
+    try:   # ParquetFile, not read_table: one file needs no pyarrow.dataset (~0.1-0.3 s of CPU to import)
+        return pq.ParquetFile(path).read()
     except (OSError, ValueError) as err:  # pyarrow's ArrowInvalid is a ValueError
         raise ConfigError(f"{path}: not a readable Parquet table ({err})") from err
 
@@ -287,7 +287,7 @@ class TableWriter:
         # row group in memory, whatever the table's size.
         schemas = [pq.read_schema(p) for p in sources]
         schema = pa.unify_schemas(schemas, promote_options="permissive")
-        keys = [pq.read_table(p, columns=[KEY]) for p in sources]
+        keys = [pq.ParquetFile(p).read(columns=[KEY]) for p in sources]
         keep = _winners(keys)
         del keys
         tmp = self.out.with_name(f"{TMP_PREFIX}{self.out.name}.{os.getpid()}")
