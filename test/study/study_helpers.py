@@ -31,3 +31,51 @@ class KillOnce:
 
 def killed_pid(marker: str) -> int:
     return int(Path(marker).read_text())
+
+
+class RaiseFor:
+    """A run function that raises for the runs with a key in ``victims`` and runs every other one."""
+
+    def __init__(self, victims) -> None:
+        self.victims = frozenset(victims)
+
+    def __call__(self, task):
+        if task.key in self.victims:
+            raise RuntimeError("planted failure")
+        return run_task(task)
+
+
+class KillAlways:
+    """A run function that kills its worker process (SIGKILL) every time it is given the run ``victim``,
+    appending the killed pid to ``marker`` first; every other run runs normally."""
+
+    def __init__(self, victim: str, marker: str) -> None:
+        self.victim = victim
+        self.marker = marker
+
+    def __call__(self, task):
+        if task.key == self.victim:
+            with open(self.marker, "a") as f:
+                f.write(f"{os.getpid()}\n")
+            os.kill(os.getpid(), signal.SIGKILL)
+        return run_task(task)
+
+
+class FixedRunTime:
+    """run_task, with each outcome's ``run_time_s`` replaced by ``seconds``: the engine's automatic chunk
+    sizes then follow from the run count alone, the same on any machine."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+
+    def __call__(self, task):
+        outcome = run_task(task)
+        outcome["run_time_s"] = self.seconds
+        return outcome
+
+
+def set_allowed_failures(value: int, dask_scheduler=None) -> int:
+    """Run on the scheduler (client.run_on_scheduler): its allowed-failures becomes ``value``; the old one."""
+    old = dask_scheduler.allowed_failures
+    dask_scheduler.allowed_failures = value
+    return old

@@ -34,4 +34,5 @@ def executor_for(args: argparse.Namespace):
     """The executor context manager the flags ask for (vehicle_dcc.study.runner.open_executor)."""
     from ..study import runner  # noqa: PLC0415 - looked up at call time (the CLI tests replace it)
 
-    return runner.open_executor(args.workers, args.scheduler)
+    # --runs-per-task: vehicle-dcc study's; design-impedance and spread let the engine choose
+    return runner.open_executor(args.workers, args.scheduler, runs_per_task=getattr(args, "runs_per_task", None))

@@ -1,6 +1,6 @@
 """Run a study (parameter grid, Monte Carlo draws, road families) on Dask into a Parquet table, or report one.
 
-    vehicle-dcc study SPEC.yaml --out RESULTS.parquet [--workers N | --scheduler tcp://HOST:PORT]
+    vehicle-dcc study SPEC.yaml --out RESULTS.parquet [--workers N | --scheduler tcp://HOST:PORT] [--runs-per-task N]
     vehicle-dcc study report RESULTS.parquet [--plots DIR] [--metric NAME] [--axis NAME]
 
 The spec format is docs/studies.md (examples in config/studies/). The spec is checked in full before
@@ -33,6 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--out", metavar="RESULTS.parquet",
                      help="the results table (Parquet); an existing one is resumed: runs it holds are skipped")
     add_executor_arguments(run)
+    run.add_argument("--runs-per-task", type=int, metavar="N",
+                     help="runs carried out one after the other in one Dask task (default: chosen as the study "
+                          "runs, about 1 s of work per task while every worker still gets several tasks of what "
+                          "is left; 1 per task for a small study; docs/studies.md)")
     run.add_argument("--batch-rows", type=int, default=100, metavar="N",
                      help="rows per batch written to the table while the study runs (default 100; a batch is "
                           "also written every 10 s)")
@@ -77,7 +81,10 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.progress_interval) and args.progress_interval >= 0.0):
         raise ConfigError(f"--progress-interval {args.progress_interval}: seconds >= 0")
     check_executor_arguments(args)
+    from ..study.runner import check_runs_per_task  # noqa: PLC0415
     from ..study.spec import load_spec  # noqa: PLC0415
+
+    check_runs_per_task(args.runs_per_task)
 
     spec = load_spec(args.spec)
     if args.dry_run:
@@ -116,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     if args.table is None:
         raise ConfigError("study report: give the table (vehicle-dcc study report RESULTS.parquet)")
-    for flag, value in (("--out", args.out), ("--scheduler", args.scheduler), ("--workers", args.workers)):
+    for flag, value in (("--out", args.out), ("--scheduler", args.scheduler), ("--workers", args.workers),
+                        ("--runs-per-task", args.runs_per_task)):
         if value is not None:
             raise ConfigError(f"{flag} {value!r}: not a report option")
     from ._runner import output_directory  # noqa: PLC0415

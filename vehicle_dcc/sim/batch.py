@@ -5,8 +5,9 @@ This module owns what every many-run command hands to an executor: the study eng
 (vehicle_dcc.sim.impedance_design) and ``spread`` (vehicle_dcc.sim.spread) build them too and run
 them through whatever ``run_many`` callable their command gives them (:func:`run_serial` here by
 default, so the library functions keep working without a cluster). :func:`run_task` is the one
-function a worker calls: it never raises for a failing run; the outcome holds the error instead, so a
-study records the failure as a row and goes on.
+function a worker calls for one run: it never raises for a failing run; the outcome holds the error
+instead, so a study records the failure as a row and goes on. :func:`run_chunk` is what the study engine
+hands a worker: several runs one after the other in one task, each with its own outcome.
 
 The key (:func:`run_key`) is a SHA-256 of the fully resolved configuration (every dotted parameter),
 the whole scenario (road components included) and the controller: two tasks with the same key are the
@@ -22,7 +23,7 @@ import json
 import time
 import traceback
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from ..errors import ConfigError, VehicleDccError
 from ..params import NODE_PARAMETERS, ProjectConfig, config_from_flat
@@ -103,6 +104,12 @@ def _error_text(err: BaseException) -> str:
     return first if isinstance(err, VehicleDccError) else f"{type(err).__name__}: {first}"
 
 
+def empty_outcome(key: str, error: str | None = None, traceback_text: str | None = None) -> dict[str, Any]:
+    """The outcome of a run that produced nothing (yet): what :func:`run_task` fills in."""
+    return {"key": key, "error": error, "traceback": traceback_text, "metrics": {}, "summary": {}, "steps": 0,
+            "sim_time_s": 0.0, "wall_time_s": 0.0, "run_time_s": 0.0, "run_cpu_s": 0.0, "extra": {}}
+
+
 def run_task(task: RunTask) -> dict[str, Any]:
     """Carry out ``task`` in this process; never raises for a failing run (module docstring).
 
@@ -115,9 +122,7 @@ def run_task(task: RunTask) -> dict[str, Any]:
     from .engine import run_ideal, run_inproc  # noqa: PLC0415
 
     start, cpu_start = time.perf_counter(), time.process_time()
-    outcome: dict[str, Any] = {"key": task.key, "error": None, "traceback": None, "metrics": {}, "summary": {},
-                               "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0, "run_time_s": 0.0,
-                               "run_cpu_s": 0.0, "extra": {}}
+    outcome = empty_outcome(task.key)
     try:
         config = task.config if isinstance(task.config, ProjectConfig) else config_from_flat(
             task.config, source=f"run {task.key[:12]}")
@@ -135,6 +140,23 @@ def run_task(task: RunTask) -> dict[str, Any]:
     outcome["run_time_s"] = time.perf_counter() - start
     outcome["run_cpu_s"] = time.process_time() - cpu_start
     return outcome
+
+
+def run_chunk(tasks: Sequence[RunTask], fn: Callable[[RunTask], dict] = run_task) -> list[dict[str, Any]]:
+    """Carry out ``tasks`` one after the other in this process with ``fn``: their outcomes, in task order.
+
+    One outcome per task, whatever happens to the others: ``fn`` is :func:`run_task`, which never raises
+    for a failing run, and if another ``fn`` raises anyway, that task's outcome holds the error and the
+    next task runs. The study engine sends a worker several runs per Dask task this way (one hand-over
+    for them all, vehicle_dcc.study.runner).
+    """
+    out = []
+    for task in tasks:
+        try:
+            out.append(fn(task))
+        except Exception as err:  # noqa: BLE001 - one run's failure is that run's row, not its chunk-mates'
+            out.append(empty_outcome(task.key, _error_text(err), traceback.format_exc()))
+    return out
 
 
 RunMany = Callable[..., list]   # run_many(tasks, on_done=None) -> outcomes in task order
@@ -165,5 +187,5 @@ def require_success(outcomes: Iterable[dict[str, Any]], tasks: Iterable[RunTask]
     return outcomes
 
 
-__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "key_config", "require_success", "run_key", "run_serial",
-           "run_task"]
+__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "empty_outcome", "key_config", "require_success",
+           "run_chunk", "run_key", "run_serial", "run_task"]

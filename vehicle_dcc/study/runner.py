@@ -13,20 +13,35 @@ dies (killed, out of memory, a segfault in compiled code) has its runs reschedul
 while its nanny starts a new one, its dashboard shows every worker's load and task stream, and the
 same code runs on a laptop's cores or on a cluster that already exists, several machines included.
 
-Submission is bounded (:meth:`DaskExecutor.imap_unordered`): at most ``window`` runs are in flight
+Runs go to the workers in chunks: one Dask task carries several runs (:func:`vehicle_dcc.sim.batch.run_chunk`),
+so Dask's hand-over (a few ms of CPU in the driver and in the worker per task, whatever the task does)
+is paid once per chunk, not once per run. :func:`auto_runs_per_task` sizes each chunk as it is
+submitted: about :data:`TASK_TARGET_S` of work (from the run times measured so far), but small enough
+that what is left still makes :data:`MIN_TASKS_PER_WORKER` tasks per worker, so the study's end is not
+one worker finishing a long chunk while the others wait; the first tasks, submitted before any run time
+is known, hold one run each, and so does every task of a study too small to share out otherwise.
+``runs_per_task=N`` fixes the size instead (``vehicle-dcc study --runs-per-task N``). Each run keeps its
+own outcome: a run that fails is its row's error and its chunk-mates' rows are unaffected; a chunk Dask
+gives up on (its worker died ``allowed-failures`` times running it) is split and its runs are submitted
+again one per task, so only the run that kills its worker ends as an error row.
+
+Submission is bounded (:meth:`DaskExecutor.imap_unordered`): at most ``window`` tasks are in flight
 (submitted, not yet received), and a new one is submitted for each one received, so a 10 000-run
-study holds a window's worth of futures in the driver, never the whole study. The tasks themselves
-are generated lazily from the spec.
+study holds a window's worth of futures and chunks in the driver, never the whole study. The tasks
+themselves are generated lazily from the spec.
 
 :func:`run_study` skips every run whose key the table already holds with a result (a rerun of the same
 command resumes), writes each received row through :class:`vehicle_dcc.study.table.TableWriter`, and
 turns Ctrl-C (SIGINT) into a clean stop: the rows received so far are written and folded into the
-table before the KeyboardInterrupt goes on to the CLI. A SIGINT that arrives while a batch is being
-written waits until that write is complete (:class:`_Interrupts`).
+table before the KeyboardInterrupt goes on to the CLI. A SIGINT that arrives while a received chunk's
+rows are being stored or a batch is being written waits until that is complete (:class:`_Interrupts`).
+The runs of a chunk come back together: those of a chunk still running when the study stops are not
+in the table (finished or not), and the next run of the command does them.
 """
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import os
 import signal
@@ -36,9 +51,36 @@ import time
 from typing import Any, Callable, Iterable, Iterator
 
 from ..errors import ConfigError
-from ..sim.batch import RunTask, run_task
+from ..sim.batch import RunTask, empty_outcome, run_chunk, run_task
 
-DEFAULT_WINDOW_PER_WORKER = 4   # runs in flight per worker thread: enough that no worker waits for the driver
+DEFAULT_WINDOW_PER_WORKER = 4   # tasks in flight per worker thread: enough that no worker waits for the driver
+TASK_TARGET_S = 1.0             # the work a chunk aims at: Dask's few ms per task are then well under 1 %
+MIN_TASKS_PER_WORKER = 4        # of the runs not yet submitted, each worker still gets at least this many tasks
+MAX_RUNS_PER_TASK = 100         # bounds the runs in flight (window x this) however short a run is
+RUN_TIME_SAMPLES = 32           # the run time estimate: the median of the latest runs' (robust to a first,
+                                # slower run per worker: imports, numba's cache)
+
+def auto_runs_per_task(run_time_s: float | None, remaining: int | None, workers: int) -> int:
+    """The runs of the next task: about :data:`TASK_TARGET_S` of work at ``run_time_s`` a run (the current
+    estimate; None before any run came back), at most ``remaining`` (runs not yet submitted; None if
+    unknown) over :data:`MIN_TASKS_PER_WORKER` times ``workers``, at most :data:`MAX_RUNS_PER_TASK`, at
+    least 1. Without an estimate or a count of what is left it is 1 (the runs spread over the workers as
+    one run per task always did)."""
+    if run_time_s is None or remaining is None or remaining <= 0:
+        return 1
+    by_time = int(TASK_TARGET_S / run_time_s) if run_time_s > 0 else MAX_RUNS_PER_TASK
+    by_balance = remaining // (MIN_TASKS_PER_WORKER * max(1, workers))
+    return max(1, min(by_time, by_balance, MAX_RUNS_PER_TASK))
+
+
+def check_runs_per_task(value) -> int | None:
+    """``value`` as a fixed chunk size (None: chosen automatically); a ConfigError naming a bad one."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"--runs-per-task {value!r}: a whole number >= 1 (runs per Dask task; default: "
+                          "chosen from the runs' length)")
+    return value
 
 
 def default_workers() -> int:
@@ -58,9 +100,13 @@ class InProcessExecutor:
     def __init__(self, fn: Callable[[RunTask], dict] = run_task) -> None:
         self.fn = fn
 
-    def imap_unordered(self, tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
+    def imap_chunks(self, tasks: Iterable[RunTask], total: int | None = None) -> Iterator[list[tuple[RunTask, dict]]]:
         for task in tasks:
-            yield task, self.fn(task)
+            yield [(task, self.fn(task))]
+
+    def imap_unordered(self, tasks: Iterable[RunTask], total: int | None = None) -> Iterator[tuple[RunTask, dict]]:
+        for received in self.imap_chunks(tasks, total):
+            yield from received
 
     def run_many(self, tasks: Iterable[RunTask], on_done: Callable[[int, int], None] | None = None) -> list[dict]:
         """Outcomes in task order (vehicle_dcc.sim.batch.run_serial's contract)."""
@@ -69,54 +115,93 @@ class InProcessExecutor:
 
 def _killed_outcome(task: RunTask, err: BaseException) -> dict:
     """The row of a run that Dask gave up on (its worker died ``allowed-failures`` times running it)."""
-    return {"key": task.key, "error": f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}",
-            "traceback": None, "metrics": {}, "summary": {}, "steps": 0, "sim_time_s": 0.0, "wall_time_s": 0.0,
-            "run_time_s": 0.0, "run_cpu_s": 0.0, "extra": {}}
+    return empty_outcome(task.key, f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}")
 
 
 class DaskExecutor:
-    """Runs on a Dask cluster through ``client`` with at most ``window`` runs in flight."""
+    """Runs on a Dask cluster through ``client``, several per task (module docstring), at most ``window``
+    tasks in flight. ``runs_per_task``: a fixed chunk size, or None to choose each one automatically.
+    ``tasks_submitted`` and ``runs_submitted`` count what the last :meth:`imap_unordered` sent."""
 
     def __init__(self, client, *, window: int | None = None, fn: Callable[[RunTask], dict] = run_task,
-                 description: str = "") -> None:
+                 description: str = "", runs_per_task: int | None = None) -> None:
         self.client = client
         self.fn = fn
         threads = sum(client.nthreads().values()) or 1
         self.workers = threads
         self.window = window or DEFAULT_WINDOW_PER_WORKER * threads
         self.description = description
+        self.runs_per_task = check_runs_per_task(runs_per_task)
+        self.tasks_submitted = self.runs_submitted = 0
 
-    def imap_unordered(self, tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict]]:
+    def imap_unordered(self, tasks: Iterable[RunTask], total: int | None = None) -> Iterator[tuple[RunTask, dict]]:
+        """(task, outcome) for every task, as they finish (:meth:`imap_chunks`, one pair at a time)."""
+        for received in self.imap_chunks(tasks, total):
+            yield from received
+
+    def imap_chunks(self, tasks: Iterable[RunTask], total: int | None = None) -> Iterator[list[tuple[RunTask, dict]]]:
+        """Every task's (task, outcome), a Dask task's worth at a time, as they finish. ``total``: how many
+        ``tasks`` holds (None if unknown: then one run per task unless ``runs_per_task`` says otherwise).
+        The next tasks are submitted once the consumer has taken a chunk, so a consumer that stores each
+        chunk before asking for the next has nothing received and not stored while it waits."""
+        from collections import deque  # noqa: PLC0415
+
         from distributed import as_completed  # noqa: PLC0415
 
         pending = iter(tasks)
-        running: dict[Any, RunTask] = {}
+        singles: deque[RunTask] = deque()   # the runs of a chunk Dask gave up on, to be tried one per task
+        running: dict[Any, tuple[RunTask, ...]] = {}
+        run_times: deque[float] = deque(maxlen=RUN_TIME_SAMPLES)
+        self.tasks_submitted = self.runs_submitted = 0
+        pulled = 0
 
-        def submit_next() -> bool:
-            task = next(pending, None)
-            if task is None:
-                return False
-            # pure=False: two submissions are two runs (the driver merges equal keys itself)
-            future = self.client.submit(self.fn, task, pure=False)
-            running[future] = task
-            completed.add(future)
-            return True
+        def next_chunk() -> tuple[RunTask, ...]:
+            nonlocal pulled
+            if singles:
+                return (singles.popleft(),)
+            size = self.runs_per_task
+            if size is None:
+                estimate = sorted(run_times)[len(run_times) // 2] if run_times else None
+                size = auto_runs_per_task(estimate, None if total is None else total - pulled, self.workers)
+            chunk = tuple(itertools.islice(pending, size))
+            pulled += len(chunk)
+            return chunk
 
-        # with_results: the results are gathered on the client's event loop as the runs finish, instead of
+        def fill() -> None:
+            while len(running) < self.window:
+                chunk = next_chunk()
+                if not chunk:
+                    return
+                # pure=False: two submissions are two runs (the driver merges equal keys itself)
+                future = self.client.submit(run_chunk, chunk, self.fn, pure=False)
+                running[future] = chunk
+                completed.add(future)
+                self.tasks_submitted += 1
+                self.runs_submitted += len(chunk)
+
+        # with_results: the results are gathered on the client's event loop as the tasks finish, instead of
         # one blocking round trip to a worker per result in this thread (measured: most of the driver's time)
         completed = as_completed(with_results=True, raise_errors=False)
         try:
-            for _ in range(self.window):
-                if not submit_next():
-                    break
+            fill()
             for future, result in completed:
-                task = running.pop(future)
-                # a run never raises (run_task keeps its error); an error here is Dask's own, such as
-                # KilledWorker (the run's worker died allowed-failures times): that run's row
-                outcome = _killed_outcome(task, result[1]) if future.status == "error" else result
+                chunk = running.pop(future)
+                # a run never raises (run_chunk keeps its error); an error here is Dask's own, such as
+                # KilledWorker (the task's worker died allowed-failures times running it)
+                if future.status != "error":
+                    outcomes = result
+                elif len(chunk) > 1:     # which of its runs killed the worker? each on its own, to find out
+                    singles.extend(chunk)
+                    outcomes = []
+                else:                    # that run's row
+                    outcomes = [_killed_outcome(chunk[0], result[1])]
                 future.release()
-                submit_next()
-                yield task, outcome
+                if len(outcomes) not in (0, len(chunk)):
+                    raise RuntimeError(f"a task of {len(chunk)} runs returned {len(outcomes)} outcomes")
+                run_times.extend(o["run_time_s"] for o in outcomes if o["run_time_s"] > 0)
+                if outcomes:
+                    yield list(zip(chunk, outcomes))
+                fill()
         finally:
             for future in running:   # an interrupted study: nothing left running for nobody
                 future.cancel()
@@ -130,7 +215,7 @@ def _in_order(executor, tasks: Iterable[RunTask], on_done) -> list[dict]:
     tasks = list(tasks)
     index = {id(t): i for i, t in enumerate(tasks)}
     out: list[dict | None] = [None] * len(tasks)
-    for done, (task, outcome) in enumerate(executor.imap_unordered(tasks), start=1):
+    for done, (task, outcome) in enumerate(executor.imap_unordered(tasks, total=len(tasks)), start=1):
         out[index[id(task)]] = outcome
         if on_done is not None:
             on_done(done, len(tasks))
@@ -145,8 +230,10 @@ def _check_scheduler(address: str) -> str:
 
 @contextlib.contextmanager
 def open_executor(workers: int | None = None, scheduler: str | None = None, *, window: int | None = None,
-                  fn: Callable[[RunTask], dict] = run_task, quiet: bool = True):
-    """An executor for ``workers`` (None: one per core; 0: in this process) or ``scheduler`` (module docstring)."""
+                  fn: Callable[[RunTask], dict] = run_task, quiet: bool = True, runs_per_task: int | None = None):
+    """An executor for ``workers`` (None: one per core; 0: in this process) or ``scheduler`` (module docstring);
+    ``runs_per_task``: a fixed chunk size for a Dask executor (None: chosen as the study runs)."""
+    check_runs_per_task(runs_per_task)
     if scheduler is not None and workers is not None:
         raise ConfigError(f"--workers {workers} and --scheduler {scheduler!r}: the cluster at --scheduler has its "
                           "own workers; give one of the two")
@@ -172,7 +259,8 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
         try:
             if not client.nthreads():
                 client.wait_for_workers(1, timeout=60)
-            yield DaskExecutor(client, window=window, fn=fn, description=f"Dask scheduler {address}")
+            yield DaskExecutor(client, window=window, fn=fn, description=f"Dask scheduler {address}",
+                               runs_per_task=runs_per_task)
         finally:
             client.close()
         return
@@ -191,7 +279,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
             text = f"LocalCluster of {n} worker process(es)"
             if dashboard:
                 text += f", dashboard {client.dashboard_link}"
-            yield DaskExecutor(client, window=window, fn=fn, description=text)
+            yield DaskExecutor(client, window=window, fn=fn, description=text, runs_per_task=runs_per_task)
         finally:
             client.close()
     finally:
@@ -331,16 +419,17 @@ def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10
         if progress is not None:
             progress.total = to_run
         try:
-            for task, outcome in executor.imap_unordered(pending_tasks(spec.tasks(), ok, counts)):
-                row = flatten_outcome(task.labels, outcome)
-                failed = outcome["error"] is not None
-                with interrupts.guarded():
-                    writer.add(row)
-                    counts["failed" if failed else "done"] += 1
-                    if progress is not None:
-                        progress.update(failed=failed)
-                    if on_row is not None:
-                        on_row(row)
+            for received in executor.imap_chunks(pending_tasks(spec.tasks(), ok, counts), total=to_run):
+                with interrupts.guarded():   # a chunk's rows are stored together: a Ctrl-C waits for them
+                    for task, outcome in received:
+                        row = flatten_outcome(task.labels, outcome)
+                        failed = outcome["error"] is not None
+                        writer.add(row)
+                        counts["failed" if failed else "done"] += 1
+                        if progress is not None:
+                            progress.update(failed=failed)
+                        if on_row is not None:
+                            on_row(row)
         except KeyboardInterrupt:
             with interrupts.guarded():
                 counts["rows"] = writer.compact()
@@ -350,5 +439,5 @@ def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10
     return counts
 
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "Progress", "default_workers", "open_executor", "pending_tasks",
-           "run_study"]
+__all__ = ["DaskExecutor", "InProcessExecutor", "Progress", "auto_runs_per_task",
+           "check_runs_per_task", "default_workers", "open_executor", "pending_tasks", "run_study"]
