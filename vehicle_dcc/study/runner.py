@@ -60,6 +60,22 @@ MAX_RUNS_PER_TASK = 100         # bounds the runs in flight (window x this) howe
 RUN_TIME_SAMPLES = 32           # the run time estimate: the median of the latest runs' (robust to a first,
                                 # slower run per worker: imports, numba's cache)
 
+# Dask's own periodic work in the LocalCluster the engine starts, slowed down. At Dask's defaults an idle
+# LocalCluster of one worker costs ~3.5 % of a core in the driver (scheduler, client and nannies live there:
+# event-loop ticks every 20 ms, system monitors every 0.5 s, the nannies' memory monitors every 0.1 s) and as
+# much again in each worker (the same, and a profiler sampling its stack every 10 ms); measured on this
+# project's 2-core machine, ~7 % of a core beside workers that run one run after another, more than the
+# whole budget for the engine's overhead (5 % of the run). With these, ~1 %. What they give up: the
+# dashboard's profile page, its CPU and memory plots every 5 s instead of 0.5 s, a worker over its memory
+# limit stopped within 1 s instead of 0.1 s, and a blocked event loop noticed at 1 s resolution.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.profile.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
 def auto_runs_per_task(run_time_s: float | None, remaining: int | None, workers: int) -> int:
     """The runs of the next task: about :data:`TASK_TARGET_S` of work at ``run_time_s`` a run (the current
     estimate; None before any run came back), at most ``remaining`` (runs not yet submitted; None if
@@ -271,19 +287,23 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
     # scheduler's HTTP server starts either way, so it takes any free port (":0"), never a fixed 8787 that
     # another cluster on this host may hold.
     dashboard = importlib.util.find_spec("bokeh") is not None
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=logging.ERROR if quiet else logging.WARNING)
-    try:
-        client = Client(cluster)
+    import dask  # noqa: PLC0415
+
+    # LOCAL_CLUSTER_CONFIG for the cluster's whole life (its nannies hand it to the worker processes)
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR if quiet else logging.WARNING)
         try:
-            text = f"LocalCluster of {n} worker process(es)"
-            if dashboard:
-                text += f", dashboard {client.dashboard_link}"
-            yield DaskExecutor(client, window=window, fn=fn, description=text, runs_per_task=runs_per_task)
+            client = Client(cluster)
+            try:
+                text = f"LocalCluster of {n} worker process(es)"
+                if dashboard:
+                    text += f", dashboard {client.dashboard_link}"
+                yield DaskExecutor(client, window=window, fn=fn, description=text, runs_per_task=runs_per_task)
+            finally:
+                client.close()
         finally:
-            client.close()
-    finally:
-        cluster.close()
+            cluster.close()
 
 
 class _Interrupts:
@@ -439,5 +459,5 @@ def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10
     return counts
 
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "Progress", "auto_runs_per_task",
+__all__ = ["DaskExecutor", "InProcessExecutor", "LOCAL_CLUSTER_CONFIG", "Progress", "auto_runs_per_task",
            "check_runs_per_task", "default_workers", "open_executor", "pending_tasks", "run_study"]
