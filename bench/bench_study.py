@@ -1,9 +1,15 @@
 """The study engine's figures (issue 23 item 2): driver memory over a 10 000-run study, throughput on 2 Dask
 workers against 1, and the engine's overhead per run. Writes docs/data/study_bench.json.
 
-Run alone from the repository root (a few minutes on two cores):
+Run alone from the repository root, on a machine with nothing else running (a few minutes on two cores):
 
-    .venv/bin/python bench/bench_study.py [--runs 10000] [--throughput-runs 40] [--json docs/data/study_bench.json]
+    .venv/bin/python bench/bench_study.py [--runs 10000] [--throughput-runs 200] [--runs-per-task N]
+        [--json docs/data/study_bench.json]
+
+The engine is run as ``vehicle-dcc study`` runs it: its LocalCluster (vehicle_dcc.study.runner.open_executor,
+with its Dask settings) and chunks of runs sized automatically, or ``--runs-per-task N`` for all three
+studies (to compare with N = 1, one run per Dask task as before chunking). The chunking is in the JSON:
+the Dask tasks each study sent and their mean runs per task.
 
 1. Memory: a study of ``--runs`` HPS runs of a 0.2 s bump (each a few tens of ms, so the study is mostly
    the engine: submission, results, the table), one seeded draw of the plant's bulk-modulus factor per run,
@@ -13,8 +19,9 @@ Run alone from the repository root (a few minutes on two cores):
 2. Throughput: ``--throughput-runs`` DCC runs of a 10 s ISO 8608 class C road at 40 km/h (the sweep's run)
    on a LocalCluster of 1 worker, then of 2 workers, each after every worker has done one warm-up run (its
    imports and numba's cached kernels). Runs per second of wall time, and their ratio.
-   The rate is the steady one, from the first row received to the last; the study's fixed costs (the keys,
-   the first hand-over, the final compaction) are reported apart. Beside it, the cores' worth of CPU the
+   The rate is the steady one, from the first task's rows received to the last task's (the runs of the
+   first task, done before that, not counted); the study's fixed costs (the keys, the first hand-over, the
+   final compaction) are reported apart. Beside it, the cores' worth of CPU the
    runs obtained (their CPU time over the steady wall time): on a machine others share, 2 workers get less
    than 2 cores, and that, not the engine, is what then caps the ratio.
 3. Overhead per run, on the 1-worker study, two ways. Wall: the steady wall time per run minus the run
@@ -50,7 +57,25 @@ def _spec(doc: dict):
     return spec_from_mapping(doc, source="bench", spec_dir=ROOT, default_name="bench")
 
 
-def memory_study(runs: int, workers: int) -> dict:
+class _Received:
+    """The executor ``inner``, noting for every Dask task received: (time, runs, their run time, their CPU time)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.chunks: list[tuple[float, int, float, float]] = []
+
+    def imap_chunks(self, tasks, total=None):
+        for received in self.inner.imap_chunks(tasks, total):
+            self.chunks.append((time.monotonic(), len(received), sum(o["run_time_s"] for _, o in received),
+                                sum(o["run_cpu_s"] for _, o in received)))
+            yield received
+
+    def chunking(self) -> dict:
+        return {"runs_per_task_setting": self.inner.runs_per_task or "auto", "tasks": self.inner.tasks_submitted,
+                "runs_per_task": self.inner.runs_submitted / max(1, self.inner.tasks_submitted)}
+
+
+def memory_study(runs: int, workers: int, runs_per_task: int | None) -> dict:
     from vehicle_dcc.study.runner import open_executor, run_study
 
     spec = _spec({"name": "bench_memory", "controllers": ["hps"],
@@ -76,12 +101,13 @@ def memory_study(runs: int, workers: int) -> dict:
             if rows[0] == at:
                 marks[name] = me.memory_info().rss
 
-    with tempfile.TemporaryDirectory() as tmp, open_executor(workers) as executor:
+    with tempfile.TemporaryDirectory() as tmp, open_executor(workers, runs_per_task=runs_per_task) as executor:
         executor.client.run(_warm_up)
         thread = threading.Thread(target=sample, daemon=True)
         cpu0, t0 = me.cpu_times(), time.monotonic()
         thread.start()
-        counts = run_study(spec, Path(tmp) / "memory.parquet", executor, on_row=on_row)
+        received = _Received(executor)
+        counts = run_study(spec, Path(tmp) / "memory.parquet", received, on_row=on_row)
         elapsed = time.monotonic() - t0
         cpu1 = me.cpu_times()
         stop.set()
@@ -95,7 +121,7 @@ def memory_study(runs: int, workers: int) -> dict:
             "rss_mib_at_last_row": marks["100"] * mib, "rss_mib_after_compaction": samples[-1][2] * mib,
             "rss_mib_max": max(s[2] for s in samples) * mib,
             "rss_mib_growth_10_to_100_percent": (marks["100"] - marks["10"]) * mib,
-            "table_bytes": size,
+            "table_bytes": size, **received.chunking(),
             "rss_trace_mib": [[round(t - samples[0][0], 2), n, round(r * mib, 1)]
                               for t, n, r in samples[:: max(1, len(samples) // 60)]]}
 
@@ -116,85 +142,96 @@ def _cpu_s() -> float:
     return t.user + t.system
 
 
-def throughput(runs: int, workers: int) -> dict:
+def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
     from vehicle_dcc.study.runner import open_executor, run_study
 
     spec = _spec({"name": "bench_throughput", "controllers": ["dcc"],
                   "scenarios": [{"iso": {"classes": ["C"], "speeds_km_h": [40], "seeds": {"start": 8000, "count": runs},
                                          "duration_s": 10}}]})
-    run_times: list[float] = []
-    run_cpus: list[float] = []
-    stamps: list[float] = []
-
-    def on_row(row):
-        stamps.append(time.monotonic())
-        run_times.append(row["run_time_s"])
-        run_cpus.append(row["run_cpu_s"])
-
-    with tempfile.TemporaryDirectory() as tmp, open_executor(workers) as executor:
+    with tempfile.TemporaryDirectory() as tmp, open_executor(workers, runs_per_task=runs_per_task) as executor:
         executor.client.run(_warm_up)
+        received = _Received(executor)
         workers_cpu0, driver_cpu0 = sum(executor.client.run(_cpu_s).values()), _cpu_s()
         t0 = time.monotonic()
-        counts = run_study(spec, Path(tmp) / "throughput.parquet", executor, on_row=on_row)
+        counts = run_study(spec, Path(tmp) / "throughput.parquet", received)
         elapsed = time.monotonic() - t0
         workers_cpu = sum(executor.client.run(_cpu_s).values()) - workers_cpu0
         driver_cpu = _cpu_s() - driver_cpu0
+    chunks = received.chunks
+    runs_cpu = sum(c[3] for c in chunks)
+    run_time = sum(c[2] for c in chunks)
     # In CPU time, which the other work on a shared machine does not inflate: what the workers spent beside
     # the runs themselves (unpickling tasks, pickling outcomes, their event loops) and what the driver spent
     # (the scheduler of a LocalCluster included), over the runs' own CPU time.
-    runs_cpu = sum(run_cpus)
     cpu_overhead = (workers_cpu - runs_cpu + driver_cpu) / runs_cpu
-    # Steady state: from the first row received to the last, so the study's start (keys, the first hand-over)
-    # and end (the final compaction) are counted apart, as fixed costs, not spread over the runs.
-    steady = (stamps[-1] - stamps[0]) / (len(stamps) - 1)
-    mean_run = sum(run_times) / len(run_times)
+    # Steady state: from the first task's rows received to the last task's, so the study's start (keys, the
+    # first hand-over) and end (the final compaction) are counted apart, as fixed costs, not spread over the
+    # runs. The runs of the first task were done before that span: not counted in it.
+    span = chunks[-1][0] - chunks[0][0]
+    steady_runs = runs - chunks[0][1]
+    steady = span / steady_runs
+    mean_run = run_time / runs
     per_run = steady * workers
     return {"workers": workers, "runs": runs, "failed": counts["failed"], "elapsed_s": elapsed,
-            "runs_per_s": (len(stamps) - 1) / (stamps[-1] - stamps[0]), "runs_per_s_whole_study": runs / elapsed,
-            "mean_run_time_s": mean_run, "mean_run_cpu_s": sum(run_cpus) / len(run_cpus),
+            "runs_per_s": steady_runs / span, "runs_per_s_whole_study": runs / elapsed,
+            "mean_run_time_s": mean_run, "mean_run_cpu_s": runs_cpu / runs,
             # cores' worth of CPU the runs got while the study ran: <= workers; less on a busy machine
-            "cores_obtained": sum(run_cpus[1:]) / (stamps[-1] - stamps[0]),
+            "cores_obtained": sum(c[3] for c in chunks[1:]) / span,
             "wall_per_run_per_worker_s": per_run,
             "overhead_fraction": per_run / mean_run - 1.0,
             "cpu_overhead_fraction": cpu_overhead, "worker_cpu_beside_runs_s_per_run": (workers_cpu - runs_cpu) / runs,
             "driver_cpu_s_per_run": driver_cpu / runs,
-            "fixed_cost_s": elapsed - (stamps[-1] - stamps[0]) - mean_run}
+            # beside the steady span and the first task's runs (before it): the keys, hand-overs, compaction
+            "fixed_cost_s": elapsed - span - chunks[0][2],
+            **received.chunking()}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=10_000, help="runs of the memory study (default 10000)")
-    parser.add_argument("--throughput-runs", type=int, default=40, help="runs of each throughput study (default 40)")
+    parser.add_argument("--throughput-runs", type=int, default=200, help="runs of each throughput study (default 200)")
+    parser.add_argument("--runs-per-task", type=int, default=None,
+                        help="runs per Dask task in every study (default: the engine chooses, as vehicle-dcc study)")
     parser.add_argument("--json", default=str(ROOT / "docs" / "data" / "study_bench.json"))
     args = parser.parse_args()
     from vehicle_dcc import __version__
 
+    from vehicle_dcc.study.runner import LOCAL_CLUSTER_CONFIG, check_runs_per_task
+
+    check_runs_per_task(args.runs_per_task)
+    # the driver's one-off imports (the table's), as the workers' warm-up run: not the first study's runs' cost
+    import vehicle_dcc.study.table  # noqa: F401
+    import pyarrow.parquet  # noqa: F401
+
     load_before = os.getloadavg()
-    one = throughput(args.throughput_runs, 1)
+    one = throughput(args.throughput_runs, 1, args.runs_per_task)
     print(f"1 worker : {one['runs_per_s']:.2f} runs/s ({one['runs']} DCC runs of 10 s ISO C 40 km/h, mean run "
           f"{one['mean_run_time_s'] * 1e3:.0f} ms); engine overhead per run {100 * one['overhead_fraction']:.1f} % "
           f"of the run in wall time, {100 * one['cpu_overhead_fraction']:.1f} % in CPU time (workers "
           f"{1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms per "
-          f"run); fixed cost of the study {one['fixed_cost_s']:.2f} s", flush=True)
-    two = throughput(args.throughput_runs, 2)
+          f"run); fixed cost of the study {one['fixed_cost_s']:.2f} s; {one['tasks']} Dask tasks, "
+          f"{one['runs_per_task']:.1f} runs per task", flush=True)
+    two = throughput(args.throughput_runs, 2, args.runs_per_task)
     ratio = two["runs_per_s"] / one["runs_per_s"]
     print(f"2 workers: {two['runs_per_s']:.2f} runs/s, {ratio:.2f}x one worker (target >= 1.8x); overhead per run "
           f"{100 * two['overhead_fraction']:.1f} %; the runs got {one['cores_obtained']:.2f} cores' worth of CPU on 1 "
-          f"worker, {two['cores_obtained']:.2f} on 2", flush=True)
-    memory = memory_study(args.runs, 2)
+          f"worker, {two['cores_obtained']:.2f} on 2; {two['tasks']} Dask tasks, {two['runs_per_task']:.1f} runs per "
+          f"task", flush=True)
+    memory = memory_study(args.runs, 2, args.runs_per_task)
     print(f"memory: {memory['runs']} runs in {memory['elapsed_s']:.0f} s ({memory['runs_per_s']:.1f} runs/s, driver "
           f"{memory['driver_cpu_s_per_run'] * 1e3:.2f} ms CPU per run); driver RSS {memory['rss_mib_at_10_percent']:.0f} "
           f"MiB at 10 % of the rows, {memory['rss_mib_at_50_percent']:.0f} at 50 %, {memory['rss_mib_at_last_row']:.0f} "
           f"at the last, {memory['rss_mib_after_compaction']:.0f} after the final compaction, max "
-          f"{memory['rss_mib_max']:.0f} MiB; table {memory['table_bytes'] / 1e6:.1f} MB",
-          flush=True)
+          f"{memory['rss_mib_max']:.0f} MiB; table {memory['table_bytes'] / 1e6:.1f} MB; {memory['tasks']} Dask "
+          f"tasks, {memory['runs_per_task']:.1f} runs per task", flush=True)
     load_after = os.getloadavg()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     doc = {"command": "bench/bench_study.py" + "".join(f" {a}" for a in sys.argv[1:]), "version": __version__,
            "commit": commit, "date": time.strftime("%Y-%m-%d"), "cores": len(os.sched_getaffinity(0)),
            "load_average_before": load_before, "load_average_after": load_after,
            "throughput": {"one_worker": one, "two_workers": two, "ratio": ratio, "target_ratio": 1.8},
-           "overhead_target_fraction": 0.05, "memory": memory}
+           "overhead_target_fraction": 0.05, "memory": memory,
+           "engine": {"runs_per_task": args.runs_per_task or "auto", "local_cluster_dask_config": LOCAL_CLUSTER_CONFIG}}
     Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")
     print(f"wrote {args.json}")
     return 0

@@ -265,9 +265,13 @@ def study_bench_table(bench: dict) -> list[str]:
     m = bench["memory"]
     load = "–".join(f"{x:.1f}" for x in (min(bench["load_average_before"] + bench["load_average_after"]),
                                          max(bench["load_average_before"] + bench["load_average_after"])))
+    # the chunking (runs per Dask task), in the JSON since the engine sends several runs per task
+    tasks = (f"; {one['tasks']} and {two['tasks']} Dask tasks, {one['runs_per_task']:.1f} and "
+             f"{two['runs_per_task']:.1f} runs per task ({one['runs_per_task_setting']})" if "tasks" in one else "")
+    memory_tasks = (f", {m['tasks']} Dask tasks of {m['runs_per_task']:.1f} runs" if "tasks" in m else "")
     return ["| what | measured | target |", "|---|---|---|",
             f"| throughput, {one['runs']} DCC runs of a 10 s ISO C road (mean run {1e3 * one['mean_run_time_s']:.0f} ms "
-            f"on 1 worker, {1e3 * two['mean_run_time_s']:.0f} ms on 2) | 1 worker {one['runs_per_s']:.2f} runs/s, "
+            f"on 1 worker, {1e3 * two['mean_run_time_s']:.0f} ms on 2{tasks}) | 1 worker {one['runs_per_s']:.2f} runs/s, "
             f"2 workers {two['runs_per_s']:.2f} runs/s: {bench['throughput']['ratio']:.2f}x (load average {load} on "
             f"{bench['cores']} cores; the runs got {one['cores_obtained']:.2f} and {two['cores_obtained']:.2f} cores' "
             f"worth of CPU) | >= {bench['throughput']['target_ratio']:g}x |",
@@ -277,7 +281,7 @@ def study_bench_table(bench: dict) -> list[str]:
             f"beside the run, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms); the study's fixed cost "
             f"{one['fixed_cost_s']:.2f} s | <= {100 * bench['overhead_target_fraction']:g} % |",
             f"| driver memory, {m['runs']} runs of 0.2 s on 2 workers ({m['runs_per_s']:.1f} runs/s, driver "
-            f"{1e3 * m['driver_cpu_s_per_run']:.1f} ms CPU per run) | RSS {m['rss_mib_at_10_percent']:.0f} MiB at 10 % "
+            f"{1e3 * m['driver_cpu_s_per_run']:.1f} ms CPU per run{memory_tasks}) | RSS {m['rss_mib_at_10_percent']:.0f} MiB at 10 % "
             f"of the rows, {m['rss_mib_at_50_percent']:.0f} at 50 %, {m['rss_mib_at_last_row']:.0f} at the last "
             f"({m['rss_mib_growth_10_to_100_percent']:+.1f} MiB from 10 %), {m['rss_mib_after_compaction']:.0f} after "
             f"the final compaction; table {m['table_bytes'] / 1e6:.1f} MB | flat |",
