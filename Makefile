@@ -41,8 +41,16 @@ $(STAMP_PKG): $(PKG_FILES) $(STAMP_DEPS) build/msg_defs/.source-hash
 
 venv: $(STAMP_PKG)
 
+# Two pytest workers (pytest-xdist), one test file each at a time (--dist loadfile, so a module's shared
+# graph run is made once): most of the suite's CPU is node processes starting, so one worker alone keeps
+# ~1.2 of the 2 cores busy. Each worker claims its own ROS_DOMAIN_ID (test/conftest.py). TEST_WORKERS=0
+# runs the suite in one process.
+# tools/warm_kernels.py first: on a fresh clone it fills numba's disk cache in one process, so the first
+# graphs' node processes load the kernels instead of each compiling them (a no-op when the cache is warm).
+TEST_WORKERS ?= 2
 test: venv
-	$(VENV)/bin/python -m pytest -q test --ignore=test/colcon
+	$(PY) tools/warm_kernels.py
+	$(VENV)/bin/python -m pytest -q test --ignore=test/colcon $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 # colcon build and --symlink-install of this repository in a scratch workspace, then plant_sim and the
 # corners run from each install space (test/colcon; .ci/run calls it after make test).
