@@ -36,7 +36,6 @@ from dataclasses import dataclass
 from typing import Sequence, Union
 
 import numpy as np
-from scipy.special import k1 as bessel_k1
 
 from ..errors import RoadError
 
@@ -147,6 +146,9 @@ class IsoRandomRoad(_Component):
             right = np.exp(1j * phase_other)
         else:
             # Dodds & Robson isotropic surface, w = 2: cross/auto spectrum rho(n) = 2 pi n B K1(2 pi n B).
+            from scipy.special import k1 as bessel_k1  # noqa: PLC0415  (only this branch needs scipy.special,
+            # whose import costs every plant process ~0.25 s of CPU at start-up)
+
             arg = 2.0 * np.pi * n * self.track_width_m
             rho = np.clip(arg * bessel_k1(arg), 0.0, 1.0)
             right = rho * left + np.sqrt(1.0 - rho * rho) * np.exp(1j * phase_other)

@@ -23,7 +23,6 @@ import functools
 import math
 
 import numpy as np
-from scipy import signal
 
 from ..errors import ConfigError
 
@@ -145,6 +144,8 @@ def _wk_sos_design(fs: float) -> np.ndarray:
         sections.append(([0.0, 0.0, w2 * w2], [1.0, w2 / Q2, w2 * w2]))
     sections += [([0.0, 1.0 / w3, 1.0], [1.0 / (w4 * w4), 1.0 / (Q4 * w4), 1.0]),
                  ([g / (w5 * w5), g / (Q5 * w5), g], [1.0 / (w6 * w6), 1.0 / (Q6 * w6), 1.0])]
+    from scipy import signal  # noqa: PLC0415  (imported where used: sim.metrics._high_pass_sos says why)
+
     rows = []
     for num, den in sections:
         b, a = signal.bilinear(num, den, fs=fs)  # both 3 long: every section is biquadratic
@@ -160,6 +161,8 @@ def wk_filter(accel, sample_rate_hz: float) -> np.ndarray:
     The filter starts from zero state (as an instrument switched on at the first sample), so the
     first ~2 s carry the 0.4 Hz high-pass's start transient if accel does not start at 0.
     """
+    from scipy import signal  # noqa: PLC0415
+
     a = _check_signal(accel)
     return signal.sosfilt(wk_sos(sample_rate_hz), a)
 

@@ -35,8 +35,6 @@ from typing import Any
 
 import numpy as np
 
-from scipy.signal import butter, sosfiltfilt
-
 from ..errors import ConfigError
 from .comfort import vdv, weighted_rms
 
@@ -92,6 +90,10 @@ def _high_pass_sos(control_period_s: float) -> np.ndarray | None:
     fs = 1.0 / control_period_s
     if not LIMIT_CYCLE_CUTOFF_HZ < 0.5 * fs:
         return None
+    # scipy.signal is imported where it is used: it costs ~0.8 s of CPU, which every node process that
+    # imports this package (the plant, for RunRecorder) would otherwise pay at start-up for nothing.
+    from scipy.signal import butter  # noqa: PLC0415
+
     return butter(LIMIT_CYCLE_FILTER_ORDER, LIMIT_CYCLE_CUTOFF_HZ, btype="highpass", fs=fs, output="sos")
 
 
@@ -110,6 +112,8 @@ def _high_pass_rms_worst(data: np.ndarray, sos: np.ndarray | None, fs: float) ->
     padlen = _padlen(sos, fs)
     if data.shape[0] <= padlen:
         return math.nan
+    from scipy.signal import sosfiltfilt  # noqa: PLC0415  (see _high_pass_sos)
+
     high = sosfiltfilt(sos, data, axis=0, padtype="odd", padlen=padlen)
     return float(np.max(np.sqrt(np.mean(high * high, axis=0))))
 
