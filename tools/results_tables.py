@@ -133,6 +133,52 @@ def summary_table(data: dict) -> list[str]:
     return lines
 
 
+# The comparison targets the tables are judged by: (profile, label, value(run metrics of one road), bound, kind,
+# roads). kind "max": value <= bound; "band": |value - 1| <= bound. The realism issue's targets on the
+# built-in plant, and the controller issue's on the ideal-actuator overlay (which the README must say it
+# meets, or by how much it misses). The specification tests (test_realistic_targets, test_control_targets)
+# check what each holds; this table only reports the values against the bounds.
+OBSTACLES = ("convex7", "convex10", "bump10")
+FRONT = ("l1", "r1")
+TARGETS = (
+    ("realistic", "DCC PTP / HPS ≤ 0.65", lambda r: r["dcc"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.65, "max", SCENARIOS),
+    ("realistic", "DCC RMS / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.70, "max", SCENARIOS),
+    ("realistic", "M-PID PTP / HPS ≤ 1.10", lambda r: r["mpid"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 1.10, "max", SCENARIOS),
+    ("realistic", "M-PID RMS / HPS ≤ 1.10", lambda r: r["mpid"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 1.10, "max", SCENARIOS),
+    ("realistic", "M-PID pitch PTP / HPS < 1", lambda r: r["mpid"]["pitch_ptp_deg"] / r["hps"]["pitch_ptp_deg"], 1.0, "below", OBSTACLES),
+    ("ideal", "DCC PTP / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.70, "max", SCENARIOS),
+    ("ideal", "DCC RMS / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.70, "max", SCENARIOS),
+    ("ideal", "M-PID PTP / HPS within ±10 %", lambda r: r["mpid"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.10, "band", SCENARIOS),
+    ("ideal", "M-PID RMS / HPS within ±10 %", lambda r: r["mpid"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.10, "band", SCENARIOS),
+    ("ideal", "M-PID pitch PTP / HPS ≤ 0.90", lambda r: r["mpid"]["pitch_ptp_deg"] / r["hps"]["pitch_ptp_deg"], 0.90, "max", OBSTACLES),
+    ("ideal", "DCC / M-PID front actuator-force PTP < 1",
+     lambda r: max(r["dcc"]["actuator_force_ptp_n"][c] for c in FRONT) / max(r["mpid"]["actuator_force_ptp_n"][c] for c in FRONT),
+     1.0, "below", SCENARIOS),
+)
+
+
+def _target_cell(value: float, bound: float, kind: str) -> str:
+    """The value, bold with its distance past the bound when it misses."""
+    if kind == "band":
+        miss = abs(value - 1.0) - bound
+    elif kind == "below":
+        miss = value - bound if value >= bound else -1.0
+    else:
+        miss = value - bound
+    return f"{value:.2f}" if miss <= 0.0 else f"**{value:.2f}** (by {miss:.2f})"
+
+
+def targets_table(data: dict) -> list[str]:
+    """Each comparison target per road: the value, and by how much it misses when it does (bold)."""
+    lines = ["| plant | target | " + " | ".join(SCENARIOS) + " |", "|---|---|" + "---|" * len(SCENARIOS)]
+    names = {"realistic": "realistic", "ideal": "ideal actuator"}
+    for profile, label, value, bound, kind, roads in TARGETS:
+        runs = data["metrics"][profile]
+        cells = [_target_cell(value(runs[s]), bound, kind) if s in roads else "–" for s in SCENARIOS]
+        lines.append(f"| {names[profile]} | {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def engineering_table(data: dict, profile: str = "realistic") -> list[str]:
     rows = data["metrics"][profile]
     lines = ["| scenario | controller | W_k RMS [m/s²] | pitch PTP [°] | tire load RMS / static (worst) | stroke RMS / max [mm] "
@@ -243,6 +289,26 @@ def period_table(period: dict) -> list[str]:
     return lines
 
 
+def bands_table(bands: dict) -> list[str]:
+    """docs/data/high_speed_bands.json (bench/high_speed_bands.py): DCC / HPS body-acceleration RMS per band."""
+    periods = sorted(bands.get("periods", {}), key=lambda p: -float(p.split()[0]))  # the shipped 4 ms first
+    if not periods:
+        return ["(no docs/data/high_speed_bands.json)"]
+    heads = [f"{lo:g}–{hi:g} Hz" for lo, hi in bands["bands_hz"]]
+    lines = ["| road | period | PTP / RMS vs HPS | " + " | ".join(heads) + " |", "|---|---|---|" + "---|" * len(heads)]
+    for road in bands["periods"][periods[0]]:
+        for p in periods:
+            r = bands["periods"][p].get(road)
+            if r is None:
+                continue
+            lines.append(f"| {road} | {p} | {r['ptp_ratio']:.2f} / {r['rms_ratio']:.2f} | "
+                         + " | ".join(f"{x:.2f}" for x in r["band_rms_ratio"]) + " |")
+        # what each ratio is of: a band the road hardly excites has a large ratio of two small numbers
+        hps = bands["periods"][periods[0]][road]["band_rms_hps_m_s2"]
+        lines.append(f"| {road} | HPS band RMS [m/s²] ({periods[0]}) | | " + " | ".join(f"{x:.3f}" for x in hps) + " |")
+    return lines
+
+
 def spread_table(spread: dict) -> list[str]:
     """docs/data/spread.json (vehicle-dcc spread): the parameter-spread campaign's summary."""
     if not spread:
@@ -318,9 +384,10 @@ def load_margins() -> dict[str, dict]:
 
 
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
-    return {"summary": summary_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
+    return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
             "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(_load("corner_period.json")), "spread": spread_table(_load("spread.json")),
+            "period": period_table(_load("corner_period.json")), "bands": bands_table(_load("high_speed_bands.json")),
+            "spread": spread_table(_load("spread.json")),
             "study_bench": study_bench_table(_load("study_bench.json")),
             "engine_bench": engine_bench_table(_load("engine_bench.json"))}
 
