@@ -309,6 +309,23 @@ def bands_table(bands: dict) -> list[str]:
     return lines
 
 
+def bus_load_table() -> list[str]:
+    """The CAN load per 4 ms cycle of each architecture, 2-6 axles (vehicle_dcc.bus.can.bus_load: computed
+    from the CAN database's frames, worst-case bit stuffing, 500 kbit/s; no run involved)."""
+    from vehicle_dcc.bus.can import bus_load, max_axles_within  # noqa: PLC0415
+
+    axles = range(2, 7)
+    lines = ["| control traffic per 4 ms cycle | " + " | ".join(f"{n} axles" for n in axles) + " |",
+             "|---|" + "---|" * len(axles)]
+    for architecture, name in (("dcc", "DCC"), ("centralized", "centralized (M-PID)")):
+        loads = [bus_load(architecture, n) for n in axles]
+        lines.append(f"| {name}: CAN frames, worst-case load | "
+                     + " | ".join(f"{b.control_frames}, {b.control_load_pct:.1f} %" for b in loads) + " |")
+    fits = ", ".join(f"{max_axles_within(limit)} at {limit:g} %" for limit in (50.0, 80.0, 100.0))
+    lines.append(f"| centralized: most axles within a load limit | {fits} | | | | |")
+    return lines
+
+
 def spread_table(spread: dict) -> list[str]:
     """docs/data/spread.json (vehicle-dcc spread): the parameter-spread campaign's summary."""
     if not spread:
@@ -388,7 +405,7 @@ def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
             "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
             "period": period_table(_load("corner_period.json")), "bands": bands_table(_load("high_speed_bands.json")),
             "spread": spread_table(_load("spread.json")),
-            "study_bench": study_bench_table(_load("study_bench.json")),
+            "study_bench": study_bench_table(_load("study_bench.json")), "bus_load": bus_load_table(),
             "engine_bench": engine_bench_table(_load("engine_bench.json"))}
 
 
