@@ -119,15 +119,22 @@ def test_the_linearised_corner_keeps_the_issue_phase_margin(controller):
 
 
 def test_parameter_spread_draws_stay_free_of_limit_cycles():
-    """The first 10 draws of `vehicle-dcc spread`'s seeded sequence (the published campaign has 100:
-    docs/data/spread.json, whose first rows these must equal)."""
+    """The whole published campaign, `vehicle-dcc spread --draws 100` (~30 s of CPU): every draw free of
+    limit cycles, and each row and the summary docs/data/spread.json publishes equal to a fresh run."""
     import json
     from pathlib import Path
 
-    result = spread.campaign(CONFIG, 10, seed=1)
-    assert result["limit_cycles"] == 0, [r["factors"] for r in result["rows"] if r["limit_cycle"]]
     published = json.loads((Path(__file__).resolve().parents[2] / "docs" / "data" / "spread.json").read_text())
-    for fresh, pinned in zip(result["rows"], published["rows"][:10]):
+    assert published["draws"] == 100 == len(published["rows"])
+    result = spread.campaign(CONFIG, published["draws"], seed=1)
+    assert result["limit_cycles"] == 0, [r["factors"] for r in result["rows"] if r["limit_cycle"]]
+    for fresh, pinned in zip(result["rows"], published["rows"], strict=True):
         assert fresh["factors"] == pinned["factors"]
+        assert fresh["limit_cycle"] == pinned["limit_cycle"]
         assert fresh["ptp_ratio"] == pytest.approx(pinned["ptp_ratio"], rel=1e-9)
         assert fresh["valve_current_hf_rms_fraction"] == pytest.approx(pinned["valve_current_hf_rms_fraction"], rel=1e-9)
+    for key in ("limit_cycles", "over_detector"):
+        assert result[key] == published[key], key
+    for metric in ("ptp_ratio", "rms_ratio"):
+        for stat in ("median", "worst"):
+            assert result[metric][stat] == pytest.approx(published[metric][stat], rel=1e-9), (metric, stat)
