@@ -226,6 +226,32 @@ def sweep_table(data: dict) -> list[str]:
     return lines
 
 
+HF_CURRENT_LIMIT, HF_STROKE_LIMIT_M = 0.10, 0.3e-3   # the realism issue's limit-cycle detectors' thresholds
+
+
+def sweep_detector_table(data: dict) -> list[str]:
+    """The ISO sweep's DCC limit-cycle detectors per class and speed: valve current above 20 Hz over rated and
+    stroke above 20 Hz [mm] (bold over the issue's 0.10 / 0.3 mm), with the HPS's own stroke above 20 Hz on
+    that road: what the road puts there through the wheel, which a self-sustained oscillation would not need."""
+    sweep = data.get("sweep", {})
+    if not sweep:
+        return ["(no sweep in docs/data/results.json: tools/results_tables.py --run-sweep)"]
+    from vehicle_dcc.sim.road_families import ISO_CLASSES, SPEEDS_KM_H  # noqa: PLC0415
+
+    lines = ["| class | " + " | ".join(f"{v:g} km/h" for v in SPEEDS_KM_H) + " |", "|---|" + "---|" * len(SPEEDS_KM_H)]
+    for iso in ISO_CLASSES:
+        cells = []
+        for v in SPEEDS_KM_H:
+            name = next(n for n in sweep if n.startswith(f"iso_{iso}_{v:g}kmh_"))
+            d, h = sweep[name]["dcc"], sweep[name]["hps"]
+            current, stroke = d["valve_current_hf_rms_fraction"], d["stroke_hf_rms_m"]
+            c = f"{current:.3f}" if current <= HF_CURRENT_LIMIT else f"**{current:.3f}**"
+            x = f"{1e3 * stroke:.2f}" if stroke <= HF_STROKE_LIMIT_M else f"**{1e3 * stroke:.2f}**"
+            cells.append(f"{c} / {x} (HPS {1e3 * h['stroke_hf_rms_m']:.2f})")
+        lines.append(f"| {iso} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _margin_cell(value, fmt: str) -> str:
     return "–" if value is None or (isinstance(value, float) and not math.isfinite(value)) else fmt.format(value)
 
@@ -402,7 +428,7 @@ def load_margins() -> dict[str, dict]:
 
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
-            "margins": margins_table(margins), "sweep": sweep_table(data), "ablation": ablation_table(_load("ablation.json")),
+            "margins": margins_table(margins), "sweep": sweep_table(data), "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
             "period": period_table(_load("corner_period.json")), "bands": bands_table(_load("high_speed_bands.json")),
             "spread": spread_table(_load("spread.json")),
             "study_bench": study_bench_table(_load("study_bench.json")), "bus_load": bus_load_table(),
