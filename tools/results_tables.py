@@ -409,6 +409,10 @@ def engine_bench_table(bench: dict) -> list[str]:
     for profile, p in bench["profiles"].items():
         lines.append(f"| {profile} | {p['kernel']['rtf_cpu']:.0f}x | {p['dcc']['rtf_cpu']:.0f}x "
                      f"({p['dcc']['over_kernel']:.2f}) | {p['mpid']['rtf_cpu']:.0f}x | {p['hps']['rtf_cpu']:.0f}x |")
+    # Before the compiled laws: the studies issue's own measurement (quoted, like the paper's numbers), on the
+    # plant of then (the ideal actuator, the laws in Python), so the "after" to read it against is that row.
+    lines.append("| before (the studies issue's figures: ideal actuator, laws in Python) | 392x | 101-103x | 67-68x "
+                 "| 195-207x |")
     lines.append(f"| target | | >= {targets['dcc']:g}x (>= {bench['targets']['dcc_over_kernel']:g}) | "
                  f">= {targets['mpid']:g}x | >= {targets['hps']:g}x |")
     lines.append(f"| measured | {bench['date']}, commit {bench['commit']}, {bench['scenario']} "
