@@ -203,7 +203,7 @@ class SimulationParams:
     command_delay_samples: int = _param(
         1, "extra control periods between a corner's command and its valve (0 = the prototype's timing: "
         "u[k] from sample k held over [k, k+1]; 1 = a servo module that answers one sample late)",
-        low=0, high=10)
+        low=0, high=40)   # 40: room for the margins' delay scan at a 1 ms corner period (docs/margins.md)
 
     @property
     def integration_step_s(self) -> float:

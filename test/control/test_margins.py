@@ -168,3 +168,75 @@ def test_the_command_writes_the_linear_margins_and_refuses_a_bad_controller(tmp_
     assert main(["margins", "--controllers", "dcc,hps"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'hps'" in err[0]
+
+
+# A faster corner loop (docs/margins.md "The rules at a shorter control period"): the shipped design at 1 ms.
+def _at_period(config, period_s):
+    return config.replace(simulation={"control_period_s": period_s, "substeps": max(1, round(period_s / 0.0004))})
+
+
+REALISTIC_1MS = _at_period(REALISTIC, 0.001)
+
+
+def test_the_rules_read_the_current_below_the_judgement_band_and_all_of_it_at_4_ms_and_slower():
+    from vehicle_dcc.sim.margin_search import JUDGEMENT_BAND_HZ, band_limited_current  # noqa: PLC0415
+
+    rng = np.random.default_rng(5)
+    for period in (0.004, 0.008):
+        current = rng.standard_normal((1500, 2))
+        assert band_limited_current(current, period) is current   # untouched: 4 ms judgements stay bit for bit
+    period = 0.001
+    t = np.arange(6000) * period
+    low, high = np.sin(2.0 * math.pi * 50.0 * t), np.sin(2.0 * math.pi * 300.0 * t)
+    banded = band_limited_current(np.column_stack([low + high, high]), period)
+    assert 50.0 < JUDGEMENT_BAND_HZ < 300.0
+    # The 300 Hz tone goes, the 50 Hz one stays, but for a few samples at each end, where the mirrored record
+    # has a kink: of the 300 Hz tone's 0.71 r.m.s. about 1 % is left in the last second, which the rules read.
+    inner = slice(100, t.size - 100)
+    assert np.max(np.abs(banded[inner, 0] - low[inner])) < 0.01 and np.max(np.abs(banded[inner, 1])) < 0.01
+    assert np.sqrt(np.mean(banded[-1000:] ** 2, axis=0)) == pytest.approx([math.sqrt(0.5), 0.0], abs=0.02)
+
+
+def test_at_1_ms_noise_above_the_band_is_no_limit_cycle_and_a_sustained_tone_still_is():
+    """Synthetic 1 ms records: 3 % of rated of noise at 150-500 Hz (where a faster loop's extra sensor noise
+    lies) on top of an 8 Hz tone that decays after the step, or does not."""
+    rated, period = 0.010, 0.001
+    t = np.arange(int(6.0 / period)) * period
+    spectrum = np.fft.rfft(np.random.default_rng(2).standard_normal((t.size, 2)), axis=0)
+    spectrum[np.fft.rfftfreq(t.size, period) < 150.0] = 0.0
+    noise = np.fft.irfft(spectrum, n=t.size, axis=0)
+    noise *= 0.03 * rated / np.sqrt(np.mean(noise * noise, axis=0))
+    after = np.clip(t - margins.STEP_TIME_S, 0.0, None)
+    tone = (0.05 * rated * np.sin(2.0 * math.pi * 8.0 * t) * (t >= margins.STEP_TIME_S))[:, None]
+    zeros = np.zeros((t.size, 2))
+    decaying = margins.limit_cycle(_record(noise + tone * np.exp(-after / 0.3)[:, None], zeros, period), rated, "flat")
+    assert decaying["valve_current_hf_rms_fraction"] < margins.HF_CURRENT_FRACTION_LIMIT
+    assert decaying["limit_cycle"] is False
+    assert margins.limit_cycle(_record(noise + tone, zeros, period), rated, "flat")["limit_cycle"] is True
+
+
+def _flat_record(config):
+    from vehicle_dcc.sim.engine import run_inproc  # noqa: PLC0415
+
+    return run_inproc(config, margins.flat_step_scenario(), "dcc").record
+
+
+def test_at_1_ms_the_shipped_dcc_is_no_limit_cycle_and_too_much_delay_or_force_gain_is():
+    from vehicle_dcc.sim.margin_search import (NOT_DECAYING_FLOOR_FRACTION, NOT_DECAYING_RATIO,  # noqa: PLC0415
+                                               scale_force_gain, window_rms)
+
+    rated = REALISTIC_1MS.actuator.rated_current_a
+    record = _flat_record(REALISTIC_1MS)
+    current, end = record.signals["current_a"], record.steps * 0.001
+    # Over the whole band the noise-driven current meets the decay rule's floor and ratio: the case it misread.
+    late, early = window_rms(current, 0.001, end - 1.0, 1.0), window_rms(current, 0.001, margins.STEP_TIME_S, 1.0)
+    assert late > NOT_DECAYING_FLOOR_FRACTION * rated and late >= NOT_DECAYING_RATIO * early
+    assert margins.limit_cycle(record, rated, "flat")["limit_cycle"] is False
+    # 12 extra samples (12 ms) sustain a ~7 Hz oscillation, below the 20 Hz detectors: only the decay rule sees it.
+    delayed = margins.limit_cycle(_flat_record(REALISTIC_1MS.replace(simulation={"command_delay_samples": 13})),
+                                  rated, "flat")
+    assert delayed["valve_current_hf_rms_fraction"] < margins.HF_CURRENT_FRACTION_LIMIT
+    assert delayed["limit_cycle"] is True
+    # The force-loop gain at +6.5 dB sustains the ~26 Hz wheel/oil-column mode.
+    forced = margins.limit_cycle(_flat_record(scale_force_gain(REALISTIC_1MS, 10.0 ** (6.5 / 20.0))), rated, "flat")
+    assert forced["limit_cycle"] is True

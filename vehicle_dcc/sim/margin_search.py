@@ -25,6 +25,8 @@ HF_STROKE_LIMIT_M = 0.3e-3          # stroke r.m.s. above 20 Hz
 DECAY_WINDOW_S = 1.0                # flat road: the current's r.m.s. in the last window vs. the first
 NOT_DECAYING_RATIO = 0.5            # ... after the step: a late r.m.s. at least this fraction = not decaying
 NOT_DECAYING_FLOOR_FRACTION = 0.02  # ... and above this fraction of the rated current (over sensor noise)
+JUDGEMENT_BAND_HZ = 125.0           # the r.m.s. rules (flat decay, rough growth) read the current below this:
+                                    # the shipped 4 ms loop's Nyquist frequency; see band_limited_current
 GROWTH_RATIO = 3.0                  # rough road: last window's current r.m.s. over an early window's
 ROUGH_SETTLE_S = 1.5                # rough road: the road has faded in; windows start here
 GROWN_OVER_NOMINAL = 3.0            # rough road: an absolute detector over its limit counts only when its value
@@ -66,7 +68,7 @@ def rough_scenario(duration_s: float = SIM_DURATION_S):
                     road=RoadSpec(components=(road,), resolution_m=0.01))
 
 
-def _window_rms(current: np.ndarray, period_s: float, start_s: float, length_s: float) -> float:
+def window_rms(current: np.ndarray, period_s: float, start_s: float, length_s: float) -> float:
     """Worst corner's r.m.s. of the current (its window mean removed) over [start, start + length)."""
     a, b = int(round(start_s / period_s)), int(round((start_s + length_s) / period_s))
     window = current[a:b]
@@ -74,6 +76,44 @@ def _window_rms(current: np.ndarray, period_s: float, start_s: float, length_s: 
         return math.nan
     window = window - window.mean(axis=0)
     return float(np.max(np.sqrt(np.mean(window * window, axis=0))))
+
+
+def band_limited_current(current: np.ndarray, period_s: float, band_hz: float = JUDGEMENT_BAND_HZ) -> np.ndarray:
+    """The valve current (steps x corners) with everything above ``band_hz`` taken out, for the r.m.s.
+    rules of :func:`limit_cycle`; the array itself when the sampling's Nyquist frequency is not above it
+    (at 4 ms and slower, so every judgement there is bit for bit what it was before the band).
+
+    Why a fixed band (docs/margins.md "The rules at a shorter control period"): the decay rule's floor (2 %
+    of rated) and ratio (0.5) were set at 4 ms, where the standing truck's noise drives about 1.2 % of
+    rated. The stroke sensor's noise is white with a fixed r.m.s. per sample (``sensors.stroke_noise_m``,
+    50 um), and the corner has no rate sensor: its rate estimate is the backward difference over T through
+    a first-order low-pass (pole a = exp(-w_r T), w_r = ``force_loop.rate_filter_rad_s``), whose noise is
+    (sigma / T) (1 - a) sqrt(2 / (1 + a)): 17, 29 and 38 mm/s at 4, 2 and 1 ms. The rate feed-forward
+    carries it into the valve (the pressure noise adds ~0.4 % of rated at any period), so the standing
+    truck's current r.m.s. grows in proportion, to ~2.1 % and ~2.7 % of rated; at 1 ms that alone met
+    both the floor and the ratio (the last second's r.m.s. over half the first second's after the step).
+    The growth is all above 125 Hz: a difference's noise density at a given frequency scales with
+    sigma^2 T w^2, so below 125 Hz the noise current falls with the period instead.
+
+    Every oscillation this loop sustains lies far below 125 Hz (at the margins: ~6-7 Hz with extra delay,
+    the ~26 Hz wheel/oil-column mode with a raised force gain, at 4, 2 and 1 ms alike), behind a 5 ms
+    spool (-3 dB at 32 Hz). Reading the current in 0-125 Hz (the band a 4 ms loop samples) makes the
+    rules' thresholds physical currents, independent of the period. An oscillation above the band is
+    still seen by the 20 Hz detectors, which read the whole band.
+
+    A brick-wall cut on the FFT of the whole record, per corner, mirrored at its end first (record then
+    its reverse: a periodic signal with no jump where the rough road's record ends away from where it
+    began, so no leakage and no ringing into the last window, which the rules read).
+    """
+    current = np.asarray(current, dtype=np.float64)
+    nyquist = 0.5 / period_s
+    steps = current.shape[0]
+    if not nyquist > band_hz * (1.0 + 1e-9) or steps < 2:
+        return current
+    mirrored = np.concatenate([current, current[::-1]], axis=0)
+    spectrum = np.fft.rfft(mirrored, axis=0)
+    spectrum[np.fft.rfftfreq(2 * steps, period_s) > band_hz] = 0.0
+    return np.fft.irfft(spectrum, n=2 * steps, axis=0)[:steps]
 
 
 def spectral_line(current: np.ndarray, period_s: float, start_s: float, rated_current_a: float) -> dict[str, float]:
@@ -114,14 +154,16 @@ def limit_cycle(record, rated_current_a: float, road: str, reference: dict[str, 
       :func:`vehicle_dcc.sim.metrics.limit_cycle_metrics` over its limit (current above 20 Hz > 10 %
       rated, stroke above 20 Hz > 0.3 mm), or an oscillation that does not die out: the current's r.m.s.
       over the last DECAY_WINDOW_S is at least NOT_DECAYING_RATIO of its r.m.s. over the DECAY_WINDOW_S
-      after the step, and above NOT_DECAYING_FLOOR_FRACTION of the rated current.
+      after the step, and above NOT_DECAYING_FLOOR_FRACTION of the rated current. Both r.m.s. values are
+      of the current below JUDGEMENT_BAND_HZ (:func:`band_limited_current`: at a control period under
+      4 ms the sensor noise's extra current lies above it, and met the floor and ratio on its own).
     - Rough road: the road's own content above 20 Hz, driven through the lightly damped wheel/oil
       mode, can put the stroke detector over 0.3 mm on a design that is fine, so a detector over its
       limit counts only when its value is also GROWN_OVER_NOMINAL x that of ``reference`` (the nominal
       design's own result on this road; without one it does not count). A limit cycle is also a narrow
       line in the valve current (:func:`spectral_line`: prominence >= LINE_PROMINENCE, r.m.s. >=
       LINE_AMPLITUDE_FRACTION of rated), or growth: the last window's r.m.s. over GROWTH_RATIO x that of
-      the window starting at ROUGH_SETTLE_S.
+      the window starting at ROUGH_SETTLE_S (both below JUDGEMENT_BAND_HZ, as on the flat road).
     """
     from .metrics import limit_cycle_metrics  # noqa: PLC0415
 
@@ -130,18 +172,19 @@ def limit_cycle(record, rated_current_a: float, road: str, reference: dict[str, 
     period = record.control_period_s
     out: dict[str, Any] = dict(limit_cycle_metrics(record, rated_current_a))
     end = record.steps * period
-    late = _window_rms(current, period, end - DECAY_WINDOW_S, DECAY_WINDOW_S)
+    banded = band_limited_current(current, period)   # the r.m.s. rules' current: 0-JUDGEMENT_BAND_HZ
+    late = window_rms(banded, period, end - DECAY_WINDOW_S, DECAY_WINDOW_S)
     broken = (not np.all(np.isfinite(current)) or bool(np.any(signals["fallback"])))
     hf = out["valve_current_hf_rms_fraction"]
     stroke = out["stroke_hf_rms_m"]
     over = not (hf <= HF_CURRENT_FRACTION_LIMIT) or not (stroke <= HF_STROKE_LIMIT_M)
     if road == "flat":
-        early = _window_rms(current, period, STEP_TIME_S, DECAY_WINDOW_S)
+        early = window_rms(banded, period, STEP_TIME_S, DECAY_WINDOW_S)
         out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
         oscillating = over or (late >= NOT_DECAYING_RATIO * early
                                and late > NOT_DECAYING_FLOOR_FRACTION * rated_current_a)
     else:
-        early = _window_rms(current, period, ROUGH_SETTLE_S, DECAY_WINDOW_S)
+        early = window_rms(banded, period, ROUGH_SETTLE_S, DECAY_WINDOW_S)
         out["late_over_early_current_rms"] = late / early if early > 0.0 else math.inf
         out.update(spectral_line(current, period, ROUGH_SETTLE_S, rated_current_a))
         grown = False
@@ -237,8 +280,11 @@ def simulated_margins(config: ProjectConfig, controller: str, *, duration_s: flo
     gain margins in dB (negative: only a reduced gain is free of limit cycles)."""
     if controller not in CONTROLLERS:
         raise ConfigError(f"controller = {controller!r}: margins are measured for {', '.join(CONTROLLERS)}")
+    from ..params import parameter_specs  # noqa: PLC0415
+
     base_delay = int(config.simulation.command_delay_samples)
-    max_extra = 10 - base_delay   # simulation.command_delay_samples is at most 10
+    # The scan stops at the parameter's own bound (40 samples: 160 ms at 4 ms, 40 ms at 1 ms).
+    max_extra = int(parameter_specs()["simulation.command_delay_samples"].high) - base_delay
     per_road: dict[str, dict[str, Any]] = {}
     runs = [0]
 
@@ -283,5 +329,5 @@ def simulated_margins(config: ProjectConfig, controller: str, *, duration_s: flo
     return out
 
 
-__all__ = ["flat_step_scenario", "judge", "limit_cycle", "rough_scenario", "scale_force_gain", "simulated_margins",
-           "spectral_line"]
+__all__ = ["band_limited_current", "flat_step_scenario", "judge", "limit_cycle", "rough_scenario", "scale_force_gain",
+           "simulated_margins", "spectral_line", "window_rms"]
