@@ -4,9 +4,12 @@ In the DCC nothing crosses a bus, so a corner board may run its loop faster than
 4 ms CAN cycle. The corner loop period is ``simulation.control_period_s`` (both engines; the RK4 step stays
 0.4 ms: ``substeps`` = period / 0.4 ms, rounded). The loop's gains are continuous-time quantities
 discretised exactly at each period (control/force_loop.py), so the same design runs unchanged; the command
-delay stays one sample, i.e. shrinks with the period. Writes docs/data/corner_period.json (ratios to HPS of
-body-acceleration PTP / RMS / W_k RMS, the limit-cycle detectors, saturation) for the four test roads and two
-60 km/h ISO roads; tools/results_tables.py prints it.
+delay stays one sample, i.e. shrinks with the period. Writes docs/data/corner_period.json: ratios to HPS of
+body-acceleration PTP / RMS / W_k RMS, the limit-cycle detectors and saturation for the four test roads and two
+60 km/h ISO roads (``periods``); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
+measures them (``margins``: docs/margins.md; a delay margin is in samples of that period, the table gives
+milliseconds too); and the flat-road step's valve current that the limit-cycle rule reads, over the whole
+band and below margin_search.JUDGEMENT_BAND_HZ (``flat_road_current``). tools/results_tables.py prints them.
 
     .venv/bin/python bench/corner_period.py --out docs/data/corner_period.json
 """
@@ -18,7 +21,9 @@ import sys
 
 from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import load_config
+from vehicle_dcc.sim import margin_search
 from vehicle_dcc.sim.engine import run_inproc
+from vehicle_dcc.sim.margins import margins_report
 from vehicle_dcc.sim.road_families import iso_road
 
 PERIODS_S = (0.004, 0.002, 0.001)
@@ -30,9 +35,13 @@ def roads():
         iso_road("A", 60.0, 7000, duration_s=6.0), iso_road("D", 60.0, 7001, duration_s=6.0)]
 
 
+def period_config(period_s: float):
+    return load_config().replace(simulation={"control_period_s": period_s,
+                                             "substeps": max(1, round(period_s / INTEGRATION_STEP_S))})
+
+
 def measure(period_s: float) -> dict:
-    config = load_config().replace(simulation={"control_period_s": period_s,
-                                               "substeps": max(1, round(period_s / INTEGRATION_STEP_S))})
+    config = period_config(period_s)
     out = {}
     for road in roads():
         hps = run_inproc(config, road, "hps").metrics
@@ -47,12 +56,48 @@ def measure(period_s: float) -> dict:
     return out
 
 
+def margins(period_s: float) -> dict:
+    """The DCC's margins at this period (margins_report's entry: linear and simulated)."""
+    config = period_config(period_s)
+    entry = margins_report(config, ("dcc",))["controllers"]["dcc"]
+    entry["control_period_s"] = period_s
+    lin, sim = entry["linear"], entry["simulated"]
+    print(f"{period_s * 1e3:g} ms margins: linear GM {lin['gain_margin_db']:.2f} dB, delay {lin['delay_margin_samples']:.2f} "
+          f"samples; simulated delay {sim['delay_margin_samples']} samples, valve {sim['valve_gain_margin_db']:.1f} dB, "
+          f"force {sim['force_gain_margin_db']:.1f} dB", file=sys.stderr, flush=True)
+    return entry
+
+
+def flat_road_current(period_s: float) -> dict:
+    """The nominal DCC's valve current on the margins' flat-road step, as the decay rule reads it (fractions of
+    the rated current, worst corner): standing before the step, the second after it, the last second; over the
+    whole band the period samples and below JUDGEMENT_BAND_HZ; and the rule's verdict on each."""
+    config = period_config(period_s)
+    rated = config.actuator.rated_current_a
+    record = run_inproc(config, margin_search.flat_step_scenario(), "dcc").record
+    current = record.signals["current_a"]
+    end = record.steps * period_s
+    out = {"judgement_band_hz": margin_search.JUDGEMENT_BAND_HZ}
+    for band, signal in (("all", current), ("in_band", margin_search.band_limited_current(current, period_s))):
+        standing = margin_search.window_rms(signal, period_s, 0.0, margin_search.STEP_TIME_S)
+        early = margin_search.window_rms(signal, period_s, margin_search.STEP_TIME_S, margin_search.DECAY_WINDOW_S)
+        late = margin_search.window_rms(signal, period_s, end - margin_search.DECAY_WINDOW_S, margin_search.DECAY_WINDOW_S)
+        out[band] = {"standing_rms_fraction": standing / rated, "after_step_rms_fraction": early / rated,
+                     "last_second_rms_fraction": late / rated, "late_over_early": late / early,
+                     "decay_rule_limit_cycle": bool(late >= margin_search.NOT_DECAYING_RATIO * early
+                                                    and late > margin_search.NOT_DECAYING_FLOOR_FRACTION * rated)}
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, help="JSON file to write")
     args = parser.parse_args()
-    data = {"what": "bench/corner_period.py: the shipped DCC corner at each control period, ratios to HPS",
-            "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S}}
+    data = {"what": "bench/corner_period.py: the shipped DCC corner at each control period: ratios to HPS, "
+                    "stability margins, the flat-road step's valve current",
+            "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S},
+            "margins": {f"{p * 1e3:g} ms": margins(p) for p in PERIODS_S},
+            "flat_road_current": {f"{p * 1e3:g} ms": flat_road_current(p) for p in PERIODS_S}}
     with open(args.out, "w") as f:
         json.dump(data, f, indent=1, sort_keys=True)
         f.write("\n")

@@ -315,6 +315,57 @@ def period_table(period: dict) -> list[str]:
     return lines
 
 
+def _ms(samples, period_ms: float, fmt: str) -> str:
+    """``samples`` of delay and what they are in milliseconds at this period, or a dash."""
+    if samples is None:
+        return "–"
+    return f"{fmt.format(samples)} ({samples * period_ms:.1f} ms)"
+
+
+def period_margins_table(period: dict) -> list[str]:
+    """docs/data/corner_period.json's ``margins``: the shipped DCC's linear and simulated margins at each period
+    (docs/margins.md; the worse valve branch and the worse road, as `vehicle-dcc margins`)."""
+    margins = period.get("margins", {})
+    if not margins:
+        return ["(no margins in docs/data/corner_period.json)"]
+    lines = ["| corner period | linear GM [dB] | linear PM [°] at crossover [rad/s] | "
+             "linear delay margin [samples (ms)] at crossover [rad/s] | simulated delay margin [extra samples (ms)] | "
+             "simulated valve-gain margin [dB] | simulated force-gain margin [dB] |", "|---|---|---|---|---|---|---|"]
+    for p in sorted(margins, key=lambda p: -float(p.split()[0])):   # the shipped 4 ms first
+        entry = margins[p]
+        lin, sim = entry["linear"], entry["simulated"]
+        period_ms = entry["control_period_s"] * 1e3
+        # The crossover whose delay margin is the loop's (the smallest over every gain crossover).
+        worst = min(lin.get("gain_crossovers") or [{"rad_s": None, "delay_margin_samples": math.inf}],
+                    key=lambda c: c["delay_margin_samples"])
+        lines.append(f"| {p} | {_margin_cell(lin.get('gain_margin_db'), '{:.1f}')} | "
+                     f"{_margin_cell(lin.get('phase_margin_deg'), '{:.0f}')} at {_margin_cell(lin.get('crossover_rad_s'), '{:.0f}')} | "
+                     f"{_ms(lin.get('delay_margin_samples'), period_ms, '{:.2f}')} at {_margin_cell(worst['rad_s'], '{:.0f}')} | "
+                     f"{_ms(sim.get('delay_margin_samples'), period_ms, '{}')} | "
+                     f"{_margin_cell(sim.get('valve_gain_margin_db'), '{:.1f}')} | "
+                     f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')} |")
+    return lines
+
+
+def period_current_table(period: dict) -> list[str]:
+    """docs/data/corner_period.json's ``flat_road_current``: the nominal DCC's valve current on the margins' flat
+    step as the decay rule reads it, over the whole band the period samples and below the judgement band."""
+    current = period.get("flat_road_current", {})
+    if not current:
+        return ["(no flat_road_current in docs/data/corner_period.json)"]
+    band = f"0–{next(iter(current.values()))['judgement_band_hz']:g} Hz"
+    lines = [f"| corner period | band | standing truck [% rated] | 1 s after the step [% rated] | last 1 s [% rated] | "
+             "last / after the step | decay rule: limit cycle |", "|---|---|---|---|---|---|---|"]
+    for p in sorted(current, key=lambda p: -float(p.split()[0])):   # the shipped 4 ms first
+        entry = current[p]
+        for key, name in (("all", "all"), ("in_band", band)):
+            r = entry[key]
+            lines.append(f"| {p} | {name} | {100 * r['standing_rms_fraction']:.2f} | {100 * r['after_step_rms_fraction']:.2f} | "
+                         f"{100 * r['last_second_rms_fraction']:.2f} | {r['late_over_early']:.2f} | "
+                         f"{'yes' if r['decay_rule_limit_cycle'] else 'no'} |")
+    return lines
+
+
 def bands_table(bands: dict) -> list[str]:
     """docs/data/high_speed_bands.json (bench/high_speed_bands.py): DCC / HPS body-acceleration RMS per band."""
     periods = sorted(bands.get("periods", {}), key=lambda p: -float(p.split()[0]))  # the shipped 4 ms first
@@ -433,7 +484,10 @@ def load_margins() -> dict[str, dict]:
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
             "margins": margins_table(margins), "sweep": sweep_table(data), "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(_load("corner_period.json")), "bands": bands_table(_load("high_speed_bands.json")),
+            "period": period_table(_load("corner_period.json")),
+            "period_margins": period_margins_table(_load("corner_period.json")),
+            "period_current": period_current_table(_load("corner_period.json")),
+            "bands": bands_table(_load("high_speed_bands.json")),
             "spread": spread_table(_load("spread.json")),
             "study_bench": study_bench_table(_load("study_bench.json")), "bus_load": bus_load_table(),
             "engine_bench": engine_bench_table(_load("engine_bench.json"))}

@@ -240,3 +240,32 @@ def test_at_1_ms_the_shipped_dcc_is_no_limit_cycle_and_too_much_delay_or_force_g
     # The force-loop gain at +6.5 dB sustains the ~26 Hz wheel/oil-column mode.
     forced = margins.limit_cycle(_flat_record(scale_force_gain(REALISTIC_1MS, 10.0 ** (6.5 / 20.0))), rated, "flat")
     assert forced["limit_cycle"] is True
+
+
+ROOT = default_config_dir().parent
+
+
+def test_the_period_bench_measures_the_4_ms_margins_the_margins_command_publishes():
+    """docs/data/corner_period.json (bench/corner_period.py) and docs/data/margins.json (vehicle-dcc margins) are
+    two runs of the same measurement at 4 ms."""
+    period = json.loads((ROOT / "docs" / "data" / "corner_period.json").read_text())["margins"]["4 ms"]
+    published = json.loads((ROOT / "docs" / "data" / "margins.json").read_text())["controllers"]["dcc"]
+    for part in ("linear", "simulated"):
+        for key in ("gain_margin_db", "phase_margin_deg", "delay_margin_samples", "valve_gain_margin_db",
+                    "force_gain_margin_db"):
+            if key in published[part]:
+                assert period[part][key] == pytest.approx(published[part][key], rel=1e-9), (part, key)
+
+
+@pytest.mark.control_quality
+def test_fresh_1_ms_flat_road_margins_give_the_published_ones():
+    """The 1 ms row of docs/controllers.md's margins table, flat road (the worse road there): the delay scan
+    goes past the old limit of 10 samples."""
+    from vehicle_dcc.sim.margin_search import simulated_margins  # noqa: PLC0415
+
+    fresh = simulated_margins(REALISTIC_1MS, "dcc", roads=("flat",))["roads"]["flat"]
+    pinned = json.loads((ROOT / "docs" / "data" / "corner_period.json").read_text())["margins"]["1 ms"]
+    pinned = pinned["simulated"]["roads"]["flat"]
+    assert fresh["delay_margin_samples"] > 9
+    for key in ("delay_margin_samples", "valve_gain_margin_db", "force_gain_margin_db", "nominal_limit_cycle"):
+        assert fresh[key] == pinned[key], key
