@@ -5,7 +5,7 @@ import os
 import signal
 from pathlib import Path
 
-from vehicle_dcc.sim.batch import run_task
+from vehicle_dcc.sim.batch import empty_outcome, run_task
 
 
 class KillOnce:
@@ -79,3 +79,12 @@ def set_allowed_failures(value: int, dask_scheduler=None) -> int:
     old = dask_scheduler.allowed_failures
     dask_scheduler.allowed_failures = value
     return old
+
+
+class Instant:
+    """A run function that runs nothing: an outcome with no metrics at once (the engine's own costs alone)."""
+
+    def __call__(self, task):
+        outcome = empty_outcome(task.key)
+        outcome["run_time_s"] = 0.01
+        return outcome

@@ -28,7 +28,9 @@ again one per task, so only the run that kills its worker ends as an error row.
 Submission is bounded (:meth:`DaskExecutor.imap_unordered`): at most ``window`` tasks are in flight
 (submitted, not yet received), and a new one is submitted for each one received, so a 10 000-run
 study holds a window's worth of futures and chunks in the driver, never the whole study. The tasks
-themselves are generated lazily from the spec.
+themselves are generated lazily from the spec, the keys still to run are one set that empties as they are
+sent, and Dask's logs of the messages it sent are off (:data:`DRIVER_DASK_CONFIG`): the driver keeps
+nothing of a run once its row is stored.
 
 :func:`run_study` skips every run whose key the table already holds with a result (a rerun of the same
 command resumes), writes each received row through :class:`vehicle_dcc.study.table.TableWriter`, and
@@ -68,11 +70,22 @@ RUN_TIME_SAMPLES = 32           # the run time estimate: the median of the lates
 # whole budget for the engine's overhead (5 % of the run). With these, ~1 %. What they give up: the
 # dashboard's profile page, its CPU and memory plots every 5 s instead of 0.5 s, a worker over its memory
 # limit stopped within 1 s instead of 0.1 s, and a blocked event loop noticed at 1 s resolution.
+#
+# Dask's logs for developers off (DRIVER_DASK_CONFIG). Each keeps the last ``distributed.admin.low-level-log-length``
+# (1000) entries: every batch of messages a connection sent (BatchedSend.recent_message_log), the scheduler's
+# transitions and events, a worker's stimuli. The scheduler's batches to a worker hold its tasks whole, and a task
+# is a chunk of up to MAX_RUNS_PER_TASK runs, each with its full configuration; the client's batches hold the
+# pickled chunks it submitted. 1000 batches are more than most studies send, so every run's task stayed in the
+# driver: its RSS grew by 4.7-7.4 KiB a run (bench/bench_study.py, 2000 and 10 000 runs of 0.2 s); at 0 they keep
+# nothing, and the same 10 000 runs took it from 245.6 MiB at 10 % of the rows to 246.0 at the last. What that
+# gives up: Scheduler.story, Worker.story and Client.get_events come back empty.
+DRIVER_DASK_CONFIG = {"distributed.admin.low-level-log-length": 0}
 LOCAL_CLUSTER_CONFIG = {
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.profile.enabled": False,
     "distributed.worker.memory.monitor-interval": "1s",
+    **DRIVER_DASK_CONFIG,
 }
 
 
@@ -266,19 +279,23 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
         for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker",
                      "distributed.core", "distributed.http.proxy"):
             logging.getLogger(name).setLevel(logging.ERROR)
+    import dask  # noqa: PLC0415
+
     if scheduler is not None:
         address = _check_scheduler(scheduler)
-        try:
-            client = Client(address, timeout="10s")
-        except (OSError, TimeoutError) as err:
-            raise ConfigError(f"--scheduler {address!r}: cannot reach a Dask scheduler there ({err})") from err
-        try:
-            if not client.nthreads():
-                client.wait_for_workers(1, timeout=60)
-            yield DaskExecutor(client, window=window, fn=fn, description=f"Dask scheduler {address}",
-                               runs_per_task=runs_per_task)
-        finally:
-            client.close()
+        # DRIVER_DASK_CONFIG for the client's life: its connection to the scheduler is made (and remade) with it
+        with dask.config.set(DRIVER_DASK_CONFIG):
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, TimeoutError) as err:
+                raise ConfigError(f"--scheduler {address!r}: cannot reach a Dask scheduler there ({err})") from err
+            try:
+                if not client.nthreads():
+                    client.wait_for_workers(1, timeout=60)
+                yield DaskExecutor(client, window=window, fn=fn, description=f"Dask scheduler {address}",
+                                   runs_per_task=runs_per_task)
+            finally:
+                client.close()
         return
     n = default_workers() if workers is None else int(workers)
     import importlib.util  # noqa: PLC0415
@@ -287,7 +304,6 @@ def open_executor(workers: int | None = None, scheduler: str | None = None, *, w
     # scheduler's HTTP server starts either way, so it takes any free port (":0"), never a fixed 8787 that
     # another cluster on this host may hold.
     dashboard = importlib.util.find_spec("bokeh") is not None
-    import dask  # noqa: PLC0415
 
     # LOCAL_CLUSTER_CONFIG for the cluster's whole life (its nannies hand it to the worker processes)
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
@@ -401,19 +417,14 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
 
 
-def pending_tasks(tasks: Iterable[RunTask], skip: set[str], counts: dict[str, int]) -> Iterator[RunTask]:
-    """``tasks`` without the keys in ``skip`` and without a key seen before (an HPS run shared by grid
-    points); ``counts`` tallies ``skipped`` (done before) and ``merged`` (duplicates)."""
-    seen: set[str] = set()
+def pending_tasks(tasks: Iterable[RunTask], to_run: set[str]) -> Iterator[RunTask]:
+    """The first task of ``tasks`` with each key in ``to_run`` (an HPS run shared by grid points is run once),
+    each key taken out of ``to_run`` as its task is yielded: the set shrinks as the study goes, so the driver
+    keeps no record of the runs it has sent (a set of the keys seen would grow by ~0.2 KiB a run)."""
     for task in tasks:
-        if task.key in seen:
-            counts["merged"] += 1
-            continue
-        seen.add(task.key)
-        if task.key in skip:
-            counts["skipped"] += 1
-            continue
-        yield task
+        if task.key in to_run:
+            to_run.remove(task.key)
+            yield task
 
 
 def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10.0,
@@ -430,16 +441,18 @@ def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10
     with TableWriter(out, batch_rows=batch_rows, flush_s=flush_s) as writer, _Interrupts() as interrupts:
         with interrupts.guarded():
             ok, _failed_before = done_keys(out)
-            # the count of unique keys, cheaply: the spec's tasks are generated twice, the first time only
-            # for their keys (the second pass feeds the executor)
-            unique = {t.key for t in spec.tasks()}
-            counts["total"] = len(unique)
-            to_run = len(unique - ok)
-            del unique
+            # the spec's tasks are generated twice: the first time only for their keys (the second feeds the
+            # executor); what is left to run is a set of keys that empties as the runs are sent
+            keys = [t.key for t in spec.tasks()]
+            unique = set(keys)
+            to_run = unique - ok
+            counts.update(total=len(unique), skipped=len(unique) - len(to_run), merged=len(keys) - len(unique))
+            del keys, unique, ok, _failed_before
+        total = len(to_run)
         if progress is not None:
-            progress.total = to_run
+            progress.total = total
         try:
-            for received in executor.imap_chunks(pending_tasks(spec.tasks(), ok, counts), total=to_run):
+            for received in executor.imap_chunks(pending_tasks(spec.tasks(), to_run), total=total):
                 with interrupts.guarded():   # a chunk's rows are stored together: a Ctrl-C waits for them
                     for task, outcome in received:
                         row = flatten_outcome(task.labels, outcome)
@@ -459,5 +472,5 @@ def run_study(spec, out, executor, *, batch_rows: int = 100, flush_s: float = 10
     return counts
 
 
-__all__ = ["DaskExecutor", "InProcessExecutor", "LOCAL_CLUSTER_CONFIG", "Progress", "auto_runs_per_task",
-           "check_runs_per_task", "default_workers", "open_executor", "pending_tasks", "run_study"]
+__all__ = ["DRIVER_DASK_CONFIG", "DaskExecutor", "InProcessExecutor", "LOCAL_CLUSTER_CONFIG", "Progress",
+           "auto_runs_per_task", "check_runs_per_task", "default_workers", "open_executor", "pending_tasks", "run_study"]
