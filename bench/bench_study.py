@@ -24,6 +24,12 @@ the Dask tasks each study sent and their mean runs per task.
    final compaction) are reported apart. Beside it, the cores' worth of CPU the
    runs obtained (their CPU time over the steady wall time): on a machine others share, 2 workers get less
    than 2 cores, and that, not the engine, is what then caps the ratio.
+   The ceiling, in the same run: the same runs without Dask, in 1 and then 2 plain processes at once (spawned
+   as Dask spawns its workers, with the environment its nannies give them), each process doing its share one
+   run after another through run_task, as a worker does. Two against one is the ratio this machine allows
+   (two busy cores may each run slower than one alone: shared caches, memory, clocks, a host's other
+   guests); Dask's ratio is read against it (``ratio_of_ceiling``). A run's CPU time with every worker busy
+   against alone is in ``run_cpu_growth``, for both.
 3. Overhead per run, on the 1-worker study, two ways. Wall: the steady wall time per run minus the run
    itself (``run_time_s``, measured inside the worker around building, stepping and the metrics), over the
    run itself: Dask's hand-over, serialising the task and its outcome, the gaps the window leaves; a busy
@@ -142,12 +148,16 @@ def _cpu_s() -> float:
     return t.user + t.system
 
 
+def _throughput_spec(runs: int):
+    return _spec({"name": "bench_throughput", "controllers": ["dcc"],
+                  "scenarios": [{"iso": {"classes": ["C"], "speeds_km_h": [40], "seeds": {"start": 8000, "count": runs},
+                                         "duration_s": 10}}]})
+
+
 def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
     from vehicle_dcc.study.runner import open_executor, run_study
 
-    spec = _spec({"name": "bench_throughput", "controllers": ["dcc"],
-                  "scenarios": [{"iso": {"classes": ["C"], "speeds_km_h": [40], "seeds": {"start": 8000, "count": runs},
-                                         "duration_s": 10}}]})
+    spec = _throughput_spec(runs)
     with tempfile.TemporaryDirectory() as tmp, open_executor(workers, runs_per_task=runs_per_task) as executor:
         executor.client.run(_warm_up)
         received = _Received(executor)
@@ -186,6 +196,64 @@ def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
             **received.chunking()}
 
 
+def _plain_process(tasks, barrier, queue) -> None:
+    """One process of the ceiling: a warm-up run, then (once every process is warm) ``tasks`` one after the
+    other through run_task, the function a Dask worker calls for a run. Puts, for each run, (its end on the
+    monotonic clock, shared by the processes; run_time_s, run_cpu_s, failed) on ``queue``."""
+    from vehicle_dcc.sim.batch import run_task
+
+    _warm_up()
+    barrier.wait()
+    done = []
+    for task in tasks:
+        outcome = run_task(task)
+        done.append((time.monotonic(), outcome["run_time_s"], outcome["run_cpu_s"], outcome["error"] is not None))
+    queue.put(done)
+
+
+def ceiling(runs: int, processes: int) -> dict:
+    """The throughput study's runs without Dask: ``processes`` plain processes at once (spawned, with the
+    environment Dask's nannies give their workers), process i doing runs i, i + processes, ... one after the
+    other. Each process's rate is the steady one, from its first run's end to its last's (as the Dask studies'
+    rates leave out their first task); the rate is their sum. Two of them against one is the ratio this machine
+    allows two workers, whatever the engine does."""
+    import multiprocessing
+
+    import dask
+    import distributed  # noqa: F401 - its settings' defaults (the nannies' environment) into dask.config
+
+    tasks = list(_throughput_spec(runs).tasks())
+    context = multiprocessing.get_context("spawn")   # as Dask starts its workers
+    barrier, queue = context.Barrier(processes), context.Queue()
+    environ = {k: str(v) for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()}
+    saved = {k: os.environ.get(k) for k in environ}
+    os.environ.update(environ)   # a spawned process starts with the environment it was started in
+    try:
+        children = [context.Process(target=_plain_process, args=(tasks[i::processes], barrier, queue))
+                    for i in range(processes)]
+        for child in children:
+            child.start()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    done = [queue.get() for _ in children]
+    for child in children:
+        child.join()
+    spans = [(d[-1][0] - d[0][0], len(d) - 1) for d in done]
+    span = max(d[-1][0] for d in done) - min(d[0][0] for d in done)
+    every = [run for d in done for run in d]
+    steady = [run for d in done for run in d[1:]]
+    return {"processes": processes, "runs": len(every), "failed": sum(r[3] for r in every),
+            "runs_per_s": sum(n / t for t, n in spans),
+            "mean_run_time_s": sum(r[1] for r in every) / len(every),
+            "mean_run_cpu_s": sum(r[2] for r in every) / len(every),
+            # cores' worth of CPU the runs got while all the processes ran: <= processes
+            "cores_obtained": sum(r[2] for r in steady) / span}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=10_000, help="runs of the memory study (default 10000)")
@@ -217,6 +285,16 @@ def main() -> int:
           f"{100 * two['overhead_fraction']:.1f} %; the runs got {one['cores_obtained']:.2f} cores' worth of CPU on 1 "
           f"worker, {two['cores_obtained']:.2f} on 2; {two['tasks']} Dask tasks, {two['runs_per_task']:.1f} runs per "
           f"task", flush=True)
+    plain_one = ceiling(args.throughput_runs, 1)
+    plain_two = ceiling(args.throughput_runs, 2)
+    plain_ratio = plain_two["runs_per_s"] / plain_one["runs_per_s"]
+    print(f"plain processes, no Dask (the same runs): 1 process {plain_one['runs_per_s']:.2f} runs/s, 2 processes "
+          f"{plain_two['runs_per_s']:.2f} runs/s: {plain_ratio:.2f}x, the ratio this machine allows (Dask's "
+          f"{ratio:.2f}x is {ratio / plain_ratio:.2f} of it); a run's CPU time {plain_one['mean_run_cpu_s'] * 1e3:.0f} ms "
+          f"alone, {plain_two['mean_run_cpu_s'] * 1e3:.0f} ms with both processes busy "
+          f"({100 * (plain_two['mean_run_cpu_s'] / plain_one['mean_run_cpu_s'] - 1):+.1f} %; on Dask "
+          f"{100 * (two['mean_run_cpu_s'] / one['mean_run_cpu_s'] - 1):+.1f} %); the runs got "
+          f"{plain_one['cores_obtained']:.2f} and {plain_two['cores_obtained']:.2f} cores", flush=True)
     memory = memory_study(args.runs, 2, args.runs_per_task)
     print(f"memory: {memory['runs']} runs in {memory['elapsed_s']:.0f} s ({memory['runs_per_s']:.1f} runs/s, driver "
           f"{memory['driver_cpu_s_per_run'] * 1e3:.2f} ms CPU per run); driver RSS {memory['rss_mib_at_10_percent']:.0f} "
@@ -229,7 +307,13 @@ def main() -> int:
     doc = {"command": "bench/bench_study.py" + "".join(f" {a}" for a in sys.argv[1:]), "version": __version__,
            "commit": commit, "date": time.strftime("%Y-%m-%d"), "cores": len(os.sched_getaffinity(0)),
            "load_average_before": load_before, "load_average_after": load_after,
-           "throughput": {"one_worker": one, "two_workers": two, "ratio": ratio, "target_ratio": 1.8},
+           "throughput": {"one_worker": one, "two_workers": two, "ratio": ratio, "target_ratio": 1.8,
+                          # the machine's own ceiling for the ratio: the same runs in plain processes, no Dask
+                          "ceiling": {"one_process": plain_one, "two_processes": plain_two, "ratio": plain_ratio},
+                          "ratio_of_ceiling": ratio / plain_ratio,
+                          # a run's CPU time with every worker busy over alone - 1: the cost of sharing the machine
+                          "run_cpu_growth": {"dask": two["mean_run_cpu_s"] / one["mean_run_cpu_s"] - 1.0,
+                                             "plain": plain_two["mean_run_cpu_s"] / plain_one["mean_run_cpu_s"] - 1.0}},
            "overhead_target_fraction": 0.05, "memory": memory,
            "engine": {"runs_per_task": args.runs_per_task or "auto", "local_cluster_dask_config": LOCAL_CLUSTER_CONFIG}}
     Path(args.json).write_text(json.dumps(doc, indent=1) + "\n")

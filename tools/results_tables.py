@@ -429,12 +429,18 @@ def study_bench_table(bench: dict) -> list[str]:
     tasks = (f"; {one['tasks']} and {two['tasks']} Dask tasks, {one['runs_per_task']:.1f} and "
              f"{two['runs_per_task']:.1f} runs per task ({one['runs_per_task_setting']})" if "tasks" in one else "")
     memory_tasks = (f", {m['tasks']} Dask tasks of {m['runs_per_task']:.1f} runs" if "tasks" in m else "")
+    # the machine's own ceiling for the ratio (the same runs in plain processes, no Dask), since the bench has it
+    c = bench["throughput"].get("ceiling")
+    ceiling = (f"; without Dask, the same runs in 2 plain processes against 1: {c['ratio']:.2f}x, the ceiling on "
+               f"this machine (Dask's ratio is {bench['throughput']['ratio_of_ceiling']:.2f} of it; a run's CPU time "
+               f"{100 * bench['throughput']['run_cpu_growth']['plain']:+.0f} % with both processes busy, "
+               f"{100 * bench['throughput']['run_cpu_growth']['dask']:+.0f} % on 2 Dask workers)" if c else "")
     return ["| what | measured | target |", "|---|---|---|",
             f"| throughput, {one['runs']} DCC runs of a 10 s ISO C road (mean run {1e3 * one['mean_run_time_s']:.0f} ms "
             f"on 1 worker, {1e3 * two['mean_run_time_s']:.0f} ms on 2{tasks}) | 1 worker {one['runs_per_s']:.2f} runs/s, "
             f"2 workers {two['runs_per_s']:.2f} runs/s: {bench['throughput']['ratio']:.2f}x (load average {load} on "
             f"{bench['cores']} cores; the runs got {one['cores_obtained']:.2f} and {two['cores_obtained']:.2f} cores' "
-            f"worth of CPU) | >= {bench['throughput']['target_ratio']:g}x |",
+            f"worth of CPU){ceiling} | >= {bench['throughput']['target_ratio']:g}x |",
             f"| engine overhead per run (1 worker, steady state) | wall: {100 * one['overhead_fraction']:.1f} % of the "
             f"run ({1e3 * (one['wall_per_run_per_worker_s'] - one['mean_run_time_s']):.1f} ms); CPU: "
             f"{100 * one['cpu_overhead_fraction']:.1f} % (workers {1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms "
