@@ -206,8 +206,8 @@ def anchor_table(data: dict) -> list[str]:
     return lines
 
 
-def sweep_table(data: dict) -> list[str]:
-    """The ISO 8608 sweep (realistic plant): DCC / HPS of PTP, RMS and W_k RMS per class and speed."""
+def _sweep_grid(data: dict, cell) -> list[str]:
+    """A class x speed table of the ISO sweep, ``cell(dcc_metrics, hps_metrics)`` in each place."""
     sweep = data.get("sweep", {})
     if not sweep:
         return ["(no sweep in docs/data/results.json: tools/results_tables.py --run-sweep)"]
@@ -218,38 +218,35 @@ def sweep_table(data: dict) -> list[str]:
         cells = []
         for v in SPEEDS_KM_H:
             name = next(n for n in sweep if n.startswith(f"iso_{iso}_{v:g}kmh_"))
-            d, h = sweep[name]["dcc"], sweep[name]["hps"]
-            ratios = [d[k] / h[k] for k in ("body_accel_ptp", "body_accel_rms", "body_accel_wk_rms")]
-            text = " / ".join(f"{r:.2f}" for r in ratios)
-            cells.append(f"**{text}**" if max(ratios) >= 1.0 else text)
+            cells.append(cell(sweep[name]["dcc"], sweep[name]["hps"]))
         lines.append(f"| {iso} | " + " | ".join(cells) + " |")
     return lines
 
 
-HF_CURRENT_LIMIT, HF_STROKE_LIMIT_M = 0.10, 0.3e-3   # the realism issue's limit-cycle detectors' thresholds
+def sweep_table(data: dict) -> list[str]:
+    """The ISO 8608 sweep (realistic plant): DCC / HPS of PTP, RMS and W_k RMS per class and speed."""
+    def cell(d: dict, h: dict) -> str:
+        ratios = [d[k] / h[k] for k in ("body_accel_ptp", "body_accel_rms", "body_accel_wk_rms")]
+        text = " / ".join(f"{r:.2f}" for r in ratios)
+        return f"**{text}**" if max(ratios) >= 1.0 else text
+
+    return _sweep_grid(data, cell)
 
 
 def sweep_detector_table(data: dict) -> list[str]:
     """The ISO sweep's DCC limit-cycle detectors per class and speed: valve current above 20 Hz over rated and
-    stroke above 20 Hz [mm] (bold over the issue's 0.10 / 0.3 mm), with the HPS's own stroke above 20 Hz on
-    that road: what the road puts there through the wheel, which a self-sustained oscillation would not need."""
-    sweep = data.get("sweep", {})
-    if not sweep:
-        return ["(no sweep in docs/data/results.json: tools/results_tables.py --run-sweep)"]
-    from vehicle_dcc.sim.road_families import ISO_CLASSES, SPEEDS_KM_H  # noqa: PLC0415
+    stroke above 20 Hz [mm] (bold over the realism issue's thresholds, vehicle_dcc.sim.margin_search's), with
+    the HPS's own stroke above 20 Hz on that road: what the road puts there through the wheel, which a
+    self-sustained oscillation would not need."""
+    from vehicle_dcc.sim.margin_search import HF_CURRENT_FRACTION_LIMIT, HF_STROKE_LIMIT_M  # noqa: PLC0415
 
-    lines = ["| class | " + " | ".join(f"{v:g} km/h" for v in SPEEDS_KM_H) + " |", "|---|" + "---|" * len(SPEEDS_KM_H)]
-    for iso in ISO_CLASSES:
-        cells = []
-        for v in SPEEDS_KM_H:
-            name = next(n for n in sweep if n.startswith(f"iso_{iso}_{v:g}kmh_"))
-            d, h = sweep[name]["dcc"], sweep[name]["hps"]
-            current, stroke = d["valve_current_hf_rms_fraction"], d["stroke_hf_rms_m"]
-            c = f"{current:.3f}" if current <= HF_CURRENT_LIMIT else f"**{current:.3f}**"
-            x = f"{1e3 * stroke:.2f}" if stroke <= HF_STROKE_LIMIT_M else f"**{1e3 * stroke:.2f}**"
-            cells.append(f"{c} / {x} (HPS {1e3 * h['stroke_hf_rms_m']:.2f})")
-        lines.append(f"| {iso} | " + " | ".join(cells) + " |")
-    return lines
+    def cell(d: dict, h: dict) -> str:
+        current, stroke = d["valve_current_hf_rms_fraction"], d["stroke_hf_rms_m"]
+        c = f"{current:.3f}" if current <= HF_CURRENT_FRACTION_LIMIT else f"**{current:.3f}**"
+        x = f"{1e3 * stroke:.2f}" if stroke <= HF_STROKE_LIMIT_M else f"**{1e3 * stroke:.2f}**"
+        return f"{c} / {x} (HPS {1e3 * h['stroke_hf_rms_m']:.2f})"
+
+    return _sweep_grid(data, cell)
 
 
 def _margin_cell(value, fmt: str) -> str:
