@@ -203,7 +203,7 @@ def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_
     period_s = config.simulation.control_period_s
     # step_timeout_s: in real time, l1 is lost once it left that much simulated time of steps unanswered, counted
     # in steps whose samples went out (a loaded machine skips many: 185 of 250 in one run, so 0.25 s was too long)
-    result = run_ros(config, rough_road(1.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"], timing="realtime",
+    result = run_ros(config, rough_road(2.0), "dcc", run_dir=tmp_path, faults=["kill:l1@0.4"], timing="realtime",
                      step_timeout_s=0.1)
     assert result.extra["completed"] is True
     killed = _killed(result, "l1")
@@ -221,11 +221,27 @@ def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_
     # it applied l1's last current for the rest of the run, without fallback)
     rt = result.extra["realtime"]
     assert rt["lost_after_steps"] == 25  # 0.1 s of 4 ms steps
+    assert len(rt["skipped_at_steps"]) == rt["skipped_steps"]
     lost = [f for f in result.extra["faults"] if f["kind"] in ("timeout", "corner_lost", "recovered")]
-    assert [(f["kind"], f["where"]) for f in lost] == [("timeout", "l1")], (result.extra["faults"], killed, rt)
+    l1 = corners.index("l1")
+    # The rule counts only steps whose samples went out: a loaded machine skips steps (their period was over
+    # before they began; one 1 s run under xdist beside another graph skipped 144 of 250, and the plant never
+    # reached 25 sent steps after the kill). With fewer than lost_after_steps sent after the kill the rule
+    # need not have fired; the 2 s run makes that branch one of ~95 % of the steps after the kill skipped.
+    sent_after_kill = set(range(killed["step"], result.steps)) - set(rt["skipped_at_steps"])
+    kinds = [(f["kind"], f["where"]) for f in lost]
+    # the count restarts at l1's last answer to arrive, which may be one already on its way when it died
+    # (an answer to K or K - 1 delivered during a later step): a few sent steps' allowance for those
+    in_flight_steps = 5
+    if len(sent_after_kill) >= rt["lost_after_steps"] + in_flight_steps:
+        assert kinds == [("timeout", "l1")], (result.extra["faults"], killed, rt)
+    else:
+        assert kinds in ([], [("timeout", "l1")]), (result.extra["faults"], len(sent_after_kill))
+        if not lost:
+            assert not np.any(signals["fallback"][:, l1])
+            return
     lost_step = lost[0]["step"]
     assert killed["step"] <= lost_step < result.steps
-    l1 = corners.index("l1")
     assert not np.any(signals["fallback"][:lost_step, l1])
     assert np.all(signals["fallback"][lost_step:, l1]) and np.all(signals["current_a"][lost_step:, l1] == 0.0)
     # the other corners never fell back, and their valves kept moving after the kill
