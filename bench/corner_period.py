@@ -2,8 +2,8 @@
 
 In the DCC nothing crosses a bus, so a corner board may run its loop faster than the centralized scheme's
 4 ms CAN cycle. The corner loop period is ``simulation.control_period_s`` (both engines; the RK4 step stays
-0.4 ms: ``substeps`` = period / 0.4 ms, rounded). The loop's gains are continuous-time quantities
-discretised exactly at each period (control/force_loop.py), so the same design runs unchanged; the command
+0.4 ms: ``substeps`` = period / 0.4 ms, rounded; ProjectConfig.at_control_period). The loop's gains are
+continuous-time quantities discretised exactly at each period (control/force_loop.py), so the same design runs unchanged; the command
 delay stays one sample, i.e. shrinks with the period. Writes docs/data/corner_period.json: ratios to HPS of
 body-acceleration PTP / RMS / W_k RMS, the limit-cycle detectors and saturation for the four test roads and two
 60 km/h ISO roads (``periods``); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
@@ -27,7 +27,6 @@ from vehicle_dcc.sim.margins import margins_report
 from vehicle_dcc.sim.road_families import iso_road
 
 PERIODS_S = (0.004, 0.002, 0.001)
-INTEGRATION_STEP_S = 0.0004
 
 
 def roads():
@@ -35,13 +34,8 @@ def roads():
         iso_road("A", 60.0, 7000, duration_s=6.0), iso_road("D", 60.0, 7001, duration_s=6.0)]
 
 
-def period_config(period_s: float):
-    return load_config().replace(simulation={"control_period_s": period_s,
-                                             "substeps": max(1, round(period_s / INTEGRATION_STEP_S))})
-
-
 def measure(period_s: float) -> dict:
-    config = period_config(period_s)
+    config = load_config().at_control_period(period_s)
     out = {}
     for road in roads():
         hps = run_inproc(config, road, "hps").metrics
@@ -58,7 +52,7 @@ def measure(period_s: float) -> dict:
 
 def margins(period_s: float) -> dict:
     """The DCC's margins at this period (margins_report's entry: linear and simulated)."""
-    config = period_config(period_s)
+    config = load_config().at_control_period(period_s)
     entry = margins_report(config, ("dcc",))["controllers"]["dcc"]
     entry["control_period_s"] = period_s
     lin, sim = entry["linear"], entry["simulated"]
@@ -72,7 +66,7 @@ def flat_road_current(period_s: float) -> dict:
     """The nominal DCC's valve current on the margins' flat-road step, as the decay rule reads it (fractions of
     the rated current, worst corner): standing before the step, the second after it, the last second; over the
     whole band the period samples and below JUDGEMENT_BAND_HZ; and the rule's verdict on each."""
-    config = period_config(period_s)
+    config = load_config().at_control_period(period_s)
     rated = config.actuator.rated_current_a
     record = run_inproc(config, margin_search.flat_step_scenario(), "dcc").record
     current = record.signals["current_a"]

@@ -3,9 +3,9 @@
 On the ISO sweep (docs/results.md) the shipped corner is below HPS at 10-30 km/h and above it in PTP and
 RMS at 40-60 km/h. This splits the body acceleration (the sweep's own roads, same seeds, realistic plant)
 into frequency bands with Welch's method and prints DCC / HPS of each band's RMS, at the shipped 4 ms
-corner period and at 1 ms (bench/corner_period.py's configuration): the loss sits mostly above ~16 Hz, at the
-~20-30 Hz wheel/oil-column mode the 4 ms delay chain cannot damp, and a 30 km/h road has little content
-there. Writes docs/data/high_speed_bands.json; tools/results_tables.py prints it (docs/controllers.md).
+corner period and at 1 ms (ProjectConfig.at_control_period, as bench/corner_period.py): the loss sits
+mostly above ~16 Hz, at the ~20-30 Hz wheel/oil-column mode the 4 ms delay chain cannot damp, and a 30 km/h
+road has no content above 23.6 Hz. Writes docs/data/high_speed_bands.json; tools/results_tables.py prints it (docs/controllers.md).
 
     .venv/bin/python bench/high_speed_bands.py --out docs/data/high_speed_bands.json
 """
@@ -26,7 +26,6 @@ BANDS_HZ = ((0.5, 2.0), (2.0, 8.0), (8.0, 12.0), (12.0, 16.0), (16.0, 20.0), (20
             (32.0, 50.0))
 ROADS = ("iso_A_60kmh", "iso_C_60kmh", "iso_D_60kmh", "iso_C_30kmh")   # the sweep's roads of these names
 PERIODS_S = (0.004, 0.001)
-INTEGRATION_STEP_S = 0.0004
 SETTLE_S = 1.0        # the road's fade-in and the start transient left out
 SEGMENT_S = 2.0       # Welch segments: 0.5 Hz resolution at any sample rate
 
@@ -40,8 +39,7 @@ def band_rms(accel: np.ndarray, period_s: float) -> list[float]:
 
 
 def measure(period_s: float) -> dict:
-    config = load_config().replace(simulation={"control_period_s": period_s,
-                                               "substeps": max(1, round(period_s / INTEGRATION_STEP_S))})
+    config = load_config().at_control_period(period_s)
     out = {}
     for road in iso_sweep():
         if not road.name.startswith(ROADS):

@@ -515,6 +515,16 @@ class ProjectConfig:
             nested[section].update(values)
         return config_from_nested(nested, source="overrides")
 
+    def at_control_period(self, period_s: float) -> "ProjectConfig":
+        """This configuration with the corner loop at ``period_s`` and the plant's RK4 step kept at the shipped
+        0.4 ms (``substeps`` = period / 0.4 ms, rounded, at least 1): the 2 and 1 ms corner loops of the
+        benchmarks, docs/controllers.md "A faster local loop"."""
+        return self.replace(simulation={"control_period_s": period_s,
+                                        "substeps": max(1, round(period_s / SHIPPED_INTEGRATION_STEP_S))})
+
+
+SHIPPED_INTEGRATION_STEP_S = 0.0004   # 4 ms / 10 sub-steps (SimulationParams' defaults)
+
 
 # What each node reads of the schema: the names it declares as ROS parameters, so `ros2 param list`
 # on a corner shows the corner's parameters and not the M-PID gains. Whole sections or single

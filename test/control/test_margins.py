@@ -171,11 +171,7 @@ def test_the_command_writes_the_linear_margins_and_refuses_a_bad_controller(tmp_
 
 
 # A faster corner loop (docs/margins.md "The rules at a shorter control period"): the shipped design at 1 ms.
-def _at_period(config, period_s):
-    return config.replace(simulation={"control_period_s": period_s, "substeps": max(1, round(period_s / 0.0004))})
-
-
-REALISTIC_1MS = _at_period(REALISTIC, 0.001)
+REALISTIC_1MS = REALISTIC.at_control_period(0.001)
 
 
 def test_the_rules_read_the_current_below_the_judgement_band_and_all_of_it_at_4_ms_and_slower():
