@@ -140,32 +140,38 @@ def summary_table(data: dict) -> list[str]:
 # check what each holds; this table only reports the values against the bounds.
 OBSTACLES = ("convex7", "convex10", "bump10")
 FRONT = ("l1", "r1")
+
+
+def _ratio(controller: str, metric: str, over: str = "hps"):
+    """``controller``'s ``metric`` over ``over``'s, on one road's runs."""
+    return lambda r: r[controller][metric] / r[over][metric]
+
+
+def _front_force_ratio(r: dict) -> float:
+    return (max(r["dcc"]["actuator_force_ptp_n"][c] for c in FRONT)
+            / max(r["mpid"]["actuator_force_ptp_n"][c] for c in FRONT))
+
+
 TARGETS = (
-    ("realistic", "DCC PTP / HPS ≤ 0.65", lambda r: r["dcc"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.65, "max", SCENARIOS),
-    ("realistic", "DCC RMS / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.70, "max", SCENARIOS),
-    ("realistic", "M-PID PTP / HPS ≤ 1.10", lambda r: r["mpid"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 1.10, "max", SCENARIOS),
-    ("realistic", "M-PID RMS / HPS ≤ 1.10", lambda r: r["mpid"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 1.10, "max", SCENARIOS),
-    ("realistic", "M-PID pitch PTP / HPS < 1", lambda r: r["mpid"]["pitch_ptp_deg"] / r["hps"]["pitch_ptp_deg"], 1.0, "below", OBSTACLES),
-    ("ideal", "DCC PTP / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.70, "max", SCENARIOS),
-    ("ideal", "DCC RMS / HPS ≤ 0.70", lambda r: r["dcc"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.70, "max", SCENARIOS),
-    ("ideal", "M-PID PTP / HPS within ±10 %", lambda r: r["mpid"]["body_accel_ptp"] / r["hps"]["body_accel_ptp"], 0.10, "band", SCENARIOS),
-    ("ideal", "M-PID RMS / HPS within ±10 %", lambda r: r["mpid"]["body_accel_rms"] / r["hps"]["body_accel_rms"], 0.10, "band", SCENARIOS),
-    ("ideal", "M-PID pitch PTP / HPS ≤ 0.90", lambda r: r["mpid"]["pitch_ptp_deg"] / r["hps"]["pitch_ptp_deg"], 0.90, "max", OBSTACLES),
-    ("ideal", "DCC / M-PID front actuator-force PTP < 1",
-     lambda r: max(r["dcc"]["actuator_force_ptp_n"][c] for c in FRONT) / max(r["mpid"]["actuator_force_ptp_n"][c] for c in FRONT),
-     1.0, "below", SCENARIOS),
+    ("realistic", "DCC PTP / HPS ≤ 0.65", _ratio("dcc", "body_accel_ptp"), 0.65, "max", SCENARIOS),
+    ("realistic", "DCC RMS / HPS ≤ 0.70", _ratio("dcc", "body_accel_rms"), 0.70, "max", SCENARIOS),
+    ("realistic", "M-PID PTP / HPS ≤ 1.10", _ratio("mpid", "body_accel_ptp"), 1.10, "max", SCENARIOS),
+    ("realistic", "M-PID RMS / HPS ≤ 1.10", _ratio("mpid", "body_accel_rms"), 1.10, "max", SCENARIOS),
+    ("realistic", "M-PID pitch PTP / HPS < 1", _ratio("mpid", "pitch_ptp_deg"), 1.0, "below", OBSTACLES),
+    ("ideal", "DCC PTP / HPS ≤ 0.70", _ratio("dcc", "body_accel_ptp"), 0.70, "max", SCENARIOS),
+    ("ideal", "DCC RMS / HPS ≤ 0.70", _ratio("dcc", "body_accel_rms"), 0.70, "max", SCENARIOS),
+    ("ideal", "M-PID PTP / HPS within ±10 %", _ratio("mpid", "body_accel_ptp"), 0.10, "band", SCENARIOS),
+    ("ideal", "M-PID RMS / HPS within ±10 %", _ratio("mpid", "body_accel_rms"), 0.10, "band", SCENARIOS),
+    ("ideal", "M-PID pitch PTP / HPS ≤ 0.90", _ratio("mpid", "pitch_ptp_deg"), 0.90, "max", OBSTACLES),
+    ("ideal", "DCC / M-PID front actuator-force PTP < 1", _front_force_ratio, 1.0, "below", SCENARIOS),
 )
 
 
 def _target_cell(value: float, bound: float, kind: str) -> str:
-    """The value, bold with its distance past the bound when it misses."""
-    if kind == "band":
-        miss = abs(value - 1.0) - bound
-    elif kind == "below":
-        miss = value - bound if value >= bound else -1.0
-    else:
-        miss = value - bound
-    return f"{value:.2f}" if miss <= 0.0 else f"**{value:.2f}** (by {miss:.2f})"
+    """The value, bold with its distance past the bound when it misses ("below" is strict: at the bound misses)."""
+    by = abs(value - 1.0) - bound if kind == "band" else value - bound
+    missed = by >= 0.0 if kind == "below" else by > 0.0
+    return f"**{value:.2f}** (by {by:.2f})" if missed else f"{value:.2f}"
 
 
 def targets_table(data: dict) -> list[str]:
@@ -485,15 +491,14 @@ def load_margins() -> dict[str, dict]:
 
 
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
-    return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data), "anchor": anchor_table(data),
-            "margins": margins_table(margins), "sweep": sweep_table(data), "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(_load("corner_period.json")),
-            "period_margins": period_margins_table(_load("corner_period.json")),
-            "period_current": period_current_table(_load("corner_period.json")),
-            "bands": bands_table(_load("high_speed_bands.json")),
-            "spread": spread_table(_load("spread.json")),
-            "study_bench": study_bench_table(_load("study_bench.json")), "bus_load": bus_load_table(),
-            "engine_bench": engine_bench_table(_load("engine_bench.json"))}
+    period = _load("corner_period.json")
+    return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data),
+            "anchor": anchor_table(data), "margins": margins_table(margins), "sweep": sweep_table(data),
+            "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
+            "period": period_table(period), "period_margins": period_margins_table(period),
+            "period_current": period_current_table(period), "bands": bands_table(_load("high_speed_bands.json")),
+            "spread": spread_table(_load("spread.json")), "study_bench": study_bench_table(_load("study_bench.json")),
+            "bus_load": bus_load_table(), "engine_bench": engine_bench_table(_load("engine_bench.json"))}
 
 
 def replace_blocks(text: str, generated: dict[str, list[str]]) -> str:
