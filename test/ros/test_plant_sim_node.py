@@ -243,6 +243,7 @@ def test_the_real_time_loop_applies_the_newest_answer_and_accounts_for_every_ste
     assert sum(rt["misses_per_second"]) == len(missed)
     # a step not sent is one the clock had passed (skipped); every other one went out once
     assert len(set(range(STEPS)) - set(sent)) == rt["skipped_steps"] and sent == sorted(set(sent))
+    assert rt["skipped_at_steps"] == sorted(set(range(STEPS)) - set(sent))   # which ones, as the tests replay them
     currents = record["current_a"]
     last = 0.0
     for k in range(STEPS):

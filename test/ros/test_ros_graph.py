@@ -221,7 +221,6 @@ def test_a_kill_in_real_time_lands_when_the_orchestrator_sees_its_step_and_says_
     # it applied l1's last current for the rest of the run, without fallback)
     rt = result.extra["realtime"]
     assert rt["lost_after_steps"] == 25  # 0.1 s of 4 ms steps
-    assert len(rt["skipped_at_steps"]) == rt["skipped_steps"]
     lost = [f for f in result.extra["faults"] if f["kind"] in ("timeout", "corner_lost", "recovered")]
     l1 = corners.index("l1")
     # The rule counts only steps whose samples went out: a loaded machine skips steps (their period was over

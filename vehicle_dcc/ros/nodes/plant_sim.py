@@ -272,8 +272,9 @@ class PlantSimNode(Node):
         self.late_answers = 0
         self.missed_steps: list[int] = []  # which steps missed: a burst at start or spread over the run
         self.clock_start_s = math.nan  # real time: time.monotonic() at which step 1 began (after the handshake)
-        self.skipped_steps = 0  # real time: steps not sent because their period was over before they began
-        self.skipped_at: list[int] = []  # ... which ones (a corner's loss counts only sent steps: tests replay it)
+        # real time: the steps not sent because their period was over before they began (a corner's loss counts
+        # only sent steps, so a test can replay the rule from these)
+        self.skipped_at: list[int] = []
         # Lockstep: the longest wall time one step waited for its answers, so a run shows how close it
         # came to step_timeout_s (a stalled peer, a loaded machine) even when nothing timed out.
         self.longest_wait_s = 0.0
@@ -763,7 +764,6 @@ class PlantSimNode(Node):
                 if self._trace is not None:
                     self._trace.add("begin", self.plant.step, started_late)
                 if started_late:
-                    self.skipped_steps += 1
                     self.skipped_at.append(self.plant.step)
                 else:
                     # Above the corners while the samples go out (rt_sched.PLANT_SENDING_PRIORITY), back below
@@ -910,7 +910,7 @@ class PlantSimNode(Node):
                 "missed_answer_steps": self.missed_answer_steps,
                 "late_answers": self.late_answers,
                 "clock_start_monotonic_s": self.clock_start_s,
-                "skipped_steps": self.skipped_steps,
+                "skipped_steps": len(self.skipped_at),
                 "skipped_at_steps": self.skipped_at,
                 "missed_steps": self.missed_steps,
                 "lost_after_steps": self.lost_after_steps,
