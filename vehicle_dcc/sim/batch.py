@@ -98,7 +98,8 @@ def _summary_function(name: str) -> Callable:
     return getattr(importlib.import_module(module), attr)
 
 
-def _error_text(err: BaseException) -> str:
+def error_text(err: BaseException) -> str:
+    """A failing run's error as its row holds it: the first line, after the exception's name unless it is ours."""
     text = str(err).strip().splitlines()
     first = text[0] if text else ""
     return first if isinstance(err, VehicleDccError) else f"{type(err).__name__}: {first}"
@@ -135,7 +136,7 @@ def run_task(task: RunTask) -> dict[str, Any]:
         if task.summary is not None:
             outcome["summary"] = dict(_summary_function(task.summary)(result, config))
     except Exception as err:  # noqa: BLE001 - a failing run is a row of the study, not its end
-        outcome["error"] = _error_text(err)
+        outcome["error"] = error_text(err)
         outcome["traceback"] = traceback.format_exc()
     outcome["run_time_s"] = time.perf_counter() - start
     outcome["run_cpu_s"] = time.process_time() - cpu_start
@@ -155,7 +156,7 @@ def run_chunk(tasks: Sequence[RunTask], fn: Callable[[RunTask], dict] = run_task
         try:
             out.append(fn(task))
         except Exception as err:  # noqa: BLE001 - one run's failure is that run's row, not its chunk-mates'
-            out.append(empty_outcome(task.key, _error_text(err), traceback.format_exc()))
+            out.append(empty_outcome(task.key, error_text(err), traceback.format_exc()))
     return out
 
 
@@ -187,5 +188,5 @@ def require_success(outcomes: Iterable[dict[str, Any]], tasks: Iterable[RunTask]
     return outcomes
 
 
-__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "empty_outcome", "key_config", "require_success",
-           "run_chunk", "run_key", "run_serial", "run_task"]
+__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "empty_outcome", "error_text", "key_config",
+           "require_success", "run_chunk", "run_key", "run_serial", "run_task"]

@@ -53,7 +53,7 @@ import time
 from typing import Any, Callable, Iterable, Iterator
 
 from ..errors import ConfigError
-from ..sim.batch import RunTask, empty_outcome, run_chunk, run_task
+from ..sim.batch import RunTask, empty_outcome, error_text, run_chunk, run_task
 
 DEFAULT_WINDOW_PER_WORKER = 4   # tasks in flight per worker thread: enough that no worker waits for the driver
 TASK_TARGET_S = 1.0             # the work a chunk aims at: Dask's few ms per task are then well under 1 %
@@ -143,8 +143,9 @@ class InProcessExecutor:
 
 
 def _killed_outcome(task: RunTask, err: BaseException) -> dict:
-    """The row of a run that Dask gave up on (its worker died ``allowed-failures`` times running it)."""
-    return empty_outcome(task.key, f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}")
+    """The row of a run that Dask gave up on (its worker died ``allowed-failures`` times running it): its error
+    written as any failing run's (sim.batch.error_text)."""
+    return empty_outcome(task.key, error_text(err))
 
 
 class DaskExecutor:
