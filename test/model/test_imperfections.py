@@ -120,6 +120,25 @@ def test_cylinder_friction_is_smoothed_coulomb_plus_viscous_against_the_stroke_r
         rel=1e-9)
 
 
+def test_the_friction_smoothing_is_tanh_to_a_few_units_of_the_last_place():
+    # model.plant._smooth_sign replaces math.tanh in the kernel for speed; it must stay the same model: close
+    # to tanh relative to its own size near rest (its Taylor branch), absolutely elsewhere, exactly +-1 once
+    # tanh is, odd, and continuous across its two branch points.
+    from vehicle_dcc.model.plant import _smooth_sign
+
+    r = np.concatenate([np.geomspace(1e-300, 25.0, 40001), np.linspace(0.0, 25.0, 100001),
+                        [0.01, np.nextafter(0.01, 0.0), 19.1, np.nextafter(19.1, 0.0)]])
+    got = np.array([_smooth_sign(x) for x in r])
+    mirrored = np.array([_smooth_sign(-x) for x in r])
+    expected = np.tanh(r)
+    np.testing.assert_array_equal(mirrored, -got)
+    small = r < 0.01
+    np.testing.assert_allclose(got[~small], expected[~small], rtol=0.0, atol=2.3e-16)   # 1 ulp of 1.0
+    np.testing.assert_allclose(got[small], expected[small], rtol=1e-15, atol=0.0)
+    assert np.all(got[r >= 19.1] == 1.0) and np.all(expected[r >= 19.1] == 1.0)
+    assert _smooth_sign(0.0) == 0.0 and _smooth_sign(math.inf) == 1.0 and math.isnan(_smooth_sign(math.nan))
+
+
 def test_the_ideal_corner_has_no_cylinder_friction():
     plant = Plant(load_config(), scenario(duration_s=0.02), suspension="ideal")
     plant.state[3] = 0.01

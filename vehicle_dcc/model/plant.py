@@ -232,6 +232,26 @@ def _road_input(t, road_x, track, tables, ramps, x0, dx, speed):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _smooth_sign(r):
+    """tanh(r), the friction's smoothed sign, at about a third of the cost of numba's math.tanh (~7 against
+    ~18 ns a call). One runs per corner per RK4 stage: math.tanh was a quarter of a realistic run's CPU.
+
+    Near rest (|r| < 0.01) the odd Taylor series to r^7, whose remainder is below 1e-19 there; from
+    |r| = 19.1 on exactly +-1, as tanh itself is in double precision; between, (1 - e) / (1 + e) with
+    e = exp(-2 |r|), within 2.3e-16 of tanh. The same model, then, not a cheaper shape: a softer one (such
+    as r / sqrt(1 + r^2)) changes how the standing truck behaves at small amplitude (docs/journal.md)."""
+    a = abs(r)
+    if a < 0.01:
+        r2 = r * r
+        return r * (1.0 - r2 * (1.0 / 3.0 - r2 * (2.0 / 15.0 - r2 * (17.0 / 315.0))))
+    if a >= 19.1:
+        return 1.0 if r > 0.0 else -1.0
+    e = math.exp(-2.0 * a)
+    t = (1.0 - e) / (1.0 + e)
+    return t if r > 0.0 else -t
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _road_inputs(t, geo, tables, ramps, x0, dx, speed, q, q_rate):
     """Road height and height rate under every wheel at time ``t`` into ``q``, ``q_rate`` (they depend on
     ``t`` and the corner only, not on the state: RK4's two mid-point stages share one evaluation)."""
@@ -321,7 +341,7 @@ def _rates_at(state, currents, prm, geo, road, road_rate, out, aux, with_aux):
         # acts on the body but not on the chamber pressures, so no corner measures it.
         friction = 0.0
         if friction_c > 0.0 or friction_b > 0.0:
-            friction = -friction_c * math.tanh(stroke_rate / friction_vs) - friction_b * stroke_rate
+            friction = -friction_c * _smooth_sign(stroke_rate / friction_vs) - friction_b * stroke_rate
         out[spool0 + i] = 0.0
         out[spool_rate0 + i] = 0.0
         supply_flow = 0.0
