@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from vehicle_dcc.errors import ConfigError
-from vehicle_dcc.sim.comfort import vdv, weighted_rms, wk_filter, wk_frequency_response
+from vehicle_dcc.sim.comfort import vdv, weighted_rms, weighted_rms_and_vdv, wk_filter, wk_frequency_response
 
 FS = 250.0  # the simulator's 4 ms control period
 
@@ -141,13 +141,13 @@ def test_short_input_still_gives_a_number():
 
 @pytest.mark.parametrize("fs, needle", [(0.0, "0.0"), (-250.0, "-250.0"), (float("nan"), "nan"),
                                         (float("inf"), "inf"), ("fast", "fast"), (20.0, "20.0")])
-@pytest.mark.parametrize("func", [wk_filter, weighted_rms, vdv])
+@pytest.mark.parametrize("func", [wk_filter, weighted_rms, vdv, weighted_rms_and_vdv])
 def test_bad_sample_rate_is_a_config_error_naming_it(func, fs, needle):
     with pytest.raises(ConfigError, match=needle):
         func(np.ones(100), fs)
 
 
-@pytest.mark.parametrize("func", [wk_filter, weighted_rms, vdv])
+@pytest.mark.parametrize("func", [wk_filter, weighted_rms, vdv, weighted_rms_and_vdv])
 def test_bad_signal_is_a_config_error_naming_it(func):
     with pytest.raises(ConfigError, match="empty"):
         func(np.array([]), FS)
@@ -157,6 +157,11 @@ def test_bad_signal_is_a_config_error_naming_it(func):
         func([0.0, -np.inf], FS)
     with pytest.raises(ConfigError, match="shape"):
         func(np.ones((3, 2)), FS)
+
+
+def test_one_filtering_gives_both_figures_exactly():
+    accel = _sine(4.0, 1.0, 10.0) + 0.3 * _sine(11.0, 1.0, 10.0)
+    assert weighted_rms_and_vdv(accel, FS) == (weighted_rms(accel, FS), vdv(accel, FS))
 
 
 def test_bad_frequency_is_a_config_error_naming_it():

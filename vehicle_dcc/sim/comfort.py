@@ -167,10 +167,17 @@ def wk_filter(accel, sample_rate_hz: float) -> np.ndarray:
     return signal.sosfilt(wk_sos(sample_rate_hz), a)
 
 
+def _rms(aw: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(aw * aw)))
+
+
+def _vdv(aw: np.ndarray, fs: float) -> float:
+    return float((np.sum(aw ** 4) / fs) ** 0.25)
+
+
 def weighted_rms(accel, sample_rate_hz: float) -> float:
     """ISO 2631-1 weighted r.m.s. acceleration a_w = sqrt(mean(a_w(t)^2)) [m/s^2 for m/s^2 input]."""
-    aw = wk_filter(accel, sample_rate_hz)
-    return float(np.sqrt(np.mean(aw * aw)))
+    return _rms(wk_filter(accel, sample_rate_hz))
 
 
 def vdv(accel, sample_rate_hz: float) -> float:
@@ -179,5 +186,11 @@ def vdv(accel, sample_rate_hz: float) -> float:
     The integral is the rectangle sum sum(a_w^4) / fs over the record's duration.
     """
     fs = _check_rate(sample_rate_hz)
+    return _vdv(wk_filter(accel, fs), fs)
+
+
+def weighted_rms_and_vdv(accel, sample_rate_hz: float) -> tuple[float, float]:
+    """(:func:`weighted_rms`, :func:`vdv`) from one W_k filtering of ``accel`` (a run's metrics want both)."""
+    fs = _check_rate(sample_rate_hz)
     aw = wk_filter(accel, fs)
-    return float((np.sum(aw ** 4) / fs) ** 0.25)
+    return _rms(aw), _vdv(aw, fs)

@@ -29,6 +29,7 @@ logs zero flow and power, so the hydraulic figures are 0.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -36,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .comfort import vdv, weighted_rms
+from .comfort import weighted_rms_and_vdv
 
 LIMIT_CYCLE_CUTOFF_HZ = 20.0  # the limit-cycle detectors' band: everything above this
 LIMIT_CYCLE_FILTER_ORDER = 4  # Butterworth order of the high-pass (applied twice: zero phase)
@@ -78,7 +79,7 @@ def _comfort(accel: np.ndarray, control_period_s: float) -> tuple[float, float]:
     """(W_k RMS, VDV) of the body acceleration; NaN for both where they cannot be computed."""
     try:
         fs = 1.0 / control_period_s
-        return weighted_rms(accel, fs), vdv(accel, fs)
+        return weighted_rms_and_vdv(accel, fs)
     except (ConfigError, ZeroDivisionError):
         return math.nan, math.nan
 
@@ -87,7 +88,14 @@ def _high_pass_sos(control_period_s: float) -> np.ndarray | None:
     """The 4th-order Butterworth high-pass at LIMIT_CYCLE_CUTOFF_HZ; None if 1/period is too low for it."""
     if not (math.isfinite(control_period_s) and control_period_s > 0.0):
         return None
-    fs = 1.0 / control_period_s
+    design = _high_pass_design(1.0 / control_period_s)
+    return None if design is None else design.copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _high_pass_design(fs: float) -> np.ndarray | None:
+    """:func:`_high_pass_sos` at the sample rate ``fs`` (cached; callers get copies, which scipy's sosfilt
+    needs writable): scipy.signal.butter cost as much as filtering a 20 s record both ways, once per run."""
     if not LIMIT_CYCLE_CUTOFF_HZ < 0.5 * fs:
         return None
     # scipy.signal is imported where it is used: it costs ~0.8 s of CPU, which every node process that
