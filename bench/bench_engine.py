@@ -8,10 +8,16 @@ it does wall time; wall time is printed beside. Profiles: the built-in (realisti
 ideal-actuator overlay (config/ideal_actuator.yaml, the plant the issue-4 figures were first taken on).
 
 * ``kernel``: the plant's compiled integration kernel alone (``model.plant._advance``, one control period
-  of RK4 sub-steps, called in a Python loop with zero currents): what the physics costs.
+  of RK4 sub-steps, called in a Python loop with zero currents).
+* ``kernel_dcc_currents``: the same loop fed, step by step, the valve currents the DCC run commanded (taken
+  from a DCC run made first). This is the physics the DCC run pays for. At zero current the valves stay
+  shut, the truck barely moves, and the friction's smoothing (model.plant._smooth_sign) takes its cheap
+  branches near rest and at saturation. The DCC moves the strokes through the range where it must call
+  exp, so the zero-current kernel runs ~20 % faster than the physics of the run it is compared with.
 * ``dcc`` / ``mpid`` / ``hps``: ``run_inproc`` from the built plant to the finished record and metrics.
-* ``<controller>_over_kernel``: the controller's rate over the kernel's, in this run (issue 23 item 4: DCC
-  >= 0.75).
+* ``over_kernel``: the controller's rate over the zero-current kernel's rate, in this run. For the DCC,
+  ``over_dcc_kernel`` is its rate over ``kernel_dcc_currents``. That is the share of the run that is not
+  physics: sensors, laws, recorder, metrics. Issue 23 item 4 asks for DCC >= 0.75; both ratios are printed.
 
 With ``--json`` the figures go to that file (``make bench`` writes docs/data/engine_bench.json).
 """
@@ -39,16 +45,20 @@ TARGETS = {"dcc": 300.0, "mpid": 250.0, "hps": 350.0}   # x real time per core (
 DCC_OVER_KERNEL_TARGET = 0.75
 
 
-def kernel_cpu_s(config, scenario) -> float:
-    """CPU seconds of the bare kernel over the scenario's steps (active plant, zero currents)."""
+def kernel_cpu_s(config, scenario, commanded: np.ndarray | None = None) -> float:
+    """CPU seconds of the bare kernel over the scenario's steps (active plant): zero currents, or row k of
+    ``commanded`` (steps x corners) [A] at step k."""
     plant = plant_module.Plant(config, scenario, suspension="active")
-    state, currents, zero = plant.state.copy(), plant.currents_a.copy(), np.zeros(plant.corners)
+    state, currents = plant.state.copy(), plant.currents_a.copy()
+    if commanded is None:
+        commanded = np.zeros((plant.total_steps, plant.corners))
+    commanded = np.ascontiguousarray(commanded, dtype=np.float64)
     rates, aux = np.zeros_like(plant._rates_buf), np.zeros_like(plant._aux)
     advance, args = plant_module._advance, (plant._prm, plant._geo, plant._tables, plant._ramps)
     period, h, substeps, rated = plant.control_period_s, plant.integration_step_s, plant.substeps, plant.rated_current_a
     start = time.process_time()
     for k in range(plant.total_steps):
-        advance(state, zero, rated, currents, *args, k * period, h, substeps, rates, aux)
+        advance(state, commanded[k], rated, currents, *args, k * period, h, substeps, rates, aux)
     return time.process_time() - start
 
 
@@ -67,15 +77,21 @@ def measure(profile: str, repeat: int, extra_params: list[str]) -> dict:
     scenario = load_scenario("convex10")
     sim = scenario.duration_s
     kernel_cpu_s(config, scenario)                                  # warm-up: load the cached kernel
+    dcc_currents = None
     for controller in CONTROLLERS:
-        run_inproc(config, scenario, controller)
+        result = run_inproc(config, scenario, controller)
+        if controller == "dcc":
+            dcc_currents = result.record.signals["current_a"]
     out: dict = {"sim_time_s": sim}
     cpu, wall = _best(lambda: kernel_cpu_s(config, scenario), repeat)
     out["kernel"] = {"cpu_s": cpu, "rtf_cpu": sim / cpu, "rtf_wall": sim / wall}
+    cpu, wall = _best(lambda: kernel_cpu_s(config, scenario, dcc_currents), repeat)
+    out["kernel_dcc_currents"] = {"cpu_s": cpu, "rtf_cpu": sim / cpu, "rtf_wall": sim / wall}
     for controller in CONTROLLERS:
         cpu, wall = _best(lambda: run_inproc(config, scenario, controller), repeat)
         out[controller] = {"cpu_s": cpu, "rtf_cpu": sim / cpu, "rtf_wall": sim / wall,
                            "over_kernel": out["kernel"]["cpu_s"] / cpu}
+    out["dcc"]["over_dcc_kernel"] = out["kernel_dcc_currents"]["cpu_s"] / out["dcc"]["cpu_s"]
     return out
 
 
@@ -111,13 +127,18 @@ def main(argv: list[str] | None = None) -> int:
           f"load {'/'.join(f'{x:.2f}' for x in load_before)})")
     for profile, f in figures.items():
         k = f["kernel"]
-        print(f"  {profile:<15} kernel {k['rtf_cpu']:7.1f}x real time per core (wall {k['rtf_wall']:.1f}x)")
+        kd = f["kernel_dcc_currents"]
+        print(f"  {profile:<15} kernel {k['rtf_cpu']:7.1f}x real time per core (wall {k['rtf_wall']:.1f}x); "
+              f"fed the DCC run's currents {kd['rtf_cpu']:.1f}x")
         for controller in CONTROLLERS:
             c = f[controller]
             target = TARGETS[controller]
             mark = "met" if c["rtf_cpu"] >= target else "not met"
-            ratio = (f"; {c['over_kernel']:.2f} of the kernel (target {DCC_OVER_KERNEL_TARGET}: "
-                     f"{'met' if c['over_kernel'] >= DCC_OVER_KERNEL_TARGET else 'not met'})"
+
+            def _of(ratio: float, what: str) -> str:
+                return f"{ratio:.2f} of {what} ({'met' if ratio >= DCC_OVER_KERNEL_TARGET else 'not met'})"
+            ratio = (f"; {_of(c['over_kernel'], 'the kernel')}, {_of(c['over_dcc_kernel'], 'the kernel on its currents')}"
+                     f" (target {DCC_OVER_KERNEL_TARGET})"
                      if controller == "dcc" else f"; {c['over_kernel']:.2f} of the kernel")
             print(f"  {profile:<15} {controller:<6} {c['rtf_cpu']:7.1f}x real time per core (wall {c['rtf_wall']:.1f}x; "
                   f"target {target:.0f}x: {mark}){ratio}")

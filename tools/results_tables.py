@@ -465,10 +465,13 @@ def engine_bench_table(bench: dict) -> list[str]:
     targets = bench["targets"]["rtf_cpu"]
     machine = bench["machine"]
     loads = machine["load_average_before"] + machine["load_average_after"]
-    lines = ["| profile | bare plant kernel | DCC (of the kernel) | M-PID | HPS |", "|---|---|---|---|---|"]
+    lines = ["| profile | bare plant kernel: zero currents / the DCC's currents | DCC (of the kernel: zero currents / "
+             "the DCC's currents) | M-PID | HPS |", "|---|---|---|---|---|"]
     for profile, p in bench["profiles"].items():
-        lines.append(f"| {profile} | {p['kernel']['rtf_cpu']:.0f}x | {p['dcc']['rtf_cpu']:.0f}x "
-                     f"({p['dcc']['over_kernel']:.2f}) | {p['mpid']['rtf_cpu']:.0f}x | {p['hps']['rtf_cpu']:.0f}x |")
+        dcc = p["dcc"]
+        lines.append(f"| {profile} | {p['kernel']['rtf_cpu']:.0f}x / {p['kernel_dcc_currents']['rtf_cpu']:.0f}x | "
+                     f"{dcc['rtf_cpu']:.0f}x ({dcc['over_kernel']:.2f} / {dcc['over_dcc_kernel']:.2f}) | "
+                     f"{p['mpid']['rtf_cpu']:.0f}x | {p['hps']['rtf_cpu']:.0f}x |")
     # Before the compiled laws: the studies issue's own measurement (quoted, like the paper's numbers), on the
     # plant of then (the ideal actuator, the laws in Python), so the "after" to read it against is that row.
     lines.append("| before (the studies issue's figures: ideal actuator, laws in Python) | 392x | 101-103x | 67-68x "
