@@ -35,7 +35,9 @@ the Dask tasks each study sent and their mean runs per task.
    run itself: Dask's hand-over, serialising the task and its outcome, the gaps the window leaves; a busy
    machine inflates it (the driver waits for a core). CPU: the workers' CPU time beside their runs' own
    plus the driver's (a LocalCluster's scheduler included), over the runs' CPU time (``run_cpu_s``); load
-   does not inflate it.
+   does not inflate it. The driver's share is taken over the steady span, as the wall figure is
+   (``cpu_overhead_fraction_steady``), and over the whole study, its start and end included
+   (``cpu_overhead_fraction``); the first is the per-run figure.
 
 The machine is shared: the load average before and after is in the JSON, and a busy machine lowers the
 throughput ratio (the two workers then share cores with other work).
@@ -64,16 +66,17 @@ def _spec(doc: dict):
 
 
 class _Received:
-    """The executor ``inner``, noting for every Dask task received: (time, runs, their run time, their CPU time)."""
+    """The executor ``inner``, noting for every Dask task received: (time, runs, their run time, their CPU time,
+    the driver's CPU time so far)."""
 
     def __init__(self, inner) -> None:
         self.inner = inner
-        self.chunks: list[tuple[float, int, float, float]] = []
+        self.chunks: list[tuple[float, int, float, float, float]] = []
 
     def imap_chunks(self, tasks, total=None):
         for received in self.inner.imap_chunks(tasks, total):
             self.chunks.append((time.monotonic(), len(received), sum(o["run_time_s"] for _, o in received),
-                                sum(o["run_cpu_s"] for _, o in received)))
+                                sum(o["run_cpu_s"] for _, o in received), time.process_time()))
             yield received
 
     def chunking(self) -> dict:
@@ -180,6 +183,12 @@ def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
     span = chunks[-1][0] - chunks[0][0]
     steady_runs = runs - chunks[0][1]
     steady = span / steady_runs
+    # The driver's CPU over the same steady span, per run (what one more run costs it): the study's start and
+    # end (the keys, the final compaction) are per study, not per run. The workers' CPU beside the runs is
+    # taken over the whole study (client.run cannot read it mid-study without adding to it), so it errs high.
+    driver_steady = (chunks[-1][4] - chunks[0][4]) / steady_runs
+    steady_runs_cpu = sum(c[3] for c in chunks[1:]) / steady_runs
+    cpu_overhead_steady = ((workers_cpu - runs_cpu) / runs + driver_steady) / steady_runs_cpu
     mean_run = run_time / runs
     per_run = steady * workers
     return {"workers": workers, "runs": runs, "failed": counts["failed"], "elapsed_s": elapsed,
@@ -191,6 +200,7 @@ def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
             "overhead_fraction": per_run / mean_run - 1.0,
             "cpu_overhead_fraction": cpu_overhead, "worker_cpu_beside_runs_s_per_run": (workers_cpu - runs_cpu) / runs,
             "driver_cpu_s_per_run": driver_cpu / runs,
+            "cpu_overhead_fraction_steady": cpu_overhead_steady, "driver_cpu_s_per_run_steady": driver_steady,
             # beside the steady span and the first task's runs (before it): the keys, hand-overs, compaction
             "fixed_cost_s": elapsed - span - chunks[0][2],
             **received.chunking()}
@@ -275,9 +285,11 @@ def main() -> int:
     one = throughput(args.throughput_runs, 1, args.runs_per_task)
     print(f"1 worker : {one['runs_per_s']:.2f} runs/s ({one['runs']} DCC runs of 10 s ISO C 40 km/h, mean run "
           f"{one['mean_run_time_s'] * 1e3:.0f} ms); engine overhead per run {100 * one['overhead_fraction']:.1f} % "
-          f"of the run in wall time, {100 * one['cpu_overhead_fraction']:.1f} % in CPU time (workers "
-          f"{1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms per "
-          f"run); fixed cost of the study {one['fixed_cost_s']:.2f} s; {one['tasks']} Dask tasks, "
+          f"of the run in wall time, {100 * one['cpu_overhead_fraction_steady']:.1f} % in CPU time (workers "
+          f"{1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms, driver {1e3 * one['driver_cpu_s_per_run_steady']:.1f} "
+          f"ms per run; over the whole study, its start and end included, {100 * one['cpu_overhead_fraction']:.1f} % "
+          f"and driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms); fixed cost of the study {one['fixed_cost_s']:.2f} s; "
+          f"{one['tasks']} Dask tasks, "
           f"{one['runs_per_task']:.1f} runs per task", flush=True)
     two = throughput(args.throughput_runs, 2, args.runs_per_task)
     ratio = two["runs_per_s"] / one["runs_per_s"]

@@ -438,6 +438,14 @@ def study_bench_table(bench: dict) -> list[str]:
                f"this machine (Dask's ratio is {bench['throughput']['ratio_of_ceiling']:.2f} of it; a run's CPU time "
                f"{100 * bench['throughput']['run_cpu_growth']['plain']:+.0f} % with both processes busy, "
                f"{100 * bench['throughput']['run_cpu_growth']['dask']:+.0f} % on 2 Dask workers)" if c else "")
+    workers = f"workers {1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms beside the run"
+    if "cpu_overhead_fraction_steady" in one:
+        cpu = (f"{100 * one['cpu_overhead_fraction_steady']:.1f} % ({workers}, driver "
+               f"{1e3 * one['driver_cpu_s_per_run_steady']:.1f} ms; over the whole study, its start and end included, "
+               f"{100 * one['cpu_overhead_fraction']:.1f} % and driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms);")
+    else:
+        cpu = (f"{100 * one['cpu_overhead_fraction']:.1f} % ({workers}, driver {1e3 * one['driver_cpu_s_per_run']:.1f} "
+               "ms);")
     return ["| what | measured | target |", "|---|---|---|",
             f"| throughput, {one['runs']} DCC runs of a 10 s ISO C road (mean run {1e3 * one['mean_run_time_s']:.0f} ms "
             f"on 1 worker, {1e3 * two['mean_run_time_s']:.0f} ms on 2{tasks}) | 1 worker {one['runs_per_s']:.2f} runs/s, "
@@ -445,10 +453,8 @@ def study_bench_table(bench: dict) -> list[str]:
             f"{bench['cores']} cores; the runs got {one['cores_obtained']:.2f} and {two['cores_obtained']:.2f} cores' "
             f"worth of CPU){ceiling} | >= {bench['throughput']['target_ratio']:g}x |",
             f"| engine overhead per run (1 worker, steady state) | wall: {100 * one['overhead_fraction']:.1f} % of the "
-            f"run ({1e3 * (one['wall_per_run_per_worker_s'] - one['mean_run_time_s']):.1f} ms); CPU: "
-            f"{100 * one['cpu_overhead_fraction']:.1f} % (workers {1e3 * one['worker_cpu_beside_runs_s_per_run']:.1f} ms "
-            f"beside the run, driver {1e3 * one['driver_cpu_s_per_run']:.1f} ms); the study's fixed cost "
-            f"{one['fixed_cost_s']:.2f} s | <= {100 * bench['overhead_target_fraction']:g} % |",
+            f"run ({1e3 * (one['wall_per_run_per_worker_s'] - one['mean_run_time_s']):.1f} ms); CPU: {cpu} the "
+            f"study's fixed cost {one['fixed_cost_s']:.2f} s | <= {100 * bench['overhead_target_fraction']:g} % |",
             f"| driver memory, {m['runs']} runs of 0.2 s on 2 workers ({m['runs_per_s']:.1f} runs/s, driver "
             f"{1e3 * m['driver_cpu_s_per_run']:.1f} ms CPU per run{memory_tasks}) | RSS {m['rss_mib_at_10_percent']:.0f} MiB at 10 % "
             f"of the rows, {m['rss_mib_at_50_percent']:.0f} at 50 %, {m['rss_mib_at_last_row']:.0f} at the last "
