@@ -6,7 +6,8 @@ In the DCC nothing crosses a bus, so a corner board may run its loop faster than
 continuous-time quantities discretised exactly at each period (control/force_loop.py), so the same design runs unchanged; the command
 delay stays one sample, i.e. shrinks with the period. Writes docs/data/corner_period.json: ratios to HPS of
 body-acceleration PTP / RMS / W_k RMS, the limit-cycle detectors and saturation for the four test roads and two
-60 km/h ISO roads (``periods``); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
+60 km/h ISO roads (``periods``) and for the ISO A-D x 10-60 km/h sweep the tests use (``sweep``:
+road_families.iso_sweep, the realism issue's "below HPS on every ISO road" target); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
 measures them (``margins``: docs/margins.md; a delay margin is in samples of that period, the table gives
 milliseconds too); and the flat-road step's valve current that the limit-cycle rule reads, over the whole
 band and below margin_search.JUDGEMENT_BAND_HZ (``flat_road_current``). tools/results_tables.py prints them.
@@ -24,7 +25,7 @@ from vehicle_dcc.params import load_config
 from vehicle_dcc.sim import margin_search
 from vehicle_dcc.sim.engine import run_inproc
 from vehicle_dcc.sim.margins import margins_report
-from vehicle_dcc.sim.road_families import iso_road
+from vehicle_dcc.sim.road_families import iso_road, iso_sweep
 
 PERIODS_S = (0.004, 0.002, 0.001)
 
@@ -47,6 +48,27 @@ def measure(period_s: float) -> dict:
                           "stroke_hf_rms_m": m["stroke_hf_rms_m"], "saturation_fraction": m["saturation_fraction"]}
         print(f"{period_s * 1e3:g} ms {road.name}: {out[road.name]['ptp_ratio']:.3f} / {out[road.name]['rms_ratio']:.3f}",
               file=sys.stderr, flush=True)
+    return out
+
+
+def _ratios(hps: dict, dcc: dict) -> dict:
+    return {"ptp_ratio": dcc["body_accel_ptp"] / hps["body_accel_ptp"],
+            "rms_ratio": dcc["body_accel_rms"] / hps["body_accel_rms"],
+            "wk_rms_ratio": dcc["body_accel_wk_rms"] / hps["body_accel_wk_rms"],
+            "valve_current_hf_rms_fraction": dcc["valve_current_hf_rms_fraction"],
+            "stroke_hf_rms_m": dcc["stroke_hf_rms_m"], "hps_stroke_hf_rms_m": hps["stroke_hf_rms_m"],
+            "saturation_fraction": dcc["saturation_fraction"]}
+
+
+def sweep(period_s: float) -> dict:
+    """The DCC against HPS on every road of the ISO sweep (road_families.iso_sweep), at this period."""
+    config = load_config().at_control_period(period_s)
+    out = {}
+    for road in iso_sweep():
+        out[road.name] = _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
+    worst = max(out.values(), key=lambda r: max(r["ptp_ratio"], r["rms_ratio"], r["wk_rms_ratio"]))
+    print(f"{period_s * 1e3:g} ms sweep: worst {worst['ptp_ratio']:.3f} / {worst['rms_ratio']:.3f} / "
+          f"{worst['wk_rms_ratio']:.3f}", file=sys.stderr, flush=True)
     return out
 
 
@@ -90,6 +112,7 @@ def main() -> int:
     data = {"what": "bench/corner_period.py: the shipped DCC corner at each control period: ratios to HPS, "
                     "stability margins, the flat-road step's valve current",
             "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S},
+            "sweep": {f"{p * 1e3:g} ms": sweep(p) for p in PERIODS_S},
             "margins": {f"{p * 1e3:g} ms": margins(p) for p in PERIODS_S},
             "flat_road_current": {f"{p * 1e3:g} ms": flat_road_current(p) for p in PERIODS_S}}
     with open(args.out, "w") as f:

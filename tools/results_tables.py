@@ -318,6 +318,34 @@ def period_table(period: dict) -> list[str]:
     return lines
 
 
+def period_sweep_table(period: dict) -> list[str]:
+    """docs/data/corner_period.json's ``sweep``: the shipped DCC on the whole ISO A-D x 10-60 km/h sweep at each
+    corner period: how many roads it is below HPS on in all of PTP, RMS and W_k RMS, its worst ratio of each,
+    and how many roads break either limit-cycle detector (margin_search's thresholds)."""
+    from vehicle_dcc.sim.margin_search import HF_CURRENT_FRACTION_LIMIT, HF_STROKE_LIMIT_M  # noqa: PLC0415
+
+    sweeps = period.get("sweep", {})
+    if not sweeps:
+        return ["(no sweep in docs/data/corner_period.json: bench/corner_period.py)"]
+    keys = ("ptp_ratio", "rms_ratio", "wk_rms_ratio")
+    lines = ["| corner period | roads below HPS in PTP, RMS and W_k | worst PTP / HPS | worst RMS / HPS | worst W_k / HPS "
+             "| roads over a detector: valve HF, stroke HF (worst stroke HF [mm], HPS's there) |",
+             "|---|---|---|---|---|---|"]
+    for name, roads in sweeps.items():
+        below = sum(all(r[k] < 1.0 for k in keys) for r in roads.values())
+        worst = []
+        for k in keys:
+            road = max(roads, key=lambda n: roads[n][k])
+            iso, speed = road.split("_")[1:3]            # iso_C_60kmh_s5017
+            worst.append(f"{roads[road][k]:.2f} ({iso} at {speed.removesuffix('kmh')} km/h)")
+        valve = sum(r["valve_current_hf_rms_fraction"] > HF_CURRENT_FRACTION_LIMIT for r in roads.values())
+        stroke = sum(r["stroke_hf_rms_m"] > HF_STROKE_LIMIT_M for r in roads.values())
+        top = max(roads.values(), key=lambda r: r["stroke_hf_rms_m"])
+        lines.append(f"| {name} | {below} of {len(roads)} | " + " | ".join(worst) + f" | {valve}, {stroke} "
+                     f"({1e3 * top['stroke_hf_rms_m']:.2f}, HPS {1e3 * top['hps_stroke_hf_rms_m']:.2f}) |")
+    return lines
+
+
 def _ms(samples, period_ms: float, fmt: str) -> str:
     """``samples`` of delay and what they are in milliseconds at this period, or a dash."""
     if samples is None:
@@ -504,7 +532,7 @@ def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data),
             "anchor": anchor_table(data), "margins": margins_table(margins), "sweep": sweep_table(data),
             "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(period), "period_margins": period_margins_table(period),
+            "period": period_table(period), "period_sweep": period_sweep_table(period), "period_margins": period_margins_table(period),
             "period_current": period_current_table(period), "bands": bands_table(_load("high_speed_bands.json")),
             "spread": spread_table(_load("spread.json")), "study_bench": study_bench_table(_load("study_bench.json")),
             "bus_load": bus_load_table(), "engine_bench": engine_bench_table(_load("engine_bench.json"))}
