@@ -84,3 +84,33 @@ def test_draws_move_only_the_gains_they_are_given():
         gains = corner_design.draw_gains(rng, centre, ["stiffness_n_m", "notch_frequency_rad_s"])
         assert {k for k in centre if gains[k] != centre[k]} <= {"stiffness_n_m", "notch_frequency_rad_s"}
         assert gains["notch_frequency_rad_s"] == 0.0 or 120.0 <= gains["notch_frequency_rad_s"] <= 250.0
+
+
+def test_the_delay_margin_can_be_required_in_time_at_any_corner_period():
+    fast = CONFIG.at_control_period(0.001)
+    assert corner_design.required_delay_margin_samples(CONFIG) == corner_design.DELAY_MARGIN_SAMPLES == 2
+    assert corner_design.required_delay_margin_samples(CONFIG, 8e-3) == 2      # 2 samples are 8 ms at 4 ms
+    assert corner_design.required_delay_margin_samples(fast, 8e-3) == 8
+    assert corner_design.required_delay_margin_samples(fast, 8.5e-3) == 9     # whole samples, rounded up
+    assert corner_design.required_delay_margin_samples(fast, 1e-3) == 2       # never fewer than 2 samples
+
+
+def test_the_objective_speed_decides_whether_a_fast_road_is_ridden_or_only_bounded():
+    road = iso_road("A", 60.0, 123, duration_s=1.5)
+    hps = corner_design.hps_baselines(CONFIG, [road])
+    gains = corner_design.centre_gains(CONFIG)
+    envelope = corner_design.evaluate(CONFIG, gains, [road], hps)
+    ridden = corner_design.evaluate(CONFIG, gains, [road], hps, objective_max_speed_km_h=60.0)
+    assert envelope.worst_road == "" and envelope.objective == 0.0
+    assert ridden.worst_road == road.name and ridden.objective == pytest.approx(max(ridden.roads[road.name][k]
+                                                                                     for k in ("ptp", "rms", "wk_rms")))
+
+
+@pytest.mark.parametrize("kwargs, needle", [({"objective_max_speed_km_h": 0.0}, "objective_max_speed_km_h = 0.0"),
+                                            ({"objective_max_speed_km_h": float("nan")}, "nan"),
+                                            ({"delay_margin_s": -1e-3}, "delay_margin_s = -0.001")])
+def test_bad_design_options_are_one_error_naming_the_value(kwargs, needle):
+    from vehicle_dcc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=needle):
+        corner_design.search(CONFIG, samples=0, **kwargs)

@@ -17,10 +17,11 @@ Procedure
 2. Candidates: the centre design (the configured ``force_loop`` gains), then ``samples`` log-uniform draws
    around the best design so far (1 to ``PERTURBED_PER_DRAW`` gains moved, each x/÷ ``SPREAD``; alpha drawn
    on 1 - alpha), seeded. Structure (the valve-gain estimate) is taken from the configuration.
-3. Objective: the worst ratio to HPS over the design roads at up to 30 km/h of body-acceleration PTP, RMS
-   and W_k RMS (the largest of the three, on the worst road): a design must not buy comfort on one road
-   with discomfort on another. The 60 km/h roads are the envelope: constraints only, at most
-   ``ENVELOPE_RATIO_LIMIT`` x HPS (why: the comment at OBJECTIVE_MAX_SPEED_KM_H).
+3. Objective: the worst ratio to HPS over the design roads at up to 30 km/h (``objective_max_speed_km_h``)
+   of body-acceleration PTP, RMS and W_k RMS (the largest of the three, on the worst road): a design must
+   not buy comfort on one road with discomfort on another. The 60 km/h roads are the envelope: constraints
+   only, at most ``ENVELOPE_RATIO_LIMIT`` x HPS (why: the comment at OBJECTIVE_MAX_SPEED_KM_H). With a 1 ms
+   corner loop the 60 km/h roads belong in the objective (60 km/h: every design road).
 4. Constraints on every design road: no limit cycle (valve current above 20 Hz at most
    ``HF_CURRENT_DESIGN`` of the rated current, 80 % of the detector's threshold; stroke above 20 Hz at most
    ``HF_STROKE_DESIGN_M``, the threshold, but only where the HPS's own stroke above 20 Hz stays under
@@ -30,7 +31,9 @@ Procedure
    (``margin_screen``): the margins' flat step settles with the force-loop gain at +4 dB, the valve at +6 dB
    and 2 extra samples of delay, one at a time.
 5. The feasible candidates are checked for their margins in objective order (vehicle_dcc.sim.margins):
-   simulated extra-delay margin >= 2 samples, valve-gain margin >= 6 dB, force-gain margin >= 4 dB, linear
+   simulated extra-delay margin >= 2 samples (and, with ``delay_margin_s``, at least that long in time: at a
+   1 ms loop 2 samples are only 2 ms, where the 4 ms design's are 8 ms; the screen of item 4 keeps its 2
+   samples, so the search itself is the same), valve-gain margin >= 6 dB, force-gain margin >= 4 dB, linear
    phase margin >= 40 deg. The first that passes is the design.
 6. Output: an overlay (``--output``) with the force_loop gains and a JSON with every candidate's numbers.
 """
@@ -142,11 +145,13 @@ def road_ratios(metrics: dict[str, Any], hps: dict[str, Any]) -> dict[str, float
 
 
 def evaluate(config, gains: dict[str, float], roads, hps: dict[str, dict[str, float]], *,
-             stop_above: float = math.inf) -> Evaluation:
+             stop_above: float = math.inf,
+             objective_max_speed_km_h: float = OBJECTIVE_MAX_SPEED_KM_H) -> Evaluation:
     """Run the DCC with ``gains`` on every design road; ratios, detectors and constraint violations.
 
-    Stops early (the rest of the roads unrun) once the objective exceeds ``stop_above`` or a limit cycle
-    shows: such a candidate can no longer be chosen.
+    Roads up to ``objective_max_speed_km_h`` are in the objective, faster ones are the envelope. Stops early
+    (the rest of the roads unrun) once the objective exceeds ``stop_above`` or a limit cycle shows: such a
+    candidate can no longer be chosen.
     """
     from .engine import run_inproc  # noqa: PLC0415
     from .metrics import limit_cycle_metrics  # noqa: PLC0415
@@ -168,7 +173,7 @@ def evaluate(config, gains: dict[str, float], roads, hps: dict[str, dict[str, fl
         value = max(ratios.values())
         if not math.isfinite(value):
             value = math.inf
-        if road.speed_m_s * 3.6 > OBJECTIVE_MAX_SPEED_KM_H + 1e-9:
+        if road.speed_m_s * 3.6 > objective_max_speed_km_h + 1e-9:
             if value > ENVELOPE_RATIO_LIMIT:
                 violations.append(f"{road.name}: {value:.2f} x HPS, over the envelope's {ENVELOPE_RATIO_LIMIT}")
                 excess = max(excess, value / ENVELOPE_RATIO_LIMIT - 1.0)
@@ -239,8 +244,19 @@ def draw_gains(rng: np.random.Generator, centre: dict[str, float], keys=None) ->
     return out
 
 
-def margins_check(config, gains: dict[str, float], *, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """The margins of a design (vehicle_dcc.sim.margins) and which of the four requirements it misses."""
+def required_delay_margin_samples(config, delay_margin_s: float | None = None) -> int:
+    """The extra samples of delay a design must tolerate: DELAY_MARGIN_SAMPLES, and with ``delay_margin_s`` at
+    least that long at the configured corner period (rounded up to whole samples)."""
+    if delay_margin_s is None:
+        return DELAY_MARGIN_SAMPLES
+    period = config.simulation.control_period_s
+    return max(DELAY_MARGIN_SAMPLES, math.ceil(delay_margin_s / period - 1e-9))
+
+
+def margins_check(config, gains: dict[str, float], *, progress: Callable[[str], None] | None = None,
+                  delay_margin_s: float | None = None) -> dict[str, Any]:
+    """The margins of a design (vehicle_dcc.sim.margins) and which of the four requirements it misses
+    (``delay_margin_s``: the delay margin's requirement in time as well, :func:`required_delay_margin_samples`)."""
     from . import margins  # noqa: PLC0415
 
     candidate = dcc_design_config(config, gains)
@@ -253,8 +269,9 @@ def margins_check(config, gains: dict[str, float], *, progress: Callable[[str], 
     if pm is None or pm < PHASE_MARGIN_DEG:
         misses.append(f"linear phase margin {pm}")
     delay = simulated["delay_margin_samples"]   # None: a limit cycle at the nominal delay already
-    if delay is None or delay < DELAY_MARGIN_SAMPLES:
-        misses.append(f"delay margin {delay} samples")
+    required = required_delay_margin_samples(candidate, delay_margin_s)
+    if delay is None or delay < required:
+        misses.append(f"delay margin {delay} samples (required {required})")
     if simulated["valve_gain_margin_db"] < VALVE_GAIN_MARGIN_DB:
         misses.append(f"valve-gain margin {simulated['valve_gain_margin_db']:.1f} dB")
     if simulated.get("force_gain_margin_db", math.inf) < FORCE_GAIN_MARGIN_DB:
@@ -263,15 +280,20 @@ def margins_check(config, gains: dict[str, float], *, progress: Callable[[str], 
 
 
 def search(config, *, samples: int = 60, seed: int = 0, margin_candidates: int = 4,
+           objective_max_speed_km_h: float = OBJECTIVE_MAX_SPEED_KM_H, delay_margin_s: float | None = None,
            progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """The whole procedure (module docstring): returns the chosen gains and every evaluation."""
     if samples < 0:
         raise ConfigError(f"samples = {samples}: must be >= 0")
+    if not (math.isfinite(objective_max_speed_km_h) and objective_max_speed_km_h > 0.0):
+        raise ConfigError(f"objective_max_speed_km_h = {objective_max_speed_km_h!r}: must be a positive speed [km/h]")
+    if delay_margin_s is not None and not (math.isfinite(delay_margin_s) and delay_margin_s >= 0.0):
+        raise ConfigError(f"delay_margin_s = {delay_margin_s!r}: must be a non-negative time [s]")
     say = progress or (lambda _text: None)
     roads = design_set()
     hps = hps_baselines(config, roads)
     rng = np.random.Generator(np.random.PCG64(seed))
-    best = evaluate(config, centre_gains(config), roads, hps)
+    best = evaluate(config, centre_gains(config), roads, hps, objective_max_speed_km_h=objective_max_speed_km_h)
     if SCREEN and best.feasible:
         best.violations += margin_screen(config, best.gains)
         if not best.feasible:
@@ -281,7 +303,8 @@ def search(config, *, samples: int = 60, seed: int = 0, margin_candidates: int =
     for i in range(samples):
         keys = list(rng.choice(list(GAINS), size=int(rng.integers(1, PERTURBED_PER_DRAW + 1)), replace=False))
         candidate = evaluate(config, draw_gains(rng, best.gains, keys), roads, hps,
-                             stop_above=min((e.objective for e in feasible), default=math.inf) * 1.1)
+                             stop_above=min((e.objective for e in feasible), default=math.inf) * 1.1,
+                             objective_max_speed_km_h=objective_max_speed_km_h)
         evaluations.append(candidate)
         complete = len(candidate.roads) == len(roads)
         if SCREEN and complete and candidate.feasible and candidate.score < best.score:
@@ -296,12 +319,15 @@ def search(config, *, samples: int = 60, seed: int = 0, margin_candidates: int =
             + (f"{best.objective:.3f} ({best.worst_road})" if best.feasible else f"infeasible by {best.excess:.2f}"))
     chosen, checks = None, []
     for candidate in sorted(feasible, key=lambda e: e.objective)[:margin_candidates]:
-        check = margins_check(config, candidate.gains)
+        check = margins_check(config, candidate.gains, delay_margin_s=delay_margin_s)
         checks.append({"gains": candidate.gains, "objective": candidate.objective, **check})
         if not check["misses"]:
             chosen = candidate
             break
-    return {"roads": [r.name for r in roads], "chosen": chosen.as_dict() if chosen else None,
+    return {"roads": [r.name for r in roads], "objective_max_speed_km_h": objective_max_speed_km_h,
+            "required_delay_margin_samples": required_delay_margin_samples(config, delay_margin_s),
+            "control_period_s": config.simulation.control_period_s,
+            "chosen": chosen.as_dict() if chosen else None,
             "margin_checks": checks, "evaluations": [e.as_dict() for e in evaluations]}
 
 
@@ -313,4 +339,5 @@ def overlay_text(gains: dict[str, float], note: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["GAINS", "design_set", "evaluate", "hps_baselines", "margins_check", "overlay_text", "search"]
+__all__ = ["GAINS", "design_set", "evaluate", "hps_baselines", "margins_check", "overlay_text",
+           "required_delay_margin_samples", "search"]
