@@ -7,7 +7,9 @@ continuous-time quantities discretised exactly at each period (control/force_loo
 delay stays one sample, i.e. shrinks with the period. Writes docs/data/corner_period.json: ratios to HPS of
 body-acceleration PTP / RMS / W_k RMS, the limit-cycle detectors and saturation for the four test roads and two
 60 km/h ISO roads (``periods``) and for the ISO A-D x 10-60 km/h sweep the tests use (``sweep``:
-road_families.iso_sweep, the realism issue's "below HPS on every ISO road" target); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
+road_families.iso_sweep, the realism issue's "below HPS on every ISO road" target); the same and the margins
+and the parameter-spread campaign for the corner designed for a 1 ms loop, config/dcc_corner_1ms.yaml, at its
+1 ms (``designed_1ms``); the DCC's stability margins, linear and simulated, as `vehicle-dcc margins`
 measures them (``margins``: docs/margins.md; a delay margin is in samples of that period, the table gives
 milliseconds too); and the flat-road step's valve current that the limit-cycle rule reads, over the whole
 band and below margin_search.JUDGEMENT_BAND_HZ (``flat_road_current``). tools/results_tables.py prints them.
@@ -72,6 +74,32 @@ def sweep(period_s: float) -> dict:
     return out
 
 
+DESIGNED_1MS = "dcc_corner_1ms"   # config/dcc_corner_1ms.yaml: design-corner's output for a 1 ms loop
+
+
+def designed_1ms() -> dict:
+    """The corner designed for a 1 ms loop at its 1 ms: the four test roads and the ISO sweep against HPS,
+    its margins (as `vehicle-dcc margins`) and the parameter-spread campaign's summary (as `vehicle-dcc
+    spread`, 100 draws, rows left out)."""
+    from vehicle_dcc.params import builtin_overlay
+    from vehicle_dcc.sim.spread import campaign
+
+    config = load_config(builtin_overlay(DESIGNED_1MS))
+    test_roads = [load_scenario(n) for n in ("convex7", "convex10", "unpaved30", "bump10")]
+    roads = {road.name: _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
+             for road in test_roads}
+    sweep_out = {road.name: _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
+                 for road in iso_sweep()}
+    entry = margins_report(config, ("dcc",))["controllers"]["dcc"]
+    entry["control_period_s"] = config.simulation.control_period_s
+    spread = {k: v for k, v in campaign(config, 100).items() if k != "rows"}
+    print(f"designed for 1 ms: test roads " + ", ".join(f"{n} {r['ptp_ratio']:.3f}/{r['rms_ratio']:.3f}"
+                                                       for n, r in roads.items())
+          + f"; spread limit cycles {spread['limit_cycles']}", file=sys.stderr, flush=True)
+    return {"overlay": f"config/{DESIGNED_1MS}.yaml", "roads": roads, "sweep": sweep_out, "margins": entry,
+            "spread": spread}
+
+
 def margins(period_s: float) -> dict:
     """The DCC's margins at this period (margins_report's entry: linear and simulated)."""
     config = load_config().at_control_period(period_s)
@@ -114,7 +142,8 @@ def main() -> int:
             "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S},
             "sweep": {f"{p * 1e3:g} ms": sweep(p) for p in PERIODS_S},
             "margins": {f"{p * 1e3:g} ms": margins(p) for p in PERIODS_S},
-            "flat_road_current": {f"{p * 1e3:g} ms": flat_road_current(p) for p in PERIODS_S}}
+            "flat_road_current": {f"{p * 1e3:g} ms": flat_road_current(p) for p in PERIODS_S},
+            "designed_1ms": designed_1ms()}
     with open(args.out, "w") as f:
         json.dump(data, f, indent=1, sort_keys=True)
         f.write("\n")

@@ -353,9 +353,27 @@ def _ms(samples, period_ms: float, fmt: str) -> str:
     return f"{fmt.format(samples)} ({samples * period_ms:.1f} ms)"
 
 
+def _period_margins_row(label: str, entry: dict) -> str:
+    lin, sim = entry["linear"], entry["simulated"]
+    period_ms = entry["control_period_s"] * 1e3
+    # The crossover whose delay margin is the loop's (the smallest over every gain crossover).
+    worst = min(lin.get("gain_crossovers") or [{"rad_s": None, "delay_margin_samples": math.inf}],
+                key=lambda c: c["delay_margin_samples"])
+    return (f"| {label} | {_margin_cell(lin.get('gain_margin_db'), '{:.1f}')} | "
+            f"{_margin_cell(lin.get('phase_margin_deg'), '{:.0f}')} at {_margin_cell(lin.get('crossover_rad_s'), '{:.0f}')} | "
+            f"{_ms(lin.get('delay_margin_samples'), period_ms, '{:.2f}')} at {_margin_cell(worst['rad_s'], '{:.0f}')} | "
+            f"{_ms(sim.get('delay_margin_samples'), period_ms, '{}')} | "
+            f"{_margin_cell(sim.get('valve_gain_margin_db'), '{:.1f}')} | "
+            f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')} |")
+
+
+DESIGNED_1MS_LABEL = "1 ms, designed for it (`config/dcc_corner_1ms.yaml`)"
+
+
 def period_margins_table(period: dict) -> list[str]:
     """docs/data/corner_period.json's ``margins``: the shipped DCC's linear and simulated margins at each period
-    (docs/margins.md; the worse valve branch and the worse road, as `vehicle-dcc margins`)."""
+    (docs/margins.md; the worse valve branch and the worse road, as `vehicle-dcc margins`), and those of the
+    corner designed for a 1 ms loop (``designed_1ms``)."""
     margins = period.get("margins", {})
     if not margins:
         return ["(no margins in docs/data/corner_period.json)"]
@@ -363,18 +381,53 @@ def period_margins_table(period: dict) -> list[str]:
              "linear delay margin [samples (ms)] at crossover [rad/s] | simulated delay margin [extra samples (ms)] | "
              "simulated valve-gain margin [dB] | simulated force-gain margin [dB] |", "|---|---|---|---|---|---|---|"]
     for p in sorted(margins, key=lambda p: -float(p.split()[0])):   # the shipped 4 ms first
-        entry = margins[p]
-        lin, sim = entry["linear"], entry["simulated"]
-        period_ms = entry["control_period_s"] * 1e3
-        # The crossover whose delay margin is the loop's (the smallest over every gain crossover).
-        worst = min(lin.get("gain_crossovers") or [{"rad_s": None, "delay_margin_samples": math.inf}],
-                    key=lambda c: c["delay_margin_samples"])
-        lines.append(f"| {p} | {_margin_cell(lin.get('gain_margin_db'), '{:.1f}')} | "
-                     f"{_margin_cell(lin.get('phase_margin_deg'), '{:.0f}')} at {_margin_cell(lin.get('crossover_rad_s'), '{:.0f}')} | "
-                     f"{_ms(lin.get('delay_margin_samples'), period_ms, '{:.2f}')} at {_margin_cell(worst['rad_s'], '{:.0f}')} | "
-                     f"{_ms(sim.get('delay_margin_samples'), period_ms, '{}')} | "
-                     f"{_margin_cell(sim.get('valve_gain_margin_db'), '{:.1f}')} | "
-                     f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')} |")
+        lines.append(_period_margins_row(p, margins[p]))
+    if "designed_1ms" in period:
+        lines.append(_period_margins_row(DESIGNED_1MS_LABEL, period["designed_1ms"]["margins"]))
+    return lines
+
+
+def period_designed_table(period: dict, spread_4ms: dict) -> list[str]:
+    """The corner designed for a 1 ms loop against the shipped one at 4 and at 1 ms (docs/data/corner_period.json,
+    ``designed_1ms``; the 4 ms spread from docs/data/spread.json): the four test roads' DCC / HPS PTP and RMS (bold
+    over the realism issue's 0.65 and 0.70), the ISO sweep, the detectors' worst and the spread campaign."""
+    designed = period.get("designed_1ms")
+    if not designed or "sweep" not in period:
+        return ["(no designed_1ms in docs/data/corner_period.json: bench/corner_period.py)"]
+    test_roads = [n for n in SCENARIOS if n in designed["roads"]]
+    keys = ("ptp_ratio", "rms_ratio", "wk_rms_ratio")
+
+    def ride(r: dict) -> str:
+        ptp = f"{r['ptp_ratio']:.2f}" if r["ptp_ratio"] <= 0.65 else f"**{r['ptp_ratio']:.2f}**"
+        rms = f"{r['rms_ratio']:.2f}" if r["rms_ratio"] <= 0.70 else f"**{r['rms_ratio']:.2f}**"
+        return f"{ptp} / {rms}"
+
+    def sweep(roads: dict) -> str:
+        below = sum(all(r[k] < 1.0 for k in keys) for r in roads.values())
+        worst = " / ".join(f"{max(r[k] for r in roads.values()):.2f}" for k in keys)
+        return f"{below} of {len(roads)}; {worst}" if below == len(roads) else f"**{below} of {len(roads)}**; {worst}"
+
+    def detectors(roads: dict) -> str:
+        return (f"{max(r['valve_current_hf_rms_fraction'] for r in roads.values()):.3f}, "
+                f"{100 * max(r['saturation_fraction'] for r in roads.values()):.1f} %")
+
+    def spread(s: dict) -> str:
+        if not s:
+            return "–"
+        return (f"{s['limit_cycles']} of {s['draws']}; {s['ptp_ratio']['median']:.2f} / {s['rms_ratio']['median']:.2f}, "
+                f"{s['ptp_ratio']['worst']:.2f} / {s['rms_ratio']['worst']:.2f}")
+
+    lines = ["| corner | " + " | ".join(f"{road}: PTP / RMS vs HPS" for road in test_roads)
+             + " | ISO sweep: roads below HPS in PTP, RMS and W_k; worst PTP / RMS / W_k | valve HF, saturated "
+             "(worst road of both) | spread, 100 draws: limit cycles; median, worst PTP / RMS |",
+             "|---|" + "---|" * (len(test_roads) + 3)]
+    rows = (("4 ms, shipped (the built-in default)", period["periods"]["4 ms"], period["sweep"]["4 ms"], spread_4ms),
+            ("1 ms, the shipped gains", period["periods"]["1 ms"], period["sweep"]["1 ms"], {}),
+            (DESIGNED_1MS_LABEL, designed["roads"], designed["sweep"], designed["spread"]))
+    for label, roads, sweep_roads, spread_summary in rows:
+        every = {**{n: roads[n] for n in test_roads}, **sweep_roads}
+        lines.append(f"| {label} | " + " | ".join(ride(roads[n]) for n in test_roads) + f" | {sweep(sweep_roads)} | "
+                     f"{detectors(every)} | {spread(spread_summary)} |")
     return lines
 
 
@@ -532,7 +585,8 @@ def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data),
             "anchor": anchor_table(data), "margins": margins_table(margins), "sweep": sweep_table(data),
             "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
-            "period": period_table(period), "period_sweep": period_sweep_table(period), "period_margins": period_margins_table(period),
+            "period": period_table(period), "period_sweep": period_sweep_table(period),
+            "period_designed": period_designed_table(period, _load("spread.json")), "period_margins": period_margins_table(period),
             "period_current": period_current_table(period), "bands": bands_table(_load("high_speed_bands.json")),
             "spread": spread_table(_load("spread.json")), "study_bench": study_bench_table(_load("study_bench.json")),
             "bus_load": bus_load_table(), "engine_bench": engine_bench_table(_load("engine_bench.json"))}

@@ -68,6 +68,25 @@ def test_lockstep_graph_gives_bit_identical_records_and_metrics_to_inproc(lockst
     assert ros.extra["completed"] is True
 
 
+def test_the_1_ms_corner_overlay_runs_on_the_graph_bit_identical_to_inproc(tmp_path):
+    """config/dcc_corner_1ms.yaml (the corner designed for a 1 ms loop) on the ROS graph: the corners, the
+    plant and the logger take the period and the gains from the parameters they are given, and the lockstep
+    run is the in-process one, bit for bit (0.25 s: 250 steps at 1 ms, every wheel moving)."""
+    from vehicle_dcc.params import builtin_overlay
+
+    fast = load_config(builtin_overlay("dcc_corner_1ms"))
+    scenario = rough_road(0.25)
+    ros = run_ros(fast, scenario, "dcc", run_dir=tmp_path)
+    inproc = run_inproc(fast, scenario, "dcc")
+    assert ros.steps == inproc.steps == 250 and ros.record.control_period_s == 0.001
+    assert_moves(inproc.record, "dcc")
+    assert_same_record(ros.record, inproc.record, controller="dcc")
+    assert json.dumps(ros.metrics, sort_keys=True) == json.dumps(inproc.metrics, sort_keys=True)
+    # not the 4 ms gains at 1 ms: the designed corner commands other currents on the same road
+    shipped = run_inproc(load_config().at_control_period(0.001), scenario, "dcc")
+    assert not np.array_equal(shipped.record.signals["current_a"], inproc.record.signals["current_a"])
+
+
 def _assert_own_topics_only(graph: dict, corners, mode: str, namespace: str = topics.ROOT_NAMESPACE) -> None:
     """Every corner subscribes to its own sensors (and in servo mode its own reference) and nothing else,
     /clock included; the orchestrator follows the plant's low-rate progress, no per-step topic. The graph
