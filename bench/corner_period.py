@@ -38,18 +38,9 @@ def roads():
 
 
 def measure(period_s: float) -> dict:
-    config = load_config().at_control_period(period_s)
-    out = {}
-    for road in roads():
-        hps = run_inproc(config, road, "hps").metrics
-        m = run_inproc(config, road, "dcc").metrics
-        out[road.name] = {"ptp_ratio": m["body_accel_ptp"] / hps["body_accel_ptp"],
-                          "rms_ratio": m["body_accel_rms"] / hps["body_accel_rms"],
-                          "wk_rms_ratio": m["body_accel_wk_rms"] / hps["body_accel_wk_rms"],
-                          "valve_current_hf_rms_fraction": m["valve_current_hf_rms_fraction"],
-                          "stroke_hf_rms_m": m["stroke_hf_rms_m"], "saturation_fraction": m["saturation_fraction"]}
-        print(f"{period_s * 1e3:g} ms {road.name}: {out[road.name]['ptp_ratio']:.3f} / {out[road.name]['rms_ratio']:.3f}",
-              file=sys.stderr, flush=True)
+    out = against_hps(load_config().at_control_period(period_s), roads())
+    for name, r in out.items():
+        print(f"{period_s * 1e3:g} ms {name}: {r['ptp_ratio']:.3f} / {r['rms_ratio']:.3f}", file=sys.stderr, flush=True)
     return out
 
 
@@ -62,12 +53,15 @@ def _ratios(hps: dict, dcc: dict) -> dict:
             "saturation_fraction": dcc["saturation_fraction"]}
 
 
+def against_hps(config, scenarios) -> dict:
+    """Per scenario, the DCC against HPS with ``config`` (:func:`_ratios`)."""
+    return {road.name: _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
+            for road in scenarios}
+
+
 def sweep(period_s: float) -> dict:
     """The DCC against HPS on every road of the ISO sweep (road_families.iso_sweep), at this period."""
-    config = load_config().at_control_period(period_s)
-    out = {}
-    for road in iso_sweep():
-        out[road.name] = _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
+    out = against_hps(load_config().at_control_period(period_s), iso_sweep())
     worst = max(out.values(), key=lambda r: max(r["ptp_ratio"], r["rms_ratio"], r["wk_rms_ratio"]))
     print(f"{period_s * 1e3:g} ms sweep: worst {worst['ptp_ratio']:.3f} / {worst['rms_ratio']:.3f} / "
           f"{worst['wk_rms_ratio']:.3f}", file=sys.stderr, flush=True)
@@ -85,11 +79,8 @@ def designed_1ms() -> dict:
     from vehicle_dcc.sim.spread import campaign
 
     config = load_config(builtin_overlay(DESIGNED_1MS))
-    test_roads = [load_scenario(n) for n in ("convex7", "convex10", "unpaved30", "bump10")]
-    roads = {road.name: _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
-             for road in test_roads}
-    sweep_out = {road.name: _ratios(run_inproc(config, road, "hps").metrics, run_inproc(config, road, "dcc").metrics)
-                 for road in iso_sweep()}
+    roads = against_hps(config, [load_scenario(n) for n in ("convex7", "convex10", "unpaved30", "bump10")])
+    sweep_out = against_hps(config, iso_sweep())
     entry = margins_report(config, ("dcc",))["controllers"]["dcc"]
     entry["control_period_s"] = config.simulation.control_period_s
     spread = {k: v for k, v in campaign(config, 100).items() if k != "rows"}

@@ -318,6 +318,16 @@ def period_table(period: dict) -> list[str]:
     return lines
 
 
+SWEEP_RATIOS = ("ptp_ratio", "rms_ratio", "wk_rms_ratio")
+
+
+def _below_and_worst(roads: dict) -> tuple[int, dict[str, str]]:
+    """How many of ``roads`` (name -> corner_period.json's ratios) the DCC is below HPS on in all of PTP, RMS and
+    W_k RMS, and per ratio the road with the worst one."""
+    below = sum(all(r[k] < 1.0 for k in SWEEP_RATIOS) for r in roads.values())
+    return below, {k: max(roads, key=lambda n: roads[n][k]) for k in SWEEP_RATIOS}
+
+
 def period_sweep_table(period: dict) -> list[str]:
     """docs/data/corner_period.json's ``sweep``: the shipped DCC on the whole ISO A-D x 10-60 km/h sweep at each
     corner period: how many roads it is below HPS on in all of PTP, RMS and W_k RMS, its worst ratio of each,
@@ -327,15 +337,13 @@ def period_sweep_table(period: dict) -> list[str]:
     sweeps = period.get("sweep", {})
     if not sweeps:
         return ["(no sweep in docs/data/corner_period.json: bench/corner_period.py)"]
-    keys = ("ptp_ratio", "rms_ratio", "wk_rms_ratio")
     lines = ["| corner period | roads below HPS in PTP, RMS and W_k | worst PTP / HPS | worst RMS / HPS | worst W_k / HPS "
              "| roads over a detector: valve HF, stroke HF (worst stroke HF [mm], HPS's there) |",
              "|---|---|---|---|---|---|"]
     for name, roads in sweeps.items():
-        below = sum(all(r[k] < 1.0 for k in keys) for r in roads.values())
+        below, worst_road = _below_and_worst(roads)
         worst = []
-        for k in keys:
-            road = max(roads, key=lambda n: roads[n][k])
+        for k, road in worst_road.items():
             iso, speed = road.split("_")[1:3]            # iso_C_60kmh_s5017
             worst.append(f"{roads[road][k]:.2f} ({iso} at {speed.removesuffix('kmh')} km/h)")
         valve = sum(r["valve_current_hf_rms_fraction"] > HF_CURRENT_FRACTION_LIMIT for r in roads.values())
@@ -395,7 +403,6 @@ def period_designed_table(period: dict, spread_4ms: dict) -> list[str]:
     if not designed or "sweep" not in period:
         return ["(no designed_1ms in docs/data/corner_period.json: bench/corner_period.py)"]
     test_roads = [n for n in SCENARIOS if n in designed["roads"]]
-    keys = ("ptp_ratio", "rms_ratio", "wk_rms_ratio")
 
     def ride(r: dict) -> str:
         ptp = f"{r['ptp_ratio']:.2f}" if r["ptp_ratio"] <= 0.65 else f"**{r['ptp_ratio']:.2f}**"
@@ -403,8 +410,8 @@ def period_designed_table(period: dict, spread_4ms: dict) -> list[str]:
         return f"{ptp} / {rms}"
 
     def sweep(roads: dict) -> str:
-        below = sum(all(r[k] < 1.0 for k in keys) for r in roads.values())
-        worst = " / ".join(f"{max(r[k] for r in roads.values()):.2f}" for k in keys)
+        below, worst_road = _below_and_worst(roads)
+        worst = " / ".join(f"{roads[road][k]:.2f}" for k, road in worst_road.items())
         return f"{below} of {len(roads)}; {worst}" if below == len(roads) else f"**{below} of {len(roads)}**; {worst}"
 
     def detectors(roads: dict) -> str:
