@@ -187,15 +187,15 @@ def throughput(runs: int, workers: int, runs_per_task: int | None) -> dict:
     # end (the keys, the final compaction) are per study, not per run. The workers' CPU beside the runs is
     # taken over the whole study (client.run cannot read it mid-study without adding to it), so it errs high.
     driver_steady = (chunks[-1][4] - chunks[0][4]) / steady_runs
-    steady_runs_cpu = sum(c[3] for c in chunks[1:]) / steady_runs
-    cpu_overhead_steady = ((workers_cpu - runs_cpu) / runs + driver_steady) / steady_runs_cpu
+    steady_cpu = sum(c[3] for c in chunks[1:])     # the runs received over the steady span
+    cpu_overhead_steady = ((workers_cpu - runs_cpu) / runs + driver_steady) / (steady_cpu / steady_runs)
     mean_run = run_time / runs
     per_run = steady * workers
     return {"workers": workers, "runs": runs, "failed": counts["failed"], "elapsed_s": elapsed,
             "runs_per_s": steady_runs / span, "runs_per_s_whole_study": runs / elapsed,
             "mean_run_time_s": mean_run, "mean_run_cpu_s": runs_cpu / runs,
             # cores' worth of CPU the runs got while the study ran: <= workers; less on a busy machine
-            "cores_obtained": sum(c[3] for c in chunks[1:]) / span,
+            "cores_obtained": steady_cpu / span,
             "wall_per_run_per_worker_s": per_run,
             "overhead_fraction": per_run / mean_run - 1.0,
             "cpu_overhead_fraction": cpu_overhead, "worker_cpu_beside_runs_s_per_run": (workers_cpu - runs_cpu) / runs,

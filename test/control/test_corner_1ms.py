@@ -17,7 +17,7 @@ import pytest
 
 from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.params import builtin_overlay, default_config_dir, load_config
-from vehicle_dcc.sim import margin_search, margins, spread
+from vehicle_dcc.sim import corner_design, margin_search, margins, spread
 from vehicle_dcc.sim.engine import run_inproc
 from vehicle_dcc.sim.road_families import iso_sweep
 
@@ -30,9 +30,9 @@ RATIOS = (("body_accel_ptp", "ptp_ratio"), ("body_accel_rms", "rms_ratio"), ("bo
 TARGET = {"body_accel_ptp": 0.65, "body_accel_rms": 0.70}
 HF_CURRENT_LIMIT = 0.10
 HF_STROKE_LIMIT_M = 0.3e-3
-# Where the HPS's own stroke above 20 Hz reaches this, the stroke detector reads the road (the design
-# procedure's rule, vehicle_dcc.sim.corner_design.ROAD_HF_STROKE_M): rough roads at 40-60 km/h.
-ROAD_HF_STROKE_M = 0.1e-3
+# Where the HPS's own stroke above 20 Hz reaches ROAD_HF_STROKE_M, the stroke detector reads the road (the
+# design procedure's rule): rough roads at 40-60 km/h.
+ROAD_HF_STROKE_M = corner_design.ROAD_HF_STROKE_M
 
 
 def test_the_overlay_is_the_1_ms_loop_of_the_built_in_plant():
