@@ -14,7 +14,7 @@
 #
 # Use it for the DCC (vehicle-dcc simulate / run-ros / compare --params config/dcc_corner_1ms.yaml). The
 # period is the whole simulation's: an M-PID run with it has a 1 ms central cycle, which the CAN bus of the
-# centralized scheme does not give (docs/bus.md). Figures: docs/controllers.md, bench/corner_period.py.
+# centralized scheme does not give (docs/bus.md). Figures: docs/controllers.md, tools/design/corner_period.py.
 /**:
   ros__parameters:
     simulation:

@@ -3,13 +3,13 @@
 # NFITSMC in "dcc" and "servo" mode, so only the architecture differs. The impedance (outer) gains stay
 # the paper's simulation set (K_d 3000, B_d 80, K_f 5, K_I 1 with force in N, stroke in mm).
 #
-# Chosen by bench/tune_inner_loop.py (fixed seeds; its docstring is the procedure): stroke tracking of
+# Chosen by tools/design/tune_inner_loop.py (fixed seeds; its docstring is the procedure): stroke tracking of
 # 5-40 mm, 0.5-3 Hz sines on the standing full truck, bounded saturation, no large oscillation after the
 # sine on any corner, a servo standstill (all six servos holding 0 for 10 s after a 10 mm, 1 Hz sine end
 # within 0.2 mm peak-to-peak and still decaying; the previous set sustained a 2 mm, 24 Hz limit cycle
 # there), and a DCC standstill check on block_l1 with 1.5x gain margin. No road scenario and none of the
 # paper's Table 2/3 numbers enter the choice. This set is the output of
-# `bench/tune_inner_loop.py --samples 600 --refine 290` (the run was cut at 290 of the default 400
+# `tools/design/tune_inner_loop.py --samples 600 --refine 290` (the run was cut at 290 of the default 400
 # refinements by a time box; the best point was found at refinement 228, J = 0.298; a full default run
 # may find a lower J). Deviations from the paper's law (documented in docs/interpretation.md
 # "Controllers"): the FDO is switched off (L ~ 0, so z1 stays 0), and |e|^a sign(e), |e'|^a sign(e') are

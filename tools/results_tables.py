@@ -287,7 +287,7 @@ ABLATION_NAMES = {"design": "the shipped loop", "no_force_lowpass": "no force lo
 
 
 def ablation_table(ablation: dict) -> list[str]:
-    """docs/data/ablation.json (bench/ablate_force_loop.py): each variant's worst and best road."""
+    """docs/data/ablation.json (tools/design/ablate_force_loop.py): each variant's worst and best road."""
     lines = ["| plant | variant | PTP / HPS (4 roads) | RMS / HPS (4 roads) | valve HF / rated, worst | saturated, worst |",
              "|---|---|---|---|---|---|"]
     for plant, data in ablation.get("plants", {}).items():
@@ -301,7 +301,7 @@ def ablation_table(ablation: dict) -> list[str]:
 
 
 def period_table(period: dict) -> list[str]:
-    """docs/data/corner_period.json (bench/corner_period.py): the shipped DCC at 4, 2 and 1 ms."""
+    """docs/data/corner_period.json (tools/design/corner_period.py): the shipped DCC at 4, 2 and 1 ms."""
     periods = list(period.get("periods", {}))
     if not periods:
         return ["(no docs/data/corner_period.json)"]
@@ -336,7 +336,7 @@ def period_sweep_table(period: dict) -> list[str]:
 
     sweeps = period.get("sweep", {})
     if not sweeps:
-        return ["(no sweep in docs/data/corner_period.json: bench/corner_period.py)"]
+        return ["(no sweep in docs/data/corner_period.json: tools/design/corner_period.py)"]
     lines = ["| corner period | roads below HPS in PTP, RMS and W_k | worst PTP / HPS | worst RMS / HPS | worst W_k / HPS "
              "| roads over a detector: valve HF, stroke HF (worst stroke HF [mm], HPS's there) |",
              "|---|---|---|---|---|---|"]
@@ -401,7 +401,7 @@ def period_designed_table(period: dict, spread_4ms: dict) -> list[str]:
     over the realism issue's 0.65 and 0.70), the ISO sweep, the detectors' worst and the spread campaign."""
     designed = period.get("designed_1ms")
     if not designed or "sweep" not in period:
-        return ["(no designed_1ms in docs/data/corner_period.json: bench/corner_period.py)"]
+        return ["(no designed_1ms in docs/data/corner_period.json: tools/design/corner_period.py)"]
     test_roads = [n for n in SCENARIOS if n in designed["roads"]]
 
     def ride(r: dict) -> str:
@@ -458,7 +458,7 @@ def period_current_table(period: dict) -> list[str]:
 
 
 def bands_table(bands: dict) -> list[str]:
-    """docs/data/high_speed_bands.json (bench/high_speed_bands.py): DCC / HPS body-acceleration RMS per band."""
+    """docs/data/high_speed_bands.json (tools/design/high_speed_bands.py): DCC / HPS body-acceleration RMS per band."""
     periods = sorted(bands.get("periods", {}), key=lambda p: -float(p.split()[0]))  # the shipped 4 ms first
     if not periods:
         return ["(no docs/data/high_speed_bands.json)"]

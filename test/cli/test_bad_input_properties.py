@@ -266,7 +266,7 @@ class _WouldRun(Exception):
 # raised at whatever bytecode runs when the signal lands broke numba's first compile of the plant
 # kernels inside servo-response (llvmlite objects freed twice, then a segmentation fault, or
 # "RuntimeError: no compiled object yet" for the rest of the session; docs/reliability.md,
-# tools/repro_alarm_numba.py). Every subcommand is listed, the ones that finish on their own with an
+# tools/diagnostics/repro_alarm_numba.py). Every subcommand is listed, the ones that finish on their own with an
 # empty list, so a new one has to say where its work starts (test_every_subcommand_says_where_its_work_starts).
 WORK_ENTRIES: dict[str, list[tuple[str, str]]] = {
     "simulate": [("vehicle_dcc.sim.engine", "run_inproc"), ("vehicle_dcc.ros.orchestrate", "run_ros")],

@@ -67,7 +67,7 @@ def sine_tracking_rms(config, amplitude_m=0.01, frequency_hz=1.0, seconds=3.0, r
 def test_tuned_position_loop_tracks_a_1hz_10mm_sine():
     config = load_config(TUNED)
     rms, peak = sine_tracking_rms(config)
-    # Measured 2.3 mm RMS (23 % of the amplitude; bench/tune_inner_loop.py prints the whole grid), far
+    # Measured 2.3 mm RMS (23 % of the amplitude; tools/design/tune_inner_loop.py prints the whole grid), far
     # from saturating (peak ~1 mA of 10 mA). The plant's velocity-type valve with a lightly damped
     # 17-20 Hz wheel/oil mode caps a stable loop at a few Hz (docs/results.md).
     assert rms < 3.5e-3, f"tracking RMS {rms * 1e3:.2f} mm"

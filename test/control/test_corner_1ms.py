@@ -1,6 +1,6 @@
 """The corner designed for a 1 ms loop (config/dcc_corner_1ms.yaml) against the realism issue's DCC targets,
 at its 1 ms, as deterministic simulations; and its published figures (docs/data/corner_period.json,
-``designed_1ms``, written by bench/corner_period.py) against fresh runs.
+``designed_1ms``, written by tools/design/corner_period.py) against fresh runs.
 
 Unlike the built-in 4 ms corner (test_realistic_targets.py, which records where it misses), this one is
 required to meet each target outright: the test roads, every ISO sweep road, the detectors, saturation and

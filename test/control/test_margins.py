@@ -242,7 +242,7 @@ ROOT = default_config_dir().parent
 
 
 def test_the_period_bench_measures_the_4_ms_margins_the_margins_command_publishes():
-    """docs/data/corner_period.json (bench/corner_period.py) and docs/data/margins.json (vehicle-dcc margins) are
+    """docs/data/corner_period.json (tools/design/corner_period.py) and docs/data/margins.json (vehicle-dcc margins) are
     two runs of the same measurement at 4 ms."""
     period = json.loads((ROOT / "docs" / "data" / "corner_period.json").read_text())["margins"]["4 ms"]
     published = json.loads((ROOT / "docs" / "data" / "margins.json").read_text())["controllers"]["dcc"]

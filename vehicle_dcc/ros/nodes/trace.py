@@ -3,7 +3,7 @@
 Off unless ``VEHICLE_DCC_TRACE_DIR`` names a directory (the orchestrator passes its environment to every
 node). Then each node keeps one tuple per event in memory, ``(time.monotonic(), event, *values)`` (one
 clock for every process of the machine, so the plant's, the corners' and the M-PID node's events line up
-with each other and with bench/host_stalls.py's stalls), and writes them as JSON lines to
+with each other and with tools/diagnostics/host_stalls.py's stalls), and writes them as JSON lines to
 ``<dir>/trace_<node>.json`` when it closes. Nothing is written while the node runs: a write on the
 control thread is what cost a corner nine deadlines once (nodes.common.FileWriter). When the trace is
 off, :func:`open_trace` returns None and a node's hot path pays one ``is not None`` test per event.

@@ -3,11 +3,11 @@
 On the ISO sweep (docs/results.md) the shipped corner is below HPS at 10-30 km/h and above it in PTP and
 RMS at 40-60 km/h. This splits the body acceleration (the sweep's own roads, same seeds, realistic plant)
 into frequency bands with Welch's method and prints DCC / HPS of each band's RMS, at the shipped 4 ms
-corner period and at 1 ms (ProjectConfig.at_control_period, as bench/corner_period.py): the loss sits
+corner period and at 1 ms (ProjectConfig.at_control_period, as tools/design/corner_period.py): the loss sits
 mostly above ~16 Hz, at the ~20-30 Hz wheel/oil-column mode the 4 ms delay chain cannot damp, and a 30 km/h
 road has no content above 23.6 Hz. Writes docs/data/high_speed_bands.json; tools/results_tables.py prints it (docs/controllers.md).
 
-    .venv/bin/python bench/high_speed_bands.py --out docs/data/high_speed_bands.json
+    .venv/bin/python tools/design/high_speed_bands.py --out docs/data/high_speed_bands.json
 """
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, help="JSON file to write")
     args = parser.parse_args(argv)
-    data = {"what": "bench/high_speed_bands.py: DCC / HPS body-acceleration RMS per band, realistic plant, "
+    data = {"what": "tools/design/high_speed_bands.py: DCC / HPS body-acceleration RMS per band, realistic plant, "
                     "ISO sweep roads",
             "bands_hz": [list(b) for b in BANDS_HZ],
             "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S}}

@@ -9,7 +9,7 @@ hypervisor (or the host) not running the virtual CPU; the machine's ``steal`` ti
 (``vehicle_dcc.ros.rt_sched.stolen_s``). The stalls' ends fall on a 100 ms grid of the monotonic clock,
 which is what a CPU-bandwidth quota period of the host looks like (docs/graph.md, "Real time").
 
-Run alone: ``.venv/bin/python bench/host_stalls.py [--seconds 20] [--threshold-ms 0.5] [--json FILE]
+Run alone: ``.venv/bin/python tools/diagnostics/host_stalls.py [--seconds 20] [--threshold-ms 0.5] [--json FILE]
 [--until-file PATH]``; it prints
 per CPU the number of wake-ups later than the threshold, the stalls (a run of late wake-ups is one
 stall), their longest, and the phase of their ends within 100 ms. Needs SCHED_FIFO (root or
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--threshold-ms", type=float, default=0.5)
     parser.add_argument("--json", default="", help="also write every stall (end on time.monotonic(), length "
-                        "in ms) per CPU to this file, to set them beside a traced run (bench/rt_trace.py)")
+                        "in ms) per CPU to this file, to set them beside a traced run (tools/diagnostics/rt_trace.py)")
     parser.add_argument("--until-file", default="", help="stop before --seconds are over once this file exists")
     parser.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)  # the child's own CPU
     args = parser.parse_args(argv)

@@ -15,7 +15,7 @@ Per road and variant: body-acceleration peak-to-peak and RMS as ratios to the HP
 valve's saturation fraction, and the valve current's r.m.s. above 20 Hz as a fraction of rated (the
 limit-cycle detector, vehicle_dcc.sim.metrics.limit_cycle_metrics; worst corner).
 
-Run: ``nice -n 10 .venv/bin/python bench/ablate_force_loop.py --out docs/data/ablation.json``
+Run: ``nice -n 10 .venv/bin/python tools/design/ablate_force_loop.py --out docs/data/ablation.json``
 (about 60 in-process runs of 20 s; a few minutes on one core). Prints a markdown table per plant.
 """
 from __future__ import annotations
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
     for plant, base in plant_configs(args.plant).items():
         results[plant] = ablate(plant, base, args.roads, args.variants, log=lambda s: print(s, file=sys.stderr))
         results[plant]["force_loop"] = base.force_loop.__dict__ | {"dcc_corner_loop": VC}
-    doc = {"description": "bench/ablate_force_loop.py: DCC corner-law ablation; ratios to the HPS on the same "
+    doc = {"description": "tools/design/ablate_force_loop.py: DCC corner-law ablation; ratios to the HPS on the same "
                           "plant; HF = valve current r.m.s. above 20 Hz over rated, worst corner",
            "roads": list(args.roads), "plants": results}
     args.out.parent.mkdir(parents=True, exist_ok=True)

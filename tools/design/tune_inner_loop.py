@@ -2,7 +2,7 @@
 
 It never looks at a road scenario or at the paper's Table 2/3: the only inputs are stroke-tracking
 tests on the full nonlinear truck standing on a flat road and a standstill stability check of the
-DCC force loop. Run: ``.venv/bin/python bench/tune_inner_loop.py [--samples N] [--refine M]``
+DCC force loop. Run: ``.venv/bin/python tools/design/tune_inner_loop.py [--samples N] [--refine M]``
 (5-20 minutes on one core with the defaults, depending on load: most draws fail the first grid point and stop early;
 deterministic: fixed seeds).
 
@@ -26,7 +26,7 @@ the last 1.5 s, both with the nominal b0 and with b0 / 1.5 (an inner loop 1.5x m
 designed: gain margin).
 
 Search space (the paper's structure; docs/interpretation.md "Controllers"). The stroke plant is
-velocity-type (bench/identify_b0.py: K_v ~ 60 (m/s)/A), so the NFITSMC gains are drawn as
+velocity-type (tools/design/identify_b0.py: K_v ~ 60 (m/s)/A), so the NFITSMC gains are drawn as
 loop-shaping quantities and mapped back: with g = K_v / b0 (the law's current-to-rate gain),
 k1 (integral corner of k1 * integral, 1/s), c_v = k1 g (velocity-error loop gain of the k1 s term),
 w_p = g sigma1 |10 mm|^(alpha1 - 1) (position-loop bandwidth at 10 mm), sigma2 g, and c_k = k2 g / phi
@@ -54,7 +54,7 @@ from vehicle_dcc.params import load_config
 from vehicle_dcc.model.scenarios import load_scenario
 from vehicle_dcc.sim.servo_bench import run_sine
 
-RATE_GAIN_M_S_A = 60.0      # K_v from bench/identify_b0.py (1 mA step on the standing truck)
+RATE_GAIN_M_S_A = 60.0      # K_v from tools/design/identify_b0.py (1 mA step on the standing truck)
 PAPER_K2 = 1.6
 POINTS = [(a, f) for a in (0.005, 0.01, 0.02, 0.04) for f in (0.5, 1.0, 2.0, 3.0)]
 SCORED = [(a, f) for a, f in POINTS if a * 2.0 * math.pi * f <= 0.3]
@@ -168,7 +168,7 @@ def main() -> int:
     # The first implementation's structure, where this search ran: the paper's NFITSMC, no force filter, rigid
     # servo-mode corners, the paper's impedance gains (config/paper_simulation.yaml); only the inner loop's
     # gains are searched. (The built-in defaults now run the flow-linearised servo: docs/controllers.md.)
-    base = load_config(Path(__file__).resolve().parent.parent / "config" / "paper_simulation.yaml")
+    base = load_config(Path(__file__).resolve().parents[2] / "config" / "paper_simulation.yaml")
     log = open(args.log, "a") if args.log else None
     best = None
     started = time.perf_counter()

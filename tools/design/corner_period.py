@@ -14,7 +14,7 @@ measures them (``margins``: docs/margins.md; a delay margin is in samples of tha
 milliseconds too); and the flat-road step's valve current that the limit-cycle rule reads, over the whole
 band and below margin_search.JUDGEMENT_BAND_HZ (``flat_road_current``). tools/results_tables.py prints them.
 
-    .venv/bin/python bench/corner_period.py --out docs/data/corner_period.json
+    .venv/bin/python tools/design/corner_period.py --out docs/data/corner_period.json
 """
 from __future__ import annotations
 
@@ -128,7 +128,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, help="JSON file to write")
     args = parser.parse_args()
-    data = {"what": "bench/corner_period.py: the shipped DCC corner at each control period: ratios to HPS, "
+    data = {"what": "tools/design/corner_period.py: the shipped DCC corner at each control period: ratios to HPS, "
                     "stability margins, the flat-road step's valve current",
             "periods": {f"{p * 1e3:g} ms": measure(p) for p in PERIODS_S},
             "sweep": {f"{p * 1e3:g} ms": sweep(p) for p in PERIODS_S},

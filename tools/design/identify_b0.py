@@ -7,6 +7,8 @@ time). See docs/interpretation.md "Controllers" for how the tuned set uses it.
 """
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from vehicle_dcc.params import load_config
@@ -15,6 +17,7 @@ from vehicle_dcc.model.scenarios import scenario_from_mapping
 
 
 def main() -> int:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     config = load_config()
     flat = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 1.0, "road": {"components": []}},
                                  default_name="flat", where="identify_b0")

@@ -2,7 +2,7 @@
 
 It runs one real-time graph (``--rt-scheduling`` as bench_graph.py, busy loops beside) with the nodes'
 timing trace on (vehicle_dcc.ros.nodes.trace: every node notes its control-path events on
-``time.monotonic()``), optionally with bench/host_stalls.py's FIFO-99 sleepers beside it, and then says
+``time.monotonic()``), optionally with tools/diagnostics/host_stalls.py's FIFO-99 sleepers beside it, and then says
 for every missed step k (deadline D_k = the clock's start + k periods):
 
 - whether the plant sent it at all ("not sent": its whole period was over before it began) and how long
@@ -16,7 +16,7 @@ for every missed step k (deadline D_k = the clock's start + k periods):
 
 and a count of the misses by cause, with and without a stall overlapping.
 
-Run alone: ``.venv/bin/python bench/rt_trace.py --controller mpid --duration 20 [--params FILE]
+Run alone: ``.venv/bin/python tools/diagnostics/rt_trace.py --controller mpid --duration 20 [--params FILE]
 [--busy-loops 1] [--probe] [--out DIR] [--json FILE]``; ``--analyse DIR`` reads a kept run again.
 """
 from __future__ import annotations
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--params", action="append", default=[])
     parser.add_argument("--busy-loops", type=int, default=1)
-    parser.add_argument("--probe", action="store_true", help="bench/host_stalls.py beside the run")
+    parser.add_argument("--probe", action="store_true", help="tools/diagnostics/host_stalls.py beside the run")
     parser.add_argument("--out", default="", help="keep the run, the traces and the stalls here")
     parser.add_argument("--analyse", default="", help="only analyse a kept --out directory")
     parser.add_argument("--json", default="", help="write the analysis here")

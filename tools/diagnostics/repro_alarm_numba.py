@@ -10,12 +10,13 @@ cache (so every round compiles), and then runs the plant. Outcomes seen (docs/re
 StopIteration" on every later compile, "Exception ignored on calling ctypes callback function" and a
 segmentation fault in llvmlite's Module._dispose, called from ObjectRef.__del__ (a module freed twice).
 
-    NUMBA_CACHE_DIR=$(mktemp -d) .venv/bin/python -X faulthandler tools/repro_alarm_numba.py SEED [ROUNDS]
+    NUMBA_CACHE_DIR=$(mktemp -d) .venv/bin/python -X faulthandler tools/diagnostics/repro_alarm_numba.py SEED [ROUNDS]
 
 Exit 0: the process survived every round; 1: numba raised something else; 139 (-11): segmentation fault.
 """
 from __future__ import annotations
 
+import argparse
 import hashlib
 import os
 import random
@@ -40,11 +41,14 @@ def _raise(*_):
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("seed", type=int, nargs="?", default=0, help="seed of the random delays (0)")
+    parser.add_argument("rounds", type=int, nargs="?", default=40, help="interrupted compiles (40)")
+    args = parser.parse_args()
     if "NUMBA_CACHE_DIR" not in os.environ:
         print("set NUMBA_CACHE_DIR to an empty directory, or numba loads the kernels from the cache", file=sys.stderr)
         return 2
-    seed = int(sys.argv[1]) if len(sys.argv) > 1 else 0
-    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 40
+    seed, rounds = args.seed, args.rounds
     rng = random.Random(seed)
     config = load_config()
     flat = scenario_from_mapping({"speed_m_s": 0.0, "duration_s": 1.0, "road": {"components": []}},

@@ -13,7 +13,7 @@ phi in [1e-3, 0.05] m, FDO Lipschitz bound L in {1e-9 (off), 1, 10, 100, 1000} w
 Score: feasible if the 10 mm / 1 Hz sine has <= 1 % saturation and the standstill after it is
 <= 0.02 mm peak-to-peak and decaying (the issue's criteria); among the feasible, the lowest 10 mm / 1 Hz
 RMS error. Prints every feasible draw and the best as a YAML overlay; ``--json`` writes all draws.
-Run: .venv/bin/python bench/search_nfitsmc_velocity.py --samples 200 --json out/nfitsmc_velocity.json
+Run: .venv/bin/python tools/design/search_nfitsmc_velocity.py --samples 200 --json out/nfitsmc_velocity.json
 """
 from __future__ import annotations
 
