@@ -15,7 +15,7 @@ import pytest
 import vehicle_dcc
 
 PACKAGE_DIR = Path(vehicle_dcc.__file__).resolve().parent
-KERNEL = ("errors", "params", "signals", "corners", "topics", "kernel_cache")
+KERNEL = ("errors", "params", "signals", "corners", "topics", "kernel_cache", "architectures")
 # Who may import whom, between the parts of the package (the arrows of docs/architecture.md).
 ALLOWED = {
     "kernel": set(),

@@ -150,8 +150,14 @@ class CompiledLoop:
 
     @staticmethod
     def supports(central, corner_controllers) -> bool:
-        """Whether this loop can run these controllers (every corner law compiled)."""
-        return corner_controllers is None or all(getattr(c, "compiled", False) for c in corner_controllers)
+        """Whether this loop can run these laws: every corner the built-in cascade with its compiled kernel, and
+        the central law none or the built-in M-PID (a user's law runs in the Python loop)."""
+        from ..control import CornerController, MpidController  # noqa: PLC0415
+
+        if corner_controllers is None:
+            return True
+        return ((central is None or type(central) is MpidController)
+                and all(type(c) is CornerController and c.compiled for c in corner_controllers))
 
     def run(self, recorder, layout, steps: int) -> int:
         """Up to ``steps`` steps (fewer at the end of the sensor model's block of draws) into ``recorder``;

@@ -23,10 +23,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import architectures
 from ..errors import ConfigError
 from ..params import ProjectConfig
 
-CONTROLLERS = ("hps", "mpid", "dcc")
+CONTROLLERS = architectures.builtin_names()   # the built-in architectures; a user's own register beside them
 COMPILED_BLOCK_STEPS = 1000   # steps per call of the compiled loop (4 s at 4 ms; progress between blocks)
 
 # Per-step values kept from each CornerCommand, as (record key, attribute, dtype).
@@ -305,22 +306,15 @@ class RunResult:
 
 
 def check_controller(controller: str) -> str:
-    if controller not in CONTROLLERS:
-        raise ConfigError(f"controller = {controller!r}: one of {', '.join(CONTROLLERS)}")
-    return controller
+    """``controller`` if it names an architecture (vehicle_dcc.architectures), else one error line."""
+    return architectures.architecture(controller).name
 
 
 def build_controllers(config: ProjectConfig, controller: str):
-    """(central M-PID or None, per-corner controllers or None) for a controller name."""
-    from ..control import CornerController, MpidController  # noqa: PLC0415
+    """(central law or None, per-corner guarded laws or None) of the architecture ``controller``."""
+    from ..control.registry import build_laws  # noqa: PLC0415
 
-    check_controller(controller)
-    corners = config.vehicle.geometry.ids
-    if controller == "hps":
-        return None, None
-    mode = "servo" if controller == "mpid" else "dcc"
-    central = MpidController(config) if controller == "mpid" else None
-    return central, [CornerController(c, config, mode) for c in corners]
+    return build_laws(config, controller)
 
 
 class _IdealCorner:
@@ -404,7 +398,7 @@ def run_ideal(config: ProjectConfig, scenario, *,
 def run_inproc(config: ProjectConfig, scenario, controller: str, *,
                progress: Callable[[float, float, float], None] | None = None,
                compiled_loop: bool = True) -> RunResult:
-    """Run ``scenario`` with ``controller`` ("hps" | "mpid" | "dcc") in this process.
+    """Run ``scenario`` with architecture ``controller`` ("hps" | "mpid" | "dcc" or a registered one) here.
 
     ``progress(sim_time_s, total_s, wall_s)`` is called about once per wall-clock second (at most once per
     block of the compiled loop, 4 simulated seconds). ``compiled_loop`` false steps the Python loop below even where
@@ -415,8 +409,8 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     from .compiled_loop import CompiledLoop  # noqa: PLC0415
     from .metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
-    check_controller(controller)
-    plant = Plant(config, scenario, suspension="passive" if controller == "hps" else "active")
+    arch = architectures.architecture(controller)
+    plant = Plant(config, scenario, suspension=arch.suspension)
     central, corner_controllers = build_controllers(config, controller)
     corners = config.vehicle.geometry.ids
     # The CAN bus between the central node and the corners (control/mpid.py "Timing"): the references
@@ -431,10 +425,11 @@ def run_inproc(config: ProjectConfig, scenario, controller: str, *,
     # log_row(), read without building per-step objects (CornerController.update_values, plant.sensor_lists,
     # plant.log_vector). The ROS engine steps the object interface and gets identical values.
     ticker = _ProgressTicker(progress, scenario.duration_s)
-    if compiled_loop and CompiledLoop.supports(central, corner_controllers):
+    laws = None if corner_controllers is None else [c.law for c in corner_controllers]   # inside the guard
+    if compiled_loop and CompiledLoop.supports(central, laws):
         # The same loop compiled (sim/compiled_loop.py: the same kernels in the same order), a block of steps
-        # per call; the stroke-servo cascade's corners, which are not compiled, take the loop below.
-        loop = CompiledLoop(plant, central, corner_controllers, config.mpid.reference_latency_steps)
+        # per call; laws that are not compiled (the stroke-servo cascade, a user's own) take the loop below.
+        loop = CompiledLoop(plant, central, laws, config.mpid.reference_latency_steps)
         while not plant.finished:
             loop.run(recorder, layout, COMPILED_BLOCK_STEPS)
             ticker.tick(plant.time_s)
