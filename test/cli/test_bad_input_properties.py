@@ -30,6 +30,7 @@ from hypothesis import strategies as st
 from vehicle_dcc import cli
 from vehicle_dcc.control import CornerController, MpidController
 from vehicle_dcc.control.impedance import stroke_limits_m
+from vehicle_dcc.control.registry import make_corner_law
 from vehicle_dcc.errors import BagError, ConfigError, VehicleDccError
 from vehicle_dcc.model.road import COMPONENT_TYPES
 from vehicle_dcc.model.scenarios import SCENARIO_KEYS, scenario_from_mapping
@@ -37,7 +38,7 @@ from vehicle_dcc.params import ALL_SECTIONS, load_config, load_yaml
 from vehicle_dcc.recording import BagReader, BagWriter, recover
 from vehicle_dcc.reliability.faults import DELAY_TARGETS, PROCESS_TARGETS, parse_fault
 from vehicle_dcc.signals import (FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED,
-                                 CornerMeasurement, ImuSample, StrokeReferenceSample, guard_command)
+                                 CornerMeasurement, ImuSample, StrokeReferenceSample)
 
 CASES: Counter = Counter()
 PROPERTY = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -265,7 +266,7 @@ class _WouldRun(Exception):
 # earlier version stopped accepted commands with a 1 s SIGALRM whose handler raised, and an exception
 # raised at whatever bytecode runs when the signal lands broke numba's first compile of the plant
 # kernels inside servo-response (llvmlite objects freed twice, then a segmentation fault, or
-# "RuntimeError: no compiled object yet" for the rest of the session; docs/reliability.md,
+# "RuntimeError: no compiled object yet" for the rest of the session; docs/journal/2026-12-reliability.md,
 # tools/diagnostics/repro_alarm_numba.py). Every subcommand is listed, the ones that finish on their own with an
 # empty list, so a new one has to say where its work starts (test_every_subcommand_says_where_its_work_starts).
 WORK_ENTRIES: dict[str, list[tuple[str, str]]] = {
@@ -446,7 +447,8 @@ STROKE_LOW, STROKE_HIGH = stroke_limits_m(CONFIG)
 
 
 # Up to 1e300 (and NaN/inf): the laws themselves must cope. Beyond (~8e307) a law may overflow to NaN;
-# the node's guard_command is then what keeps the valve at null (second property).
+# the output guard every law runs behind (control.safety.SafeCornerLaw, in the engines and the node) then
+# keeps the valve at null (second property).
 sensor_float = st.floats(min_value=-1e300, max_value=1e300) | st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
 
 
@@ -486,12 +488,11 @@ def test_corner_law_answers_any_float64_with_a_finite_rated_current_and_flags(mo
 @given(mode=st.sampled_from(["dcc", "servo"]), sequence=measurement_sequence(any_float))
 def test_corner_node_guard_keeps_the_valve_finite_for_every_float64_including_near_max(mode, sequence):
     CASES["corner handler sequences (full float64, guarded)"] += 1
-    law = CornerController("l1", CONFIG, mode)
+    law = make_corner_law(mode, "l1", CONFIG)
     for m, reference in sequence:
-        raw = law.update(m, reference)
-        command = guard_command(raw)
+        command = law.update(m, reference)
         assert math.isfinite(command.current_a) and abs(command.current_a) <= RATED_A, command
-        if not math.isfinite(raw.current_a):
+        if not math.isfinite(law.law.current_a):
             CASES["law overflowed to a non-finite current (guarded)"] += 1
             assert command.fallback and command.faults & FAULT_NONFINITE_INPUT
 
