@@ -33,7 +33,9 @@ ALLOWED = {
 }
 ROS_PACKAGES = ("rclpy", "rosidl_runtime_py", "rosgraph_msgs", "std_msgs", "sensor_msgs", "builtin_interfaces",
                 "rcl_interfaces", "vehicle_dcc_msgs")
-ROS_ALLOWED = ("ros", "commands")  # commands.replay re-runs a controller node on a bag
+ROS_ALLOWED = ("ros",)   # rclpy and the message packages are imported under ros/ only, without exceptions
+# The command line sits above ros/ and imports its modules, so only the parts below it load without rclpy.
+RCLPY_FREE_EXCLUDES = ("ros", "commands")
 
 
 def _modules() -> dict[str, tuple[Path, bool]]:
@@ -154,7 +156,7 @@ def test_rclpy_only_in_the_ros_side():
 def test_the_core_imports_without_rclpy():
     """Every module outside ros/ and commands/ imports in a fresh interpreter without loading rclpy,
     and so does the facade, including run_inproc."""
-    core = sorted(f"vehicle_dcc.{m}" if m else "vehicle_dcc" for m in MODULES if _part(m) not in ROS_ALLOWED)
+    core = sorted(f"vehicle_dcc.{m}" if m else "vehicle_dcc" for m in MODULES if _part(m) not in RCLPY_FREE_EXCLUDES)
     code = ("import importlib, sys\n"
             f"for name in {core!r}: importlib.import_module(name)\n"
             "from vehicle_dcc import run_inproc, load_config, load_scenario\n"

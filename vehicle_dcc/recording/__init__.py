@@ -11,7 +11,7 @@ A single ``.mcap`` file is accepted wherever a bag is read. The serialized CDR b
 exactly as received (raw subscriptions), so nothing here needs rclpy: schemas come from the
 ``share/<pkg>/msg/*.msg`` files of the ROS install that built the messages, decoding from
 ``mcap_ros2``. The ROS side (raw subscriptions, replay) lives in vehicle_dcc/ros/nodes/recording.py
-and vehicle_dcc/commands/replay.py.
+and vehicle_dcc/ros/replay.py.
 
 Robustness: a writer flushes every finished chunk to the operating system and finishes a chunk
 at least every ``flush_interval_s``, so a hard kill loses at most the unfinished chunk;

@@ -20,7 +20,8 @@ from typing import Mapping, Sequence
 
 import yaml
 
-from .. import topics
+from .. import architectures, topics
+from ..control.registry import corner_law_spec
 from ..errors import GraphError
 from ..model.scenarios import scenario_to_mapping
 from ..params import ProjectConfig
@@ -185,25 +186,27 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                        # would take every /clock sample a second time, deserialized, one delivery a step more.
                        "receive_time:=clock", use_sim_time=False),
             logs / f"{topics.LOGGER_NODE}.log", expected_subscriptions=full(topics.IMU)))
-    if controller != "hps":
-        mode = "servo" if controller == "mpid" else "dcc"
+    arch = architectures.architecture(controller)
+    if arch.active:
+        mode = arch.corner_law   # the corner node's mode parameter: the registered corner law it runs
+        follows = corner_law_spec(mode).takes_reference
         # A servo corner must give up on a missing reference (answering with FAULT_REFERENCE_LOST) before
         # the plant gives up on the corner: otherwise, with step_timeout_s below the corner's 2 s, the plant
         # declares every corner lost while the central node is gone and then steps without waiting for any,
         # and a restarted central node's references reach corners that are steps behind: all "stale"
         # (the issue-8 leftover, measured in docs/reliability.md).
-        reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if mode == "servo" else []
+        reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if follows else []
         # In real time the plant does not wait for a late answer, so a servo corner does not wait for a late
         # reference either: it applies the newest it has and counts it (corner_controller, late_reference).
         # In lockstep it waits, which keeps the run bit-identical to the in-process engine.
-        if mode == "servo" and timing == "realtime":
+        if follows and timing == "realtime":
             reference_timeout.append("late_reference:=hold")
         # In real time a controller takes only its newest sensor sample (nodes.common.NEWEST_SAMPLE_QOS).
         newest = ["newest_sample_only:=true"] if timing == "realtime" else []
         for corner in corners:
             name = topics.node_name_corner(corner)
             subs = [topics.corner_pressure(corner), topics.corner_stroke(corner)]
-            if mode == "servo":
+            if follows:
                 subs.append(topics.corner_stroke_reference(corner))
             nodes.append(NodeProcess(name, "corner", corner,
                                      argv("corner_controller", name, params, f"corner:={corner}",
@@ -216,7 +219,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                                 *bus_params, use_sim_time=False),
                                      logs / f"{name}.log", expected_subscriptions=full(*subs),
                                      expected_publications=full(topics.corner_valve_current(corner))))
-    if controller == "mpid":
+    if arch.centralized:
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
                                  argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
                                       *(["newest_sample_only:=true"] if timing == "realtime" else []),
@@ -226,7 +229,7 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                  logs / f"{topics.MPID_NODE}.log", expected_subscriptions=full(topics.IMU)))
     fault_list = "[" + ", ".join(f'"{f}"' for f in sensor_faults) + "]" if sensor_faults else '[""]'
     holds = sorted({int(k) for k in hold_steps})
-    plant_subs = [topics.corner_valve_current(c) for c in corners] if controller != "hps" else []
+    plant_subs = [topics.corner_valve_current(c) for c in corners] if arch.active else []
     if holds:
         plant_subs.append(topics.FAULTS_CARRIED_OUT)
     nodes.append(NodeProcess(

@@ -33,7 +33,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .. import topics
+from .. import architectures, topics
 from ..bus.secoc import KEY_ENV, new_run_key
 from ..errors import ConfigError, GraphError
 from ..params import ProjectConfig
@@ -153,7 +153,9 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        process_prefix, observers, namespace, rt_scheduling=False, cpu_affinity=None) -> RunResult:
     from ..sim.metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
-    env = isolated_environment(domain_id)
+    # A user's own laws (registered from the user's file in this process) are imported again by every node
+    # process: the plant needs the architecture, the corners and the central node their laws.
+    env = dict(isolated_environment(domain_id), **architectures.user_modules_environment())
     env.update(process_env or {})
     # The run's SecOC key reaches only the processes that sign or verify references.
     control_env = dict(env, **{KEY_ENV: new_run_key().hex()}) if authenticate else env
@@ -358,7 +360,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
         # share of missed deadlines no scheduling inside the machine can prevent (rt_sched.stolen_s).
         extra["realtime"]["stolen_s"] = (stolen_at_end - stolen_at_start) \
             if stolen_at_start is not None and stolen_at_end is not None else None
-        if controller == "mpid":
+        if architectures.architecture(controller).centralized:
             extra["realtime"]["late_references"] = late_references(run_path, config.vehicle.geometry.ids)
     if record:
         extra["record"] = str(record)
