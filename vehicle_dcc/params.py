@@ -40,9 +40,11 @@ from .errors import ConfigError
 
 
 def _param(default: Any, description: str, *, low: float | None = None, high: float | None = None,
-           low_open: bool = False, choices: tuple[str, ...] | None = None) -> Any:
-    """A dataclass field carrying the parameter's description, numeric bounds or (strings) its choices."""
-    meta = {"description": description, "low": low, "high": high, "low_open": low_open, "choices": choices}
+           low_open: bool = False, choices: tuple[str, ...] | None = None, unit: str | None = None) -> Any:
+    """A dataclass field carrying the parameter's description, numeric bounds or (strings) its choices.
+    Its unit is the description's ``[...]`` unless ``unit`` is given (:func:`_unit_of`)."""
+    meta = {"description": description, "low": low, "high": high, "low_open": low_open, "choices": choices,
+            "unit": unit}
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -198,12 +200,13 @@ class SimulationParams:
 
     control_period_s: float = _param(0.004, "control period Ts [s] (the prototype's 4 ms)", low=1e-4, high=0.1)
     substeps: int = _param(10, "integration sub-steps per control period (fixed-step RK4; 10 = 0.4 ms, "
-                                   "halving it changes the metrics < 0.05 %, docs/physics.md)", low=1, high=10000)
+                                   "halving it changes the metrics < 0.05 %, docs/physics.md)", low=1, high=10000,
+                        unit="-")
 
     command_delay_samples: int = _param(
         1, "extra control periods between a corner's command and its valve (0 = the prototype's timing: "
         "u[k] from sample k held over [k, k+1]; 1 = a servo module that answers one sample late)",
-        low=0, high=40)   # 40: room for the margins' delay scan at a 1 ms corner period (docs/margins.md)
+        low=0, high=40, unit="samples")   # 40: room for the margins' delay scan at a 1 ms corner period (docs/margins.md)
 
     @property
     def integration_step_s(self) -> float:
@@ -337,7 +340,7 @@ class ServoParams:
     ``flow_linearized`` is the recommended loop (vehicle_dcc/control/servo.py); ``nfitsmc`` is the paper's
     NFITSMC + FDO on the acceleration-type model (eqs. 10, 15-17; its gains are the ``dcc.smc_*`` and
     ``dcc.observer_*`` parameters); ``nfitsmc_velocity`` is the same law reduced to the velocity-type
-    model x1' = f + b0 u with the FDO on the stroke alone (docs/controllers.md).
+    model x1' = f + b0 u with the FDO on the stroke alone (docs/stroke-servo.md).
     In servo mode the corner also emulates a base impedance (the compliant M-PID reading): the central
     stroke reference offsets a spring-damper of ``compliance_stiffness_n_m`` and ``compliance_damping_n_s_m``
     on the corner's own force; damping 0 turns it off (a rigid position servo, the literal reading).
@@ -373,7 +376,7 @@ class MpidParams:
     reference_latency_steps: int = _param(
         1, "control periods between the IMU sample a stroke reference is computed from and the step the "
         "corners apply it (1 = the prototype's CAN bus: cycle k's references are applied in cycle k+1; "
-        "0 = the same step, no bus); docs/controllers.md", low=0, high=10)
+        "0 = the same step, no bus); docs/controllers.md", low=0, high=10, unit="samples")
 
 
 FORCE_LOOPS = ("stroke_servo", "velocity_compensated")
@@ -518,7 +521,7 @@ class ProjectConfig:
     def at_control_period(self, period_s: float) -> "ProjectConfig":
         """This configuration with the corner loop at ``period_s`` and the plant's RK4 step kept at the shipped
         0.4 ms (``substeps`` = period / 0.4 ms, rounded, at least 1): the 2 and 1 ms corner loops of the
-        benchmarks, docs/controllers.md "A faster local loop"."""
+        benchmarks, docs/corner-results.md "A faster local loop"."""
         return self.replace(simulation={"control_period_s": period_s,
                                         "substeps": max(1, round(period_s / SHIPPED_INTEGRATION_STEP_S))})
 
@@ -565,20 +568,32 @@ RUNTIME_PARAMETERS: dict[str, tuple[str, ...]] = {
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One schema parameter as a ROS node declares it: default, description and the loader's bounds."""
+    """One parameter as a node declares it: name, default (whose type is the parameter's), description,
+    unit, and the bounds (``low``/``high``, each closed unless ``low_open``/``high_open``) or the
+    ``choices`` of a string. The project sections' specs come from their dataclass fields
+    (:func:`parameter_specs`), the nodes' own from :data:`NODE_LOCAL_PARAMETERS`."""
 
     name: str
     default: Any
     description: str
-    low: float | None
-    high: float | None
-    low_open: bool
-    choices: tuple[str, ...] | None
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] | None = None
+    unit: str = ""
+    high_open: bool = False
 
     @property
     def kind(self) -> type:
-        """bool, int, float, str or tuple (a list of numbers)."""
-        return tuple if isinstance(self.default, list) else type(self.default)
+        """bool, int, float, str or tuple (a list)."""
+        return tuple if isinstance(self.default, (list, tuple)) else type(self.default)
+
+    @property
+    def item_kind(self) -> type | None:
+        """A list's entry type (float for the project's lists of numbers), None for a scalar."""
+        if self.kind is not tuple:
+            return None
+        return type(self.default[0]) if self.default else float
 
     def range_text(self) -> str:
         """The bounds as the description states them ('' when there are none)."""
@@ -588,8 +603,185 @@ class ParameterSpec:
         if self.low is not None:
             parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
         if self.high is not None:
-            parts.append(f"<= {self.high:g}")
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
         return ", ".join(parts)
+
+    def check(self, value: Any, *, where: str = "") -> Any:
+        """``value`` as this parameter holds it (an integer given for a number becomes that number, a tuple a
+        list), or one ConfigError line naming parameter and value: the type, then the bounds or choices.
+        ``where`` ("parameter of node corner_controller_l1") is added to a type error."""
+        suffix = f" ({where})" if where else ""
+        if self.kind is tuple:
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(f"{self.name} = {value!r}: expected a list of {_KIND_WORDS[self.item_kind]}s"
+                                  f"{suffix}")
+            return [self._scalar(item, self.item_kind, value, suffix) for item in value]
+        value = self._scalar(value, self.kind, value, suffix)
+        if self.choices and value not in self.choices:
+            raise ConfigError(f"{self.name} = {value!r}: must be one of {', '.join(self.choices)}")
+        if self.low is not None and not (value > self.low if self.low_open else value >= self.low):
+            raise ConfigError(f"{self.name} = {value!r}: must be {'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None and not (value < self.high if self.high_open else value <= self.high):
+            raise ConfigError(f"{self.name} = {value!r}: must be {'<' if self.high_open else '<='} {self.high:g}")
+        return value
+
+    def _scalar(self, value: Any, kind: type, whole: Any, suffix: str) -> Any:
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            return float(value)
+        if type(value) is not kind:
+            what = _KIND_WORDS[kind] if whole is value else f"a list of {_KIND_WORDS[kind]}s"
+            raise ConfigError(f"{self.name} = {whole!r}: expected {what}{suffix}")
+        return value
+
+
+_KIND_WORDS = {bool: "true or false", int: "a whole number", float: "a number", str: "a string"}
+
+
+def _unit_of(description: str) -> str:
+    """The unit a project parameter's description states: its last ``[...]`` that is not a list's
+    ``[low, high]`` ('' when it states none)."""
+    units = [u for u in re.findall(r"(?:^|\s)\[([^\[\]]+)\]", description) if ", " not in u]
+    return units[-1] if units else ""
+
+
+def _local(name: str, default: Any, unit: str, description: str, **bounds: Any) -> ParameterSpec:
+    return ParameterSpec(name, default, description, unit=unit, **bounds)
+
+
+# The nodes' own parameters (not the project's sections): what each node role declares besides the schema
+# sections it reads, with the same shape. Node processes declare them with
+# ros.nodes.common.declare_node_parameters(node, key); a group (recorders/observers, the bus impairment, the
+# real-time scheduling, the plant's fault holds) is declared by every role NODE_LOCAL_GROUPS gives it. A
+# parameter whose valid values the node decides from the run (corner: the vehicle's corners; controller and
+# mode: the architectures and laws registered, a user's among them) has no choices here: the node checks it.
+NODE_LOCAL_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
+    "plant_sim": (
+        _local("scenario", "convex10", "", "built-in scenario name or path of a scenario YAML"),
+        _local("controller", "hps", "", "architecture of the run: hps (passive, no controllers), dcc, mpid or a "
+               "registered one (vehicle_dcc.architectures)"),
+        _local("timing", "lockstep", "", "lockstep (deterministic) or realtime (wall clock)",
+               choices=("lockstep", "realtime")),
+        _local("step_timeout_s", 5.0, "s", "wall time to wait for a corner's answer before its fallback", low=0.0,
+               low_open=True),
+        _local("logger_timeout_s", 30.0, "s", "wall time a lagging logger may go without progress before the run "
+               "goes on without it", low=0.0, low_open=True),
+        _local("startup_timeout_s", 120.0, "s", "wall time to wait for every controller to answer step 0", low=0.0,
+               low_open=True),
+        _local("result_path", "", "", "write the run record to this path + .npz/.json"),
+        _local("logger_attached", False, "", "wait for a recorder on every sensor topic before the first step"),
+        _local("progress_subscribers", 0, "", "wait until /plant/progress has this many subscribers before the "
+               "first step", low=0),
+        _local("observers", 0, "", "readers outside the run (a traffic meter) every plant publisher waits for at "
+               "start", low=0),
+        _local("faults", [""], "", "sensor fault specs KIND:CORNER@TIME (nan, inf, stale, drop)"),
+    ),
+    "corner_controller": (
+        _local("corner", "l1", "", "corner id this module controls (l1, r1, l2 ...); one of the vehicle's corners"),
+        _local("mode", "dcc", "", "corner law (vehicle_dcc.control.registry): dcc (compliance control), servo "
+               "(track central stroke references) or a registered one"),
+        _local("reference_timeout_s", 2.0, "s", "wall time a servo-mode step waits for its stroke reference before "
+               "holding the valve at null", low=0.0, low_open=True),
+        _local("sensor_timeout_s", 0.5, "s", "wall time without any sensor sample (after the first) before the "
+               "valve is commanded to null", low=0.0, low_open=True),
+        _local("delay_at_s", -1.0, "s", "fault injection: hold back the answer to the first sample at or after "
+               "this simulated time (negative: never)"),
+        _local("delay_s", 0.0, "s", "fault injection: how long that answer is held back", low=0.0),
+        _local("run_steps", 0, "", "steps of the run (0: unknown); silence after the last one is its end, not a "
+               "fault", low=0),
+        _local("late_reference", "wait", "", "servo mode: wait (a step waits for the reference due at it: "
+               "lockstep, bit-identical) or hold (a step whose sensors are in before its due reference applies the "
+               "newest reference it has, counted as late: real time)", choices=("wait", "hold")),
+        _local("newest_sample_only", False, "", "real time: the sensor readers keep only the newest sample "
+               "(KEEP_LAST 1), so a corner held up answers the step now sampled instead of each step it missed "
+               "(false: every sample, lockstep)"),
+        _local("stats_file", "", "", "write reference/guard/watchdog totals as JSON here on exit"),
+    ),
+    "mpid_controller": (
+        _local("newest_sample_only", False, "", "real time: the IMU reader keeps only the newest sample "
+               "(KEEP_LAST 1), so a node held up answers the step now sampled instead of each step it missed "
+               "(false: every sample, lockstep)"),
+        _local("delay_at_s", -1.0, "s", "fault injection: hold back the references answering the first IMU "
+               "sample at or after this simulated time (negative: never)"),
+        _local("delay_s", 0.0, "s", "fault injection: how long those references are held back", low=0.0),
+    ),
+    "imu_logger": (
+        _local("output", "", "", "bag directory (or file.mcap) to record into (required)"),
+        _local("scenario", "", "", "scenario of the run (built-in name or YAML path); its name and whole YAML go "
+               "into the bag's metadata"),
+        _local("controller", "", "", "controller of the run, stored in the bag's metadata"),
+        _local("topic_regex", "", "", "record only topics whose full name matches (empty: defaults)"),
+        _local("receive_time", "node", "", "what stamps a message's receive time (the bag's log time): 'node' (the "
+               "node clock) or 'clock' (the simulated time of the newest recorded clock message, what use_sim_time "
+               "gives, without its second /clock subscription)", choices=("node", "clock")),
+        _local("stats_file", "", "", "write received/written counts per topic here on exit"),
+        _local("max_bag_duration_s", 600.0, "s", "start the bag's next file after this many seconds of receive "
+               "time (0: never); a bag directory only", low=0.0),
+        _local("max_bag_size_bytes", 0, "B", "start the bag's next file once the open one reaches this size "
+               "(0: no limit); a bag directory only", low=0),
+    ),
+    # The standalone traffic meter is not a parameter node: these are its command-line options
+    # (--output, --window-start ...), built from this table (ros/nodes/traffic_meter.py).
+    "traffic_meter": (
+        _local("output", "", "", "JSON file of the counts, written on exit (required)"),
+        _local("axles", 3, "", "axle count of the run's known topics", low=MIN_AXLES, high=MAX_AXLES),
+        _local("ready_file", "", "", "created once the known topics are subscribed ('': none)"),
+        _local("architecture", "dcc", "", "classification used for /bus_statistics",
+               choices=("dcc", "centralized")),
+        _local("window_start", 0.0, "s", "count only messages stamped at or after this simulated time"),
+        _local("window_end", math.inf, "s", "count only messages stamped before this simulated time"),
+        _local("statistics_period", 0.0, "s", "publish /bus_statistics this often (0: never)", low=0.0),
+    ),
+    # groups, declared by the roles of NODE_LOCAL_GROUPS
+    "outside_readers": (
+        _local("recorders", 0, "", "readers outside the control loop (the logger, a traffic meter) that must have "
+               "matched this node's writers before its first answer", low=0),
+        _local("observers", 0, "", "readers outside the run (a traffic meter) among the recorders: on SIGTERM this "
+               "node waits for their acknowledgements before it leaves", low=0),
+    ),
+    "bus_impairment": (
+        _local("bus_delay_cycles", 0, "cycles", "shared-bus delay of received control samples", low=0),
+        _local("bus_jitter_cycles", 0, "cycles", "extra random delay of 0..N cycles", low=0),
+        _local("bus_loss_probability", 0.0, "-", "probability that a shared-bus sample is lost", low=0.0,
+               high=1.0, high_open=True),
+        _local("bus_seed", 0, "", "seed of the impairment's random draws", low=0),
+    ),
+    "rt_scheduling": (
+        _local("rt_priority", 0, "", "SCHED_FIFO priority applied to every thread once the graph is up (0: "
+               "ordinary scheduling)", low=0, high=99),
+        _local("cpu_affinity", "", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 ('': "
+               "unchanged)"),
+        _local("rt_report_file", "", "", "write the scheduling outcome as JSON here"),
+    ),
+    "rt_sending": (
+        _local("rt_sending_priority", 0, "", "SCHED_FIFO priority of the main thread while it sends a real-time "
+               "step's samples (0: rt_priority throughout; else above rt_priority)", low=0, high=99),
+    ),
+    "fault_holds": (
+        _local("hold_at_steps", [-1], "", "lockstep: before the samples of each of these steps, hold until the "
+               "orchestrator has carried out the run's process faults up to it; [-1]: none"),
+        _local("corner_kills", [""], "", "lockstep: CORNER@STEP for each corner killed in the hold before STEP "
+               "(one of hold_at_steps); the plant holds its valve at null from there"),
+        _local("corner_restarts", [""], "", "lockstep: CORNER@STEP for each corner restarted in the hold before "
+               "STEP; taken back into the lockstep in that hold"),
+    ),
+}
+# Which groups of NODE_LOCAL_PARAMETERS each node role declares besides its own table (a corner declares the bus
+# impairment in servo mode only, where it receives a shared-bus stream).
+NODE_LOCAL_GROUPS: dict[str, tuple[str, ...]] = {
+    "plant_sim": ("rt_scheduling", "rt_sending", "fault_holds"),
+    "corner_controller": ("outside_readers", "rt_scheduling", "bus_impairment"),
+    "mpid_controller": ("outside_readers", "rt_scheduling", "bus_impairment"),
+    "imu_logger": (),
+    "traffic_meter": (),
+}
+
+
+def node_local_specs(key: str, *, with_groups: bool = False) -> dict[str, ParameterSpec]:
+    """The node-local parameters of role or group ``key`` by name (a role's groups too with ``with_groups``)."""
+    if key not in NODE_LOCAL_PARAMETERS:
+        raise ConfigError(f"node parameters {key!r}: no such role or group (known: {', '.join(NODE_LOCAL_PARAMETERS)})")
+    keys = (key, *NODE_LOCAL_GROUPS.get(key, ())) if with_groups else (key,)
+    return {spec.name: spec for k in keys for spec in NODE_LOCAL_PARAMETERS[k]}
 
 
 def parameter_specs() -> dict[str, ParameterSpec]:
@@ -599,9 +791,11 @@ def parameter_specs() -> dict[str, ParameterSpec]:
         for f in fields(cls):
             default = list(f.default) if isinstance(f.default, tuple) else f.default
             name = f"{section}.{f.name}"
-            specs[name] = ParameterSpec(name, default, f.metadata.get("description", ""), f.metadata.get("low"),
-                                        f.metadata.get("high"), bool(f.metadata.get("low_open")),
-                                        f.metadata.get("choices"))
+            description = f.metadata.get("description", "")
+            specs[name] = ParameterSpec(name, default, description, f.metadata.get("low"), f.metadata.get("high"),
+                                        bool(f.metadata.get("low_open")), f.metadata.get("choices"),
+                                        unit=_unit_of(description) if f.metadata.get("unit") is None
+                                        else f.metadata["unit"])
     return specs
 
 

@@ -15,6 +15,7 @@ import math
 import signal
 import sys
 import time
+from types import SimpleNamespace
 from typing import Callable
 
 import rclpy
@@ -27,7 +28,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ...errors import ConfigError, VehicleDccError
 from ...params import (RUNTIME_PARAMETERS, ParameterSpec, ProjectConfig, config_for_node, load_config,
-                       node_parameter_names, parameter_specs)
+                       node_local_specs, node_parameter_names, parameter_specs)
 from ..env import READY_LOG_MARK
 
 # Control traffic is reliable with a deep history: a lockstep step must never lose a sample, and
@@ -69,7 +70,8 @@ def _descriptor(spec: ParameterSpec, *, read_only: bool) -> ParameterDescriptor:
     the bound itself through, and the loader (the on-set callback) refuses it with its own reason.
     """
     bounds = spec.range_text()
-    descriptor = ParameterDescriptor(description=spec.description + (f" ({bounds})" if bounds else ""),
+    unit = f" [{spec.unit}]" if spec.unit and f"[{spec.unit}]" not in spec.description else ""
+    descriptor = ParameterDescriptor(description=spec.description + unit + (f" ({bounds})" if bounds else ""),
                                      dynamic_typing=True, read_only=read_only)
     if spec.choices:
         descriptor.additional_constraints = bounds
@@ -187,20 +189,41 @@ def drain_publishers(node: Node, publishers, observers: int, timeout_s: float = 
             return
 
 
-def declare_outside_readers(node: Node, writers: str) -> tuple[int, int]:
+def declare_node_parameters(node: Node, key: str, **defaults) -> SimpleNamespace:
+    """Declare on ``node`` the node-local parameters of role or group ``key``
+    (:data:`vehicle_dcc.params.NODE_LOCAL_PARAMETERS`) and return their values by name.
+
+    Each is read-only (read once, at start), described with its unit and range, and checked by its
+    spec: a value of the wrong type or out of range is one ConfigError line naming it (the node's main
+    turns it into that line and exit status 2). ``defaults`` replace a spec's default for this node
+    (a corner started as ``corner_controller_r2`` defaults ``corner`` to r2). Checks that need more than
+    one value, or the run (a corner id of the vehicle, a registered law), stay with the node."""
+    specs = node_local_specs(key)
+    unknown = sorted(set(defaults) - set(specs))
+    if unknown:
+        raise ConfigError(f"node parameters {key!r}: no parameter(s) {', '.join(unknown)} to default")
+    where = f"parameter of node {node.get_name()}"
+    values = {}
+    for name, spec in specs.items():
+        default = defaults.get(name, spec.default)
+        try:
+            node.declare_parameter(name, default, _descriptor(spec, read_only=True))
+        except InvalidParameterValueException as err:
+            given = node._parameter_overrides.get(name)  # noqa: SLF001 - the value rclpy just refused
+            if given is not None:
+                spec.check(_plain(given.value), where=where)
+            raise ConfigError(f"{name}: {err}") from None
+        values[name] = spec.check(_plain(node.get_parameter(name).value), where=where)
+    return SimpleNamespace(**values)
+
+
+def declare_outside_readers(node: Node, writers: str = "") -> tuple[int, int]:
     """(recorders, observers) of a controller node: the readers outside the control loop (the logger, a
-    traffic meter) its ``writers`` must have matched before its first answer, and the observers among
-    them (a traffic meter), for whose acknowledgements it waits on SIGTERM (:func:`drain_publishers`)."""
-    recorders = declare(node, "recorders", 0,
-                        "readers outside the control loop (the logger, a traffic meter) that must have matched "
-                        f"{writers} before the first answer")
-    observers = declare(node, "observers", 0,
-                        "readers outside the run (a traffic meter) among the recorders: on SIGTERM this node waits "
-                        "for their acknowledgements before it leaves")
-    for name, value in (("recorders", recorders), ("observers", observers)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"{name} = {value!r}: a whole number >= 0")
-    return recorders, observers
+    traffic meter) its writers must have matched before its first answer, and the observers among
+    them (a traffic meter), for whose acknowledgements it waits on SIGTERM (:func:`drain_publishers`).
+    ``writers`` is no longer used (the parameters' descriptions are the schema's)."""
+    readers = declare_node_parameters(node, "outside_readers")
+    return readers.recorders, readers.observers
 
 
 def declare(node: Node, name: str, default, description: str, *, read_only: bool = True):
@@ -378,15 +401,13 @@ class FileWriter:
 def declare_bus_impairment(node: Node, stream: str):
     """The shared-bus impairment this receiver applies to ``stream``, or None on an ideal bus.
 
-    Declared on the receiving node: delay and jitter in control cycles, loss probability, seed.
+    Declared on the receiving node (the schema's group ``bus_impairment``): delay and jitter in control
+    cycles, loss probability, seed.
     """
     from ...bus.impairment import BusImpairment  # noqa: PLC0415
 
-    delay = declare(node, "bus_delay_cycles", 0, "shared-bus delay of received control samples [cycles]")
-    jitter = declare(node, "bus_jitter_cycles", 0, "extra random delay of 0..N cycles [cycles]")
-    loss = declare(node, "bus_loss_probability", 0.0, "probability that a shared-bus sample is lost [-]")
-    seed = declare(node, "bus_seed", 0, "seed of the impairment's random draws")
-    impairment = BusImpairment(delay, jitter, loss, seed)
+    bus = declare_node_parameters(node, "bus_impairment")
+    impairment = BusImpairment(bus.bus_delay_cycles, bus.bus_jitter_cycles, bus.bus_loss_probability, bus.bus_seed)
     return None if impairment.is_ideal else impairment.for_stream(stream)
 
 

@@ -33,14 +33,14 @@ from std_msgs.msg import Int64MultiArray
 
 from ... import topics
 from ...errors import ConfigError, VehicleDccError
+from ...params import node_local_specs
 from ...recording import BagWriter, TopicSelection, run_metadata
 from ...recording.completeness import message_step, same_message
-from .common import declare, declare_project_parameters, period_ns, run_node
+from .common import declare_node_parameters, declare_project_parameters, period_ns, run_node
 from .recording import RawTopicRecorder, default_record_topics, message_class, pack_written, step_topics
 from .waitset import WaitSetLoop
 
-DEFAULT_MAX_BAG_DURATION_S = 600.0
-RECEIVE_TIMES = ("node", "clock")
+DEFAULT_MAX_BAG_DURATION_S = node_local_specs("imu_logger")["max_bag_duration_s"].default
 WRITTEN_REPORT_PERIOD_S = 0.005
 WRITTEN_REPEAT_S = 0.1  # the report also goes out this often unchanged: a first one sent before the plant matched
 # The longest the logger waits for the next /plant/state before it takes whatever else has come [s]: the
@@ -75,26 +75,13 @@ class ImuLoggerNode(Node):
     def __init__(self) -> None:
         super().__init__(topics.LOGGER_NODE)
         self.config = declare_project_parameters(self, "imu_logger")
-        output = declare(self, "output", "", "bag directory (or file.mcap) to record into")
-        scenario = declare(self, "scenario", "", "scenario of the run (built-in name or YAML path); its name and "
-                           "whole YAML go into the bag's metadata")
-        controller = declare(self, "controller", "", "controller of the run, stored in the bag's metadata")
-        regex = declare(self, "topic_regex", "", "record only topics whose full name matches (empty: defaults)")
-        receive_time = declare(self, "receive_time", "node",
-                               "what stamps a message's receive time (the bag's log time): 'node' (the node "
-                               "clock) or 'clock' (the simulated time of the newest recorded clock message, what "
-                               "use_sim_time gives, without its second /clock subscription)")
-        if receive_time not in RECEIVE_TIMES:
-            raise ConfigError(f"receive_time = {receive_time!r}: must be one of {', '.join(RECEIVE_TIMES)}")
-        self.stats_path = declare(self, "stats_file", "", "write received/written counts per topic here on exit")
+        own = declare_node_parameters(self, "imu_logger")   # params.NODE_LOCAL_PARAMETERS["imu_logger"]
+        output, scenario, controller, regex = own.output, own.scenario, own.controller, own.topic_regex
+        receive_time = own.receive_time
+        self.stats_path = own.stats_file
         # As ros2 bag record --max-bag-duration / --max-bag-size: a long run goes into several files, which
         # also bounds the MCAP writer's memory (it indexes every chunk until its file is finished).
-        max_duration_s = declare(self, "max_bag_duration_s", DEFAULT_MAX_BAG_DURATION_S,
-                                 "start the bag's next file after this many seconds of receive time [s] (0: never); "
-                                 "a bag directory only")
-        max_size = declare(self, "max_bag_size_bytes", 0,
-                           "start the bag's next file once the open one reaches this size [bytes] (0: no limit); "
-                           "a bag directory only")
+        max_duration_s, max_size = own.max_bag_duration_s, own.max_bag_size_bytes
         if Path(output).suffix == ".mcap" and max_duration_s == DEFAULT_MAX_BAG_DURATION_S and max_size == 0:
             max_duration_s = 0.0  # one file was asked for: the default split applies to bag directories
         if not output:

@@ -37,8 +37,8 @@ from ...bus.secoc import ReferenceSigner, key_from_environment
 from ...control import MpidController
 from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard,
-                     declare, declare_bus_impairment, declare_outside_readers, declare_project_parameters,
-                     drain_publishers, hold_back, period_ns, run_node)
+                     declare_bus_impairment, declare_node_parameters, declare_outside_readers,
+                     declare_project_parameters, drain_publishers, hold_back, period_ns, run_node)
 from .scheduling import RtScheduling
 from .trace import open_trace
 from .wire import read_imu, read_imu_stamp, reference_packer
@@ -65,10 +65,8 @@ class MpidControllerNode(Node):
         self._packers = [reference_packer(c) for c in self.corners]
         # the handles' publish_raw: Publisher.publish() adds only a type check and a context manager (~4 us)
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
-        self.newest_sample_only = declare(
-            self, "newest_sample_only", False,
-            "real time: the IMU reader keeps only the newest sample (KEEP_LAST 1), so a node held up answers the "
-            "step now sampled instead of each step it missed (false: every sample, lockstep)")
+        own = declare_node_parameters(self, "mpid_controller")   # params.NODE_LOCAL_PARAMETERS["mpid_controller"]
+        self.newest_sample_only = own.newest_sample_only
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu,
                                            NEWEST_SAMPLE_QOS if self.newest_sample_only else CONTROL_READER_QOS,
@@ -78,10 +76,7 @@ class MpidControllerNode(Node):
         self.key = key_from_environment()
         self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
         self.recorders, self.observers = declare_outside_readers(self, "every reference writer")
-        self.delay_at_s = declare(self, "delay_at_s", -1.0,
-                                  "[s] fault injection: hold back the references answering the first IMU sample "
-                                  "at or after this simulated time (negative: never)")
-        self.delay_s = declare(self, "delay_s", 0.0, "[s] fault injection: how long those references are held back")
+        self.delay_at_s, self.delay_s = own.delay_at_s, own.delay_s
         self._delayed = False
         self.rt = RtScheduling(self)
         self.imu_link = BusLink(declare_bus_impairment(self, topics.IMU))

@@ -28,6 +28,8 @@ from rclpy.node import Node
 
 from ... import topics as topic_names
 from ...bus.traffic import TopicCount, summarize
+from ...errors import ConfigError
+from ...params import node_local_specs
 from ...recording import canonical_type_name
 from .common import BUS_STATISTICS_QOS, make_executor
 from .recording import default_record_topics, new_graph_topics, subscribe_raw
@@ -148,19 +150,24 @@ def bus_statistics_message(meter: TrafficMeter, architecture: str, window_s: flo
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
+    """The options of params.NODE_LOCAL_PARAMETERS["traffic_meter"] (``window_start`` is ``--window-start``),
+    each checked by its spec: a bad value is one line naming it (exit status 2)."""
     parser = argparse.ArgumentParser(prog="python -m vehicle_dcc.ros.nodes.traffic_meter", description=__doc__)
-    parser.add_argument("--output", type=Path, required=True, help="JSON file of the counts, written on exit")
-    parser.add_argument("--axles", type=int, default=3, help="axle count of the run's known topics")
-    parser.add_argument("--ready-file", type=Path, default=None, help="created once the known topics are subscribed")
-    parser.add_argument("--architecture", choices=("dcc", "centralized"), default="dcc",
-                        help="classification used for /bus_statistics")
-    parser.add_argument("--window-start", type=float, default=0.0,
-                        help="count only messages stamped at or after this simulated time [s]")
-    parser.add_argument("--window-end", type=float, default=float("inf"),
-                        help="count only messages stamped before this simulated time [s]")
-    parser.add_argument("--statistics-period", type=float, default=0.0,
-                        help="publish /bus_statistics this often [s] (0: never)")
-    return parser.parse_args(argv)
+    specs = node_local_specs("traffic_meter")
+    for name, spec in specs.items():
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        bounds = f" ({spec.range_text()})" if spec.range_text() and not spec.choices else ""
+        parser.add_argument("--" + name.replace("_", "-"), type=spec.kind, default=spec.default,
+                            choices=spec.choices, required=name == "output", help=spec.description + unit + bounds)
+    args = parser.parse_args(argv)
+    try:
+        for name, spec in specs.items():
+            setattr(args, name, spec.check(getattr(args, name)))
+    except ConfigError as err:
+        parser.error(str(err))
+    args.output = Path(args.output)
+    args.ready_file = Path(args.ready_file) if args.ready_file else None
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
