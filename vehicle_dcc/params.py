@@ -697,6 +697,7 @@ NODE_LOCAL_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
         _local("stats_file", "", "", "write reference/guard/watchdog totals as JSON here on exit"),
     ),
     "mpid_controller": (
+        _local("law", "mpid", "", "registered central law this node runs (vehicle_dcc.control.registry)"),
         _local("newest_sample_only", False, "", "real time: the IMU reader keeps only the newest sample "
                "(KEEP_LAST 1), so a node held up answers the step now sampled instead of each step it missed "
                "(false: every sample, lockstep)"),

@@ -34,7 +34,7 @@ from vehicle_dcc_msgs.msg import StrokeReference
 
 from ... import topics
 from ...bus.secoc import ReferenceSigner, key_from_environment
-from ...control import MpidController
+from ...control.registry import make_central_law
 from ...signals import ImuSample, StrokeReferenceSample
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, PublisherGuard,
                      declare_bus_impairment, declare_node_parameters, declare_outside_readers,
@@ -49,7 +49,8 @@ class MpidControllerNode(Node):
         # node_options: rclpy Node's (context, parameter_overrides), for a node built in a test's process
         super().__init__(topics.MPID_NODE, **node_options)
         self.config = declare_project_parameters(self, "mpid_controller")
-        self.law = MpidController(self.config)
+        own = declare_node_parameters(self, "mpid_controller")   # params.NODE_LOCAL_PARAMETERS["mpid_controller"]
+        self.law = make_central_law(own.law, self.config)   # a registered central law, by name
         self.corners = self.config.vehicle.geometry.ids
         self._period_ns = period_ns(self.config)
         self._gravity = self.config.vehicle.gravity_m_s2
@@ -65,7 +66,6 @@ class MpidControllerNode(Node):
         self._packers = [reference_packer(c) for c in self.corners]
         # the handles' publish_raw: Publisher.publish() adds only a type check and a context manager (~4 us)
         self._send = [pub.handle.publish_raw for pub in self.reference_pubs]
-        own = declare_node_parameters(self, "mpid_controller")   # params.NODE_LOCAL_PARAMETERS["mpid_controller"]
         self.newest_sample_only = own.newest_sample_only
         # raw: the IMU is read with struct (nodes.wire), not deserialized into a message object
         imu_sub = self.create_subscription(Imu, topics.IMU, self._on_imu,
@@ -83,7 +83,9 @@ class MpidControllerNode(Node):
         self._trace = open_trace(topics.MPID_NODE)  # nodes.trace: off unless VEHICLE_DCC_TRACE_DIR is set
         # The compiled law's first call (numba's start, ~0.5 s) now, the writers and the reader already made, so
         # discovery goes on meanwhile and the first IMU sample is answered at once.
-        self.law.warm_up()
+        warm_up = getattr(self.law, "warm_up", None)   # not part of the CentralLaw protocol: a user's may have none
+        if warm_up is not None:
+            warm_up()
 
     def close(self) -> None:
         if self._trace is not None:
