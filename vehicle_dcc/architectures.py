@@ -25,6 +25,7 @@ from .errors import ConfigError
 
 SUSPENSIONS = ("passive", "active")
 BUS_SCHEMES = ("dcc", "centralized")   # the bus models' names (vehicle_dcc.bus): who sends what to whom
+BUS_TITLES = {"dcc": "DCC", "centralized": "centralized"}   # how reports title a scheme
 USER_MODULES_ENV = "VEHICLE_DCC_LAW_MODULES"   # os.pathsep-separated files (or module names) that register laws
 
 
@@ -133,12 +134,29 @@ def architecture(name: str) -> Architecture:
     return found
 
 
+# Runs that are not an architecture but sit beside them in tables: the ideal impedance the DCC emulates.
+REFERENCE_RUNS = {"ideal": "ideal (DCC target)"}
+
+
+def title(name: str) -> str:
+    """How tables and plots title the run of ``name``: its architecture's label (or the name itself)."""
+    if name in REFERENCE_RUNS:
+        return REFERENCE_RUNS[name]
+    found = _TABLE.get(name)
+    return found.label if found is not None else name
+
+
 def for_bus(bus: str) -> Architecture:
     """The built-in architecture whose messages the bus scheme ``bus`` ('dcc' | 'centralized') carries."""
     for arch in BUILTIN:
         if arch.bus == bus:
             return arch
     raise ConfigError(f"architecture = {bus!r}: one of {', '.join(BUS_SCHEMES)}")
+
+
+def controlled_names() -> tuple[str, ...]:
+    """The built-in architectures with controllers, decentralized first ('dcc', 'mpid'): what margins compare."""
+    return tuple(for_bus(bus).name for bus in BUS_SCHEMES)
 
 
 def user_module_files() -> tuple[str, ...]:

@@ -33,6 +33,7 @@ from cantools.database.can import Database, Message, Node, Signal
 from cantools.database.can.formats.dbc import DbcSpecifics
 from cantools.database.conversion import BaseConversion
 
+from ..architectures import BUS_SCHEMES
 from ..corners import MAX_AXLES, MIN_AXLES, corner_ids
 from ..errors import ConfigError
 
@@ -44,7 +45,7 @@ DEFAULT_LOAD_LIMIT_PCT = 50.0
 load and never above 70-80 % (performance.md); 50 % is the upper end of the comfortable band and
 leaves room for event frames, diagnostics and error frames."""
 
-ARCHITECTURES = ("dcc", "centralized")
+ARCHITECTURES = BUS_SCHEMES
 
 # Frame ids (11-bit). Lower id wins arbitration: control-critical frames get the low ids.
 IMU_ATTITUDE_ID = 0x080

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 from .. import topics
+from ..architectures import BUS_SCHEMES
 from ..errors import ConfigError
 
 INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})  # and the truck's clock: topics.link_class
@@ -27,8 +28,8 @@ LINKS = ("corner_local", "bus_control", "bus_monitoring", "infrastructure")
 def classify(topic: str, architecture: str, namespace: str = topics.ROOT_NAMESPACE) -> str:
     """``corner_local``, ``bus_control``, ``bus_monitoring`` or ``infrastructure`` of a topic of the truck
     in ``namespace``."""
-    if architecture not in ("dcc", "centralized"):
-        raise ConfigError(f"architecture = {architecture!r}: one of dcc, centralized")
+    if architecture not in BUS_SCHEMES:
+        raise ConfigError(f"architecture = {architecture!r}: one of {', '.join(BUS_SCHEMES)}")
     if topic in INFRASTRUCTURE_TOPICS:
         return "infrastructure"
     return topics.link_class(topic, architecture, namespace)

@@ -17,12 +17,13 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from ..architectures import BUS_SCHEMES, for_bus
 from ..bus.impairment import BusImpairment
 from ..errors import ConfigError
 
 NAME = "bus-impairment"
 HELP = "ride metrics of DCC vs centralized control with bus delay, jitter and loss injected"
-ARCHITECTURES = {"dcc": "dcc", "centralized": "mpid"}
+ARCHITECTURES = {bus: for_bus(bus).name for bus in BUS_SCHEMES}   # bus scheme -> the controller it carries
 METRICS = ("body_accel_ptp", "body_accel_rms", "pitch_ptp_deg", "roll_ptp_deg")
 
 

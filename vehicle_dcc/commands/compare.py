@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 
+from ..architectures import title
 from ..errors import ConfigError
 from ..params import plant_profile
 from ..report.plots import FORMATS
@@ -50,9 +51,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_namespace_argument(parser)
 
 
-COLUMN_TITLES = {"hps": "HPS", "mpid": "M-PID", "dcc": "DCC", "ideal": "ideal (DCC target)"}
-
-
 def _pct(value: float, base: float) -> str:
     if base == 0.0:
         return ""
@@ -72,7 +70,7 @@ def format_table(scenario: str, results: dict) -> str:
             ("body accel VDV [m/s^1.75]", "body_accel_vdv", False, 1.0, "{:.3f}"),
             ("pitch PTP [deg]", "pitch_ptp_deg", False, 1.0, "{:.3f}"),
             ("roll PTP [deg]", "roll_ptp_deg", False, 1.0, "{:.3f}")]
-    header = ["quantity"] + [COLUMN_TITLES[c] for c in names]
+    header = ["quantity"] + [title(c) for c in names]
     table = []
     for label, key, pct, scale, fmt in rows:
         cells = [label]
@@ -112,7 +110,7 @@ def format_engineering_table(scenario: str, metrics: dict) -> str:
     """Road holding, working space, power and limit cycles as text: ``metrics`` maps a column label
     (a controller name, or any label) to its metrics dict; NaN (not computable) prints as "n/a"."""
     names = list(metrics)
-    header = ["quantity"] + [COLUMN_TITLES.get(c, c) for c in names]
+    header = ["quantity"] + [title(c) for c in names]
     table = []
     for label, key, scale, fmt in ENGINEERING_ROWS:
         cells = [label]

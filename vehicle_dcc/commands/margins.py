@@ -14,12 +14,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from .. import architectures
 from ..errors import ConfigError
 from ._runner import text_table, write_json
 
 NAME = "margins"
 HELP = "stability margins of the DCC and M-PID corner loops (linearised and simulated)"
-CONTROLLERS = ("dcc", "mpid")
+CONTROLLERS = architectures.controlled_names()   # dcc, mpid
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

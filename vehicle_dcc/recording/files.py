@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from .. import __version__
+from ..architectures import builtin_names
 from ..errors import BagError
 
 METADATA_FILE = "metadata.yaml"
@@ -141,7 +142,7 @@ def bag_runs(path: Path | str) -> list[Path]:
             raise BagError(f"{path} mixes the files of a bag ({', '.join(p.name for p in own)}) with other .mcap "
                            f"files ({', '.join(p.name for p in files if p not in own)}); give each file by itself")
         return files
-    order = {"hps": 0, "mpid": 1, "dcc": 2}
+    order = {name: i for i, name in enumerate(builtin_names())}   # hps, mpid, dcc
     runs = sorted((p for p in path.iterdir() if _is_bag_dir(p)), key=lambda p: (order.get(p.name, 3), p.name))
     if not runs:
         raise BagError(f"no bag at {path}: it holds no .mcap file, no metadata.yaml and no bag directory")

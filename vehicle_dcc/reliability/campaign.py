@@ -32,13 +32,15 @@ from typing import Any, Callable
 import numpy as np
 
 from .. import topics
+from ..architectures import BUS_SCHEMES, BUS_TITLES, for_bus
 from ..errors import BagError, ConfigError, GraphError
 from ..recording import BagReader, bag_files, bag_topic, recover
 from ..signals import (FAULT_FOREIGN_PUBLISHER, FAULT_NONFINITE_INPUT, FAULT_REFERENCE_LOST, FAULT_REFERENCE_REJECTED,
                        FAULT_STALE_INPUT)
 from ..sim.engine import recover_record
 
-ARCHITECTURES = {"dcc": "DCC", "mpid": "centralized"}
+# The architectures a campaign compares (controller name -> its bus scheme's title): those with a control bus.
+ARCHITECTURES = {for_bus(bus).name: BUS_TITLES[bus] for bus in BUS_SCHEMES}
 FAULT_NAMES = {FAULT_NONFINITE_INPUT: "nonfinite", FAULT_STALE_INPUT: "stale", FAULT_REFERENCE_LOST: "ref_lost",
                FAULT_REFERENCE_REJECTED: "ref_rejected", FAULT_FOREIGN_PUBLISHER: "foreign"}
 METRICS_COMPARED = ("body_accel_rms", "body_accel_ptp", "pitch_ptp_deg", "roll_ptp_deg")

@@ -11,12 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..architectures import title
 from ..errors import ConfigError
 
 # HPS, M-PID, DCC and the ideal impedance in distinct colours AND line styles (readable in grey print);
 # HPS is drawn first and wider so the DCC on top does not hide it.
-STYLE = {"hps": ("HPS", "black", "--", 1.8), "mpid": ("M-PID", "tab:blue", "-.", 1.2),
-         "dcc": ("DCC", "tab:red", "-", 1.1), "ideal": ("ideal (DCC target)", "tab:green", ":", 1.4)}
+# Line style per run (colour, dash, width); the label is the architecture table's (architectures.title).
+STYLE = {"hps": ("black", "--", 1.8), "mpid": ("tab:blue", "-.", 1.2), "dcc": ("tab:red", "-", 1.1),
+         "ideal": ("tab:green", ":", 1.4)}
 FORMATS = ("png", "svg", "pdf")
 DPI = 200
 FLAT_PTP = 1e-9   # a signal that moves less than this in every run is drawn as a note, not a line
@@ -48,7 +50,8 @@ def _lines(ax, records, key, *, column=None, scale=1.0, window=None):
                 va="center", color="0.4")
         return
     for name, record in records.items():
-        label, color, style, width = STYLE.get(name, (name, None, "-", 1.0))
+        color, style, width = STYLE.get(name, (None, "-", 1.0))
+        label = title(name)
         t = record.signals["time_s"]
         y = _series(record, key, column) * scale
         if window is not None:

@@ -14,10 +14,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import architectures
 from ..errors import ConfigError
 from ..params import ProjectConfig
 
-CONTROLLERS = ("dcc", "mpid")
+CONTROLLERS = architectures.controlled_names()   # dcc, mpid
 
 # Limit-cycle detection (simulated margins)
 HF_CURRENT_FRACTION_LIMIT = 0.10    # valve current r.m.s. above 20 Hz over the rated current

@@ -33,6 +33,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import architectures
 from ..errors import ConfigError
 from ..params import ProjectConfig
 from .margin_search import (HF_CURRENT_FRACTION_LIMIT, HF_STROKE_LIMIT_M, STEP_TIME_S, SIM_DURATION_S,  # noqa: F401
@@ -52,7 +53,8 @@ BRANCH_STROKE_OFFSET_M = 2.0e-6
 BRANCH_OFFSET_GROWTH = 4.0
 BRANCH_OFFSET_TRIES = 8
 MEASURED = ("cap_pressure_pa", "rod_pressure_pa", "stroke_m", "stroke_rate_m_s")
-MODES = {"dcc": "dcc", "mpid": "servo"}   # controller name -> the corners' mode
+# controller name -> the corner law its corners run (the architecture table's)
+MODES = {name: architectures.architecture(name).corner_law for name in architectures.controlled_names()}
 
 
 
@@ -196,7 +198,7 @@ def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, 
     with a constant zero stroke reference. Raises :class:`BranchSwitched` if the law's rate command
     takes the other branch's sign on any step (the response would not be linear).
     """
-    from ..control import CornerController  # noqa: PLC0415
+    from ..control.registry import corner_law_spec, make_corner_law  # noqa: PLC0415
     from ..signals import StrokeReferenceSample  # noqa: PLC0415
 
     channels = measured_channels(config)
@@ -210,11 +212,12 @@ def law_response(config: ProjectConfig, mode: str, perturbation: np.ndarray, *, 
     full[warmup:, :len(channels)] = perturbation
     out = []
     for scale in (1.0, -1.0):
-        law = CornerController("l1", config, mode)
+        law = make_corner_law(mode, "l1", config)
+        follows = corner_law_spec(mode).takes_reference
         currents = np.empty(steps)
         for k in range(steps):
             p1, p2, x, rate = (rest[name] + scale * full[k, j] for j, name in enumerate(MEASURED))
-            reference = StrokeReferenceSample(k, 0.0, 0.0, 0.0) if mode == "servo" else None
+            reference = StrokeReferenceSample(k, 0.0, 0.0, 0.0) if follows else None
             currents[k] = law.update_values(k, p1, p2, x, rate, reference)
             if law.fallback:
                 raise ConfigError(f"the {mode} corner fell back to the valve null at identification step {k} "

@@ -102,7 +102,7 @@ def plant_variant(config: ProjectConfig, variant: str | None) -> tuple[ProjectCo
 def run_sine(config: ProjectConfig, amplitude_m: float, frequency_hz: float, *, sine_s: float = SINE_S,
              total_s: float | None = None, variant: str | None = None) -> SineRun:
     """l1 tracks A sin(2 pi f t) for ``sine_s`` then 0 until ``total_s``; the other corners hold 0."""
-    from ..control import CornerController  # noqa: PLC0415
+    from ..control.registry import make_corner_law  # noqa: PLC0415
     from ..model.plant import Plant  # noqa: PLC0415
 
     total_s = sine_s if total_s is None else total_s
@@ -112,7 +112,7 @@ def run_sine(config: ProjectConfig, amplitude_m: float, frequency_hz: float, *, 
                                  default_name="servo_bench", where="servo bench")
     plant = Plant(plant_config, flat, suspension="active")
     ids = controller_config.vehicle.geometry.ids
-    controllers = [CornerController(c, controller_config, "servo") for c in ids]
+    controllers = [make_corner_law("servo", c, controller_config) for c in ids]
     period = controller_config.simulation.control_period_s
     steps = int(round(total_s / period))
     w = 2.0 * math.pi * frequency_hz
