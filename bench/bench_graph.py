@@ -70,7 +70,7 @@ def realtime_line(controller: str, result) -> str:
     rt = result.extra["realtime"]
     lat = {k: f"{v * 1e3:.2f}" for k, v in rt["latency_s"].items()}
     own = {k: f"{v * 1e3:.2f}" for k, v in (rt.get("latency_from_own_sample_s") or {}).items()}
-    # The own-sample figure first: it counts the corner's whole work for its sample (docs/graph.md, "Real time")
+    # The own-sample figure first: it counts the corner's whole work for its sample (docs/realtime.md)
     first, first_name = (own, "from each corner's own sample") if own else (lat, "from the end of the plant's sending")
     own_text = f" (from the end of the plant's sending: p50 {lat['p50']} p99 {lat['p99']})" if own else ""
     steps = max(result.steps - 1, 1)

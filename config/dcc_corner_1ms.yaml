@@ -1,5 +1,5 @@
 # The DCC corner for a 1 ms loop. In the DCC nothing crosses a bus, so a corner board may sample, compute and
-# command at 1 ms while the centralized scheme keeps its 4 ms CAN cycle (docs/controllers.md, "A faster
+# command at 1 ms while the centralized scheme keeps its 4 ms CAN cycle (docs/corner-results.md, "A faster
 # local loop"). This overlay puts the corner loop at 1 ms and loads the gains designed for it; the spool,
 # the one sample of command delay (now 1 ms), the sensors and the friction are the built-in realistic plant's.
 #
@@ -14,7 +14,7 @@
 #
 # Use it for the DCC (vehicle-dcc simulate / run-ros / compare --params config/dcc_corner_1ms.yaml). The
 # period is the whole simulation's: an M-PID run with it has a 1 ms central cycle, which the CAN bus of the
-# centralized scheme does not give (docs/bus.md). Figures: docs/controllers.md, tools/design/corner_period.py.
+# centralized scheme does not give (docs/bus.md). Figures: docs/corner-results.md, tools/design/corner_period.py.
 /**:
   ros__parameters:
     simulation:

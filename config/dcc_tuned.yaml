@@ -29,7 +29,7 @@
       observer_gains: [2.0, 1.5, 1.1]
       smc_linear_zone_m: 0.01
       smc_linear_zone_m_s: 0.1
-      reference_filter_rad_s: 30.0  # the reading's x_d prefilter (critically damped)
+      reference_filter_rad_s: 30.0  # the paper's x_d prefilter (docs/paper.md §4.2) (critically damped)
       force_filter_rad_s: 0.0       # as the first implementation: no force filter
       stiffness: 3000.0             # the paper's simulation impedance (k_eff 6e5 N/m, b_eff 1.6e4 N s/m)
       damping: 80.0

@@ -33,8 +33,9 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS_JSON = ROOT / "docs" / "data" / "results.json"
 MARGINS_JSON = {"realistic": ROOT / "docs" / "data" / "margins.json",
                 "ideal": ROOT / "docs" / "data" / "margins_ideal.json"}
-DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "controllers.md", ROOT / "docs" / "margins.md",
-        ROOT / "docs" / "studies.md")
+# Every file that holds a generated block (test/test_docs.py checks that no other file has one).
+DOCS = (ROOT / "README.md", ROOT / "docs" / "results.md", ROOT / "docs" / "corner-results.md", ROOT / "docs" / "margins.md",
+        ROOT / "docs" / "studies.md", ROOT / "docs" / "bus.md", ROOT / "docs" / "speed.md")
 
 SCENARIOS = ("convex7", "convex10", "unpaved30", "bump10")
 CONTROLLERS = ("hps", "mpid", "dcc")
@@ -277,6 +278,43 @@ def margins_table(margins: dict[str, dict]) -> list[str]:
                          f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')} |")
     return lines
 
+
+
+def readme_table(data: dict, margins: dict[str, dict]) -> list[str]:
+    """The README's one table: the realistic plant's HPS / M-PID / DCC on the four test roads, each controller's
+    stability margins beside its ride, and the paper's experimental changes against HPS below (quoted)."""
+    real = data["metrics"]["realistic"]
+    report = margins.get("realistic", {}).get("controllers", {})
+    lines = ["| realistic plant | " + " | ".join(SCENARIOS) + " | linear GM [dB] / PM [°] | simulated margins: delay "
+             "[extra samples], valve gain [dB], force gain [dB] |", "|---|" + "---|" * (len(SCENARIOS) + 2)]
+
+    def change(value: float, base: float) -> str:
+        return f"{100.0 * (value / base - 1.0):+.0f} %"
+
+    def margin_cells(controller: str) -> str:
+        entry = report.get(controller)
+        if entry is None:
+            return "– | –"
+        lin, sim = entry.get("linear", {}), entry.get("simulated", {})
+        return (f"{_margin_cell(lin.get('gain_margin_db'), '{:.1f}')} / {_margin_cell(lin.get('phase_margin_deg'), '{:.0f}')}"
+                f" | {_margin_cell(sim.get('delay_margin_samples'), '{}')}, "
+                f"{_margin_cell(sim.get('valve_gain_margin_db'), '{:.1f}')}, "
+                f"{_margin_cell(sim.get('force_gain_margin_db'), '{:.1f}')}")
+
+    lines.append("| HPS: PTP / RMS [m/s²] | " + " | ".join(
+        f"{real[s]['hps']['body_accel_ptp']:.2f} / {real[s]['hps']['body_accel_rms']:.3f}" for s in SCENARIOS) + " | – | – |")
+    for c in ("mpid", "dcc"):
+        cells = [f"{change(real[s][c]['body_accel_ptp'], real[s]['hps']['body_accel_ptp'])} / "
+                 f"{change(real[s][c]['body_accel_rms'], real[s]['hps']['body_accel_rms'])}" for s in SCENARIOS]
+        lines.append(f"| {NAMES[c]}: PTP / RMS against HPS | " + " | ".join(cells) + f" | {margin_cells(c)} |")
+    for i, c in ((1, "mpid"), (2, "dcc")):
+        cells = []
+        for s in SCENARIOS:
+            paper = PAPER.get(s)
+            cells.append(f"{change(paper['ptp'][i], paper['ptp'][0])} / {change(paper['rms'][i], paper['rms'][0])}"
+                         if paper else "no table")
+        lines.append(f"| paper's experiment, {NAMES[c]} | " + " | ".join(cells) + " | – | – |")
+    return lines
 
 DATA = ROOT / "docs" / "data"
 ABLATION_NAMES = {"design": "the shipped loop", "no_force_lowpass": "no force low-pass (w_F = 0)",
@@ -589,7 +627,7 @@ def load_margins() -> dict[str, dict]:
 
 def blocks(data: dict, margins: dict[str, dict]) -> dict[str, list[str]]:
     period = _load("corner_period.json")
-    return {"summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data),
+    return {"readme": readme_table(data, margins), "summary": summary_table(data), "targets": targets_table(data), "engineering": engineering_table(data),
             "anchor": anchor_table(data), "margins": margins_table(margins), "sweep": sweep_table(data),
             "sweep_detectors": sweep_detector_table(data), "ablation": ablation_table(_load("ablation.json")),
             "period": period_table(period), "period_sweep": period_sweep_table(period),

@@ -1,6 +1,6 @@
 # An impedance map: the ideal impedance and the real DCC over a grid of the spring and damper the
 # shipped (velocity-compensated) corner realises, on the paper's four test roads, against HPS.
-# docs/studies.md "An impedance map". 6 x 6 points x 4 roads x 2 controllers + 4 HPS runs = 292 runs.
+# docs/study-spec.md "An impedance map". 6 x 6 points x 4 roads x 2 controllers + 4 HPS runs = 292 runs.
 #   vehicle-dcc study config/studies/impedance_map.yaml --out out/impedance_map.parquet
 #   vehicle-dcc study report out/impedance_map.parquet --plots out/impedance_map
 name: impedance_map

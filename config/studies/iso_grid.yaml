@@ -1,5 +1,5 @@
 # A road-class x speed grid: ISO 8608 classes A-D at 10-60 km/h, three seeds each, every controller,
-# on the realistic plant and on the ideal actuator. docs/studies.md "A road-class x speed grid".
+# on the realistic plant and on the ideal actuator. docs/study-spec.md "A road-class x speed grid".
 # 4 classes x 6 speeds x 3 seeds x 3 controllers x 2 plants = 432 runs of 10 s.
 #   vehicle-dcc study config/studies/iso_grid.yaml --out out/iso_grid.parquet
 #   vehicle-dcc study report out/iso_grid.parquet --plots out/iso_grid

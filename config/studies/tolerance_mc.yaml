@@ -1,6 +1,6 @@
 # A tolerance Monte Carlo: the truck's and the hardware's spread drawn 100 times, each draw driven by the
 # DCC and by the HPS of the same draw on the spread campaign's two roads (vehicle_dcc/sim/spread.py has
-# the campaign with its own verdicts; this is the same question as a study). docs/studies.md
+# the campaign with its own verdicts; this is the same question as a study). docs/study-spec.md
 # "A tolerance Monte Carlo". 100 draws x 2 roads x 2 controllers = 400 runs.
 #   vehicle-dcc study config/studies/tolerance_mc.yaml --out out/tolerance_mc.parquet
 #   vehicle-dcc study report out/tolerance_mc.parquet --plots out/tolerance_mc --metric body_accel_wk_rms/hps --axis sprung_mass

@@ -1,4 +1,4 @@
-"""CAN mapping: frame lengths against the hand values of reading.md section 7, load arithmetic,
+"""CAN mapping: frame lengths against the hand values of docs/paper.md §8, load arithmetic,
 the committed DBC, and cantools encode/decode round trips at the stated signal resolution."""
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_cycle_capacity_is_2000_bits_at_4ms_500kbit():
 
 
 def test_three_axle_centralized_matches_reading_example():
-    # reading.md 7: 6 up + 6 down + 1 extra 8-byte frame = 87.8 % of the worst-case capacity.
+    # docs/paper.md §8: 6 up + 6 down + 1 extra 8-byte frame = 87.8 % of the worst-case capacity.
     load = can_bus.bus_load("centralized", 3)
     assert load.control_frames == 13
     assert load.control_bits_worst == 13 * 135

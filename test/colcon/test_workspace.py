@@ -3,7 +3,7 @@
 What a ROS 2 user does, with nothing patched by hand: a scratch workspace with the repository under
 src/, `colcon build` (and, in a second workspace, `colcon build --symlink-install`) with the colcon
 of the project's venv, then `source install/setup.bash` and the nodes started from the install space
-for a short lockstep run. The commands are the ones README's "Use it in a ROS 2 workspace" shows.
+for a short lockstep run. The commands are the ones docs/workspace.md's "Use it in a ROS 2 workspace" shows.
 
 Run by `make colcon-check` (not by `make test`; .ci/run calls both). The session's conftest claims a
 ROS_DOMAIN_ID and keeps discovery on localhost; every process here inherits that.
@@ -23,7 +23,7 @@ VENV = Path(sys.prefix)
 CORNERS = ("l1", "r1", "l2", "r2", "l3", "r3")
 RUN_STEPS = 100  # 0.4 s at the 4 ms control period
 
-# README "Use it in a ROS 2 workspace", step 3, verbatim.
+# docs/workspace.md "Use it in a ROS 2 workspace", step 3, verbatim.
 RUN_SCRIPT = """
 source install/setup.bash
 share=$(python -c "from ament_index_python.packages import get_package_share_directory as g; print(g('vehicle_dcc'))")
@@ -205,7 +205,7 @@ export AMENT_PREFIX_PATH=$(echo $AMENT_PREFIX_PATH | tr ':' '\\n' | grep -v '/in
 
 
 def test_readme_shows_the_commands_this_test_runs():
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "workspace.md").read_text()
     section = readme[readme.index("## Use it in a ROS 2 workspace"):]
     assert RUN_SCRIPT.strip() in section
     for build in ("cd ~/ws && colcon build", "colcon build --symlink-install"):

@@ -64,7 +64,7 @@ def test_impedance_integral_removes_a_steady_force_error_direction_and_clamps_at
 
 
 def test_observer_converges_on_a_known_disturbance():
-    """x2' = f + b0 u with f = 2 sin(2t) (|f''| <= 8 < L): z1 must track f (Levant, reading §5)."""
+    """x2' = f + b0 u with f = 2 sin(2t) (|f''| <= 8 < L): z1 must track f (Levant, docs/paper.md §4.4)."""
     dcc = CFG.dcc
     b0 = 5000.0
     obs = FiniteTimeDisturbanceObserver(dcc.observer_gains, dcc.observer_lipschitz, b0, TS)

@@ -97,7 +97,7 @@ def test_tuned_servo_loops_holding_zero_on_the_standing_truck_come_to_a_standsti
 
 
 def test_paper_gains_in_si_give_a_poor_position_loop():
-    """reading.md §2.4 warns the paper's inner-loop gains read in SI are unusable; this pins it down."""
+    """docs/paper.md §4.5 warns the paper's inner-loop gains read in SI are unusable; this pins it down."""
     config = load_config(PAPER)
     rms, peak = sine_tracking_rms(config)
     # b0 = 300 (m/s^2)/A: the valve runs bang-bang; the tracking is several mm off on a 10 mm sine.

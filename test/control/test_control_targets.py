@@ -2,7 +2,7 @@
 
 Each target is the number the issue sets; the sims are deterministic, so none of these is timed.
 Where the project does not meet a target of the issue, the test pins what it does reach and the
-README and docs/controllers.md say so with the numbers (the strict servo bandwidth).
+README and docs/stroke-servo.md say so with the numbers (the strict servo bandwidth).
 """
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_servo_comes_to_a_real_standstill(servo_report):
 def test_servo_bandwidth_above_the_locked_body_mode(servo_report):
     """>= 7 Hz counted from the locked-suspension body heave frequency up. The strict figure (from
     0.5 Hz) is 2 Hz: the standing truck's body bounces on its tires at 2.25-2.5 Hz when five servos hold
-    rigidly (error ratio 0.45-0.48 there), documented in docs/controllers.md; pinned here so a change
+    rigidly (error ratio 0.45-0.48 there), documented in docs/stroke-servo.md; pinned here so a change
     of either is seen."""
     assert servo_report["bandwidth_above_body_mode_hz"] >= 7.0
     assert servo_report["bandwidth_hz"] >= 2.0

@@ -27,7 +27,7 @@ def load_config(*paths, **kwargs):
 
 from vehicle_dcc.sim.engine import CONTROLLERS, run_ideal, run_inproc
 
-# The paper's simulation set in N and mm (reading.md §2.4): k_eff 6e5 N/m, b_eff 1.6e4 N s/m, K_I/K_f 0.2/s.
+# The paper's simulation set in N and mm (docs/paper.md §4.1): k_eff 6e5 N/m, b_eff 1.6e4 N s/m, K_I/K_f 0.2/s.
 PAPER_GAINS = {"stiffness": 3000.0, "damping": 80.0, "force_gain": 5.0, "force_integral_gain": 1.0,
                "impedance_stroke_unit_m": 1.0e-3}
 

@@ -255,7 +255,7 @@ def test_the_period_bench_measures_the_4_ms_margins_the_margins_command_publishe
 
 @pytest.mark.control_quality
 def test_fresh_1_ms_flat_road_margins_give_the_published_ones():
-    """The 1 ms row of docs/controllers.md's margins table, flat road (the worse road there): the delay scan
+    """The 1 ms row of docs/corner-results.md's margins table, flat road (the worse road there): the delay scan
     goes past the old limit of 10 samples."""
     from vehicle_dcc.sim.margin_search import simulated_margins  # noqa: PLC0415
 

@@ -1,7 +1,7 @@
 """The realism issue's control-quality targets on the built-in (realistic) plant, as deterministic simulations.
 
 Each assert is a number the issue sets. Where the project does not meet one, the test checks what it does
-reach and the README and docs/controllers.md say by how much it misses (four test-road ratios a little above
+reach and the README and docs/results.md say by how much it misses (four test-road ratios a little above
 0.65 / 0.70, the ISO sweep at 40-60 km/h). The published numbers themselves are pinned in
 test_results_pins.py.
 """

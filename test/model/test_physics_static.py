@@ -14,7 +14,7 @@ def test_static_pressures_match_the_closed_form_for_55_kn():
     act = load_config().actuator
     assert act.return_pressure_pa == 0.0
     p1, p2 = static_pressures(act, 55_000.0)
-    # reading.md §2.3: P1 = (F + Ps A2)/(A1 + A2), P2 = Ps - P1 when Pr = 0 (hand numbers 12.464 / 12.536 MPa).
+    # docs/paper.md §2: P1 = (F + Ps A2)/(A1 + A2), P2 = Ps - P1 when Pr = 0 (hand numbers 12.464 / 12.536 MPa).
     assert p1 == pytest.approx((55_000.0 + 2.5e7 * 1.25e-3) / (5.67e-3 + 1.25e-3), rel=1e-12)
     assert p1 == pytest.approx(12.464e6, abs=1e3)
     assert p2 == pytest.approx(12.536e6, abs=1e3)
@@ -67,6 +67,6 @@ def test_axle_layouts_of_the_multi_axle_files_balance_equal_corner_loads():
         vehicle = load_config(axles=axles).vehicle
         assert sum(vehicle.axle_positions_m) == pytest.approx(0.0, abs=1e-12)
         assert vehicle.body_mass_kg == pytest.approx(2 * axles * vehicle.corner_static_mass_kg)
-    # The paper's own 3-axle layout does not (reading.md §1.2): equal loads leave a pitch moment.
+    # The paper's own 3-axle layout does not (docs/paper.md §1): equal loads leave a pitch moment.
     three = load_config().vehicle
     assert sum(2 * x * three.corner_static_force_n for x in three.axle_positions_m) == pytest.approx(-207_625.0)

@@ -16,7 +16,7 @@ N0 = 0.1
 
 
 def test_iso_class_levels_are_the_geometric_means():
-    # ISO 8608 Table 1 geometric means, 1e-6 m^3 (reading.md §3.1).
+    # ISO 8608 Table 1 geometric means, 1e-6 m^3 (docs/paper.md §6).
     expected = {"A": 16, "B": 64, "C": 256, "D": 1024, "E": 4096, "F": 16384, "G": 65536, "H": 262144}
     for cls, value in expected.items():
         assert iso8608_gd_n0(cls) == pytest.approx(value * 1e-6)
@@ -26,7 +26,7 @@ def test_iso_class_levels_are_the_geometric_means():
 
 @pytest.mark.parametrize("seed", [7, 8, 9])
 def test_class_c_welch_psd_has_the_standard_level_and_slope(seed):
-    """reading.md §3.3: 2000 m at 0.05 m, Welch 4096/2048, log-log fit over 0.02-2.5 cycles/m."""
+    """docs/paper.md §6: 2000 m at 0.05 m, Welch 4096/2048, log-log fit over 0.02-2.5 cycles/m."""
     road = IsoRandomRoad(iso_class="C", seed=seed, length_m=2000.0, fade_in_m=0.0)
     x, left, right = road.profile(0.05)
     assert x.size == 40_000

@@ -140,6 +140,6 @@ def test_every_shipped_example_spec_validates(name, runs, capsys):
 
 
 def test_the_shipped_docs_list_every_example_spec():
-    docs = (Path(__file__).resolve().parents[2] / "docs" / "studies.md").read_text()
+    docs = (Path(__file__).resolve().parents[2] / "docs" / "study-spec.md").read_text()
     for spec in sorted(STUDIES.glob("*.yaml")):
         assert f"config/studies/{spec.name}" in docs, spec.name

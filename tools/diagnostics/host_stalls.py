@@ -7,7 +7,7 @@ miss deadlines in bursts while every node of the graph is under SCHED_FIFO and n
 preempt them. A wake-up later than a millisecond at priority 99, with nothing of ours running, is the
 hypervisor (or the host) not running the virtual CPU; the machine's ``steal`` time counts the same
 (``vehicle_dcc.ros.rt_sched.stolen_s``). The stalls' ends fall on a 100 ms grid of the monotonic clock,
-which is what a CPU-bandwidth quota period of the host looks like (docs/graph.md, "Real time").
+which is what a CPU-bandwidth quota period of the host looks like (docs/realtime.md).
 
 Run alone: ``.venv/bin/python tools/diagnostics/host_stalls.py [--seconds 20] [--threshold-ms 0.5] [--json FILE]
 [--until-file PATH]``; it prints

@@ -5,7 +5,7 @@ handler raised. servo-response builds a Plant, whose first call compiles (or loa
 the @njit kernels of vehicle_dcc/model/plant.py; the handler's exception then lands at whatever bytecode runs
 inside numba and llvmlite, including their ownership bookkeeping between two C calls. This script
 interrupts that compile again and again in one process at random delays, with a private, empty numba
-cache (so every round compiles), and then runs the plant. Outcomes seen (docs/reliability.md):
+cache (so every round compiles), and then runs the plant. Outcomes seen (docs/journal/2026-12-reliability.md):
 "RuntimeError: no compiled object yet for <Library '_advance'>", "RuntimeError: generator raised
 StopIteration" on every later compile, "Exception ignored on calling ctypes callback function" and a
 segmentation fault in llvmlite's Module._dispose, called from ObjectRef.__del__ (a module freed twice).

@@ -17,7 +17,7 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
                              "0 = every run in this process, no Dask)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="submit the runs to this running Dask scheduler instead of starting a LocalCluster "
-                             "(docs/studies.md, 'On a cluster')")
+                             "(docs/study-spec.md, 'On a cluster')")
 
 
 def check_executor_arguments(args: argparse.Namespace) -> None:

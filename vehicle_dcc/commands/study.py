@@ -3,7 +3,7 @@
     vehicle-dcc study SPEC.yaml --out RESULTS.parquet [--workers N | --scheduler tcp://HOST:PORT] [--runs-per-task N]
     vehicle-dcc study report RESULTS.parquet [--plots DIR] [--metric NAME] [--axis NAME]
 
-The spec format is docs/studies.md (examples in config/studies/). The spec is checked in full before
+The spec format is docs/study-spec.md (examples in config/studies/). The spec is checked in full before
 anything starts: an unknown parameter path, a bad distribution or an empty axis is one error line.
 The table holds one row per run: every input, every metric, the project version and the run's key (a
 hash of the resolved configuration, scenario and controller). Rerunning the same command skips the
@@ -27,7 +27,7 @@ HELP = "run a study spec (grid, Monte Carlo, road families) on Dask into a Parqu
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("spec", metavar="SPEC.yaml",
-                        help="the study spec to run (docs/studies.md), or the word 'report' followed by a table")
+                        help="the study spec to run (docs/study-spec.md), or the word 'report' followed by a table")
     parser.add_argument("table", nargs="?", metavar="RESULTS.parquet", help="report: the study table to report on")
     run = parser.add_argument_group("running a study")
     run.add_argument("--out", metavar="RESULTS.parquet",

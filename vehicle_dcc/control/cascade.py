@@ -17,7 +17,7 @@ The stroke servo is ``servo.inner_loop``:
   ``servo.compliance_damping_n_s_m: 0`` this is that implementation, number for number;
 - ``nfitsmc_velocity``: the law reduced to the velocity-type model x1' = f + b0 u, the FDO run on the
   stroke alone (control/smc.py).
-Why the 2nd-order prefilter is gone from the DCC path (docs/controllers.md): it sits inside the
+Why the 2nd-order prefilter is gone from the DCC path (docs/stroke-servo.md): it sits inside the
 force -> x_d -> stroke -> force loop and multiplies the realised impedance by (s + w)^2 / w^2, which makes
 the actuator stiff above ~5 Hz whatever the servo does.
 

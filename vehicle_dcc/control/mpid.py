@@ -1,7 +1,7 @@
 """Centralized M-PID attitude baseline (paper §5.2, after the group's ref. [35]).
 
 PI on the IMU's pitch and roll, read from its orientation quaternion exactly as from
-sensor_msgs/Imu, with the integral gains per control sample (reading.md §6: a per-second
+sensor_msgs/Imu, with the integral gains per control sample (docs/paper.md §5: a per-second
 K_I = 0.01 would need 100 s to act):
 
     e_theta = -theta,  u_theta[k] = Kp_theta e_theta[k] + KI_theta sum_{j<=k} e_theta[j]

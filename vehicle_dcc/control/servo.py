@@ -1,6 +1,6 @@
 """The recommended stroke servo of one corner: flow-linearised velocity loop with dynamic pressure feedback.
 
-Why not the paper's NFITSMC as the default (docs/controllers.md has the measurements): the valve-controlled
+Why not the paper's NFITSMC as the default (docs/stroke-servo.md has the measurements): the valve-controlled
 cylinder is a *velocity*-type plant (stroke rate ~ K_v u, K_v ~ 60-70 (m/s)/A, tau63 ~ 8 ms), and a lightly
 damped 17-20 Hz wheel/oil mode sits on top (unsprung mass between tire and oil-column stiffness). A law
 built for an acceleration-type model x2' = f + b0 u has no velocity feed-forward and can only use small

@@ -3,7 +3,7 @@
 This module owns the plant's equations and their integration; it imports no ROS. ``Plant`` is the
 one object the in-process engine and the ROS ``plant_sim`` node both step.
 
-Model (paper Section 2, reading.md §1; docs/physics.md has every equation and interpretation):
+Model (paper Section 2, docs/paper.md §1; docs/physics.md has every equation and interpretation):
 
 * Sprung body with heave Z, pitch theta (nose-up positive) and roll phi (left-side-up positive),
   written in the paper's deviation-from-static form (eq. 1) for any axle count N (2N corners)::
@@ -239,7 +239,7 @@ def _smooth_sign(r):
     Near rest (|r| < 0.01) the odd Taylor series to r^7, whose remainder is below 1e-19 there; from
     |r| = 19.1 on exactly +-1, as tanh itself is in double precision; between, (1 - e) / (1 + e) with
     e = exp(-2 |r|), within 2.3e-16 of tanh. The same model, then, not a cheaper shape: a softer one (such
-    as r / sqrt(1 + r^2)) changes how the standing truck behaves at small amplitude (docs/journal.md)."""
+    as r / sqrt(1 + r^2)) changes how the standing truck behaves at small amplitude (docs/journal/2026-12.md)."""
     a = abs(r)
     if a < 0.01:
         r2 = r * r
@@ -632,7 +632,7 @@ def hydropneumatic_strut(config: ProjectConfig) -> dict[str, float]:
 
 
 def static_pressures(actuator: ActuatorParams, force_n: float) -> tuple[float, float]:
-    """Chamber pressures (P1, P2) holding ``force_n`` with the valve at null (reading.md §2.3).
+    """Chamber pressures (P1, P2) holding ``force_n`` with the valve at null (docs/paper.md §2).
 
     A critically-centred, symmetric valve at rest passes equal flow through both metering edges, so
     sqrt(Ps - P1) = sqrt(P2 - Pr), i.e. P1 + P2 = Ps + Pr; with P1 A1 - P2 A2 = F this gives

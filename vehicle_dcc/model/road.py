@@ -6,7 +6,7 @@ is a sum of components, each a frozen dataclass:
 * :class:`IsoRandomRoad` - ISO 8608 random profile, G_d(n) = G_d(n0) (n/n0)^-w with n0 = 0.1
   cycles/m, w = 2 and the class's geometric-mean G_d(n0) (A 16e-6 ... H 262144e-6 m^3). Synthesised
   as a sum of sinusoids with deterministic amplitudes sqrt(2 G_d(n_k) dn), dn = 1/length, and
-  seeded uniform phases (reading.md §3.2, Cebon); evaluated exactly on a grid by an inverse FFT.
+  seeded uniform phases (docs/paper.md §6, Cebon); evaluated exactly on a grid by an inverse FFT.
   The left and right tracks are independent by default (the paper does not say; independence is the
   simplest defensible choice), ``identical`` or ``isotropic`` (Dodds & Robson coherence
   2 pi n B K1(2 pi n B) for the track width B) on request.

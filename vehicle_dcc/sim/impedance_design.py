@@ -52,7 +52,7 @@ Procedure
      ``REALISATION_RMS_TOLERANCE`` = 15 % and its PTP within ``REALISATION_PTP_TOLERANCE`` = 25 % of the
      ideal's (the tolerance the project holds the DCC to). Why: the ideal is a design model; a point the
      servo and valve cannot realise on this plant at a 4 ms sample is not a design. Soft dampers bind
-     here: the force loop's gain per sample grows as K_h T / b_eff (docs/controllers.md).
+     here: the force loop's gain per sample grows as K_h T / b_eff (docs/stroke-servo.md).
    The feasible points are checked in objective order, at most ``--candidates`` of them (default 10);
    the first that passes (4) and (5) is chosen.
 5. Output: an overlay parameter file (``--output``, default config/impedance_designed.yaml) with

@@ -1,6 +1,6 @@
 """The parameter-spread campaign: seeded draws of the truck's and the hardware's tolerances, each run
 with the DCC and the HPS, to see that no draw puts the corner loop into a limit cycle
-(``vehicle-dcc spread``; docs/controllers.md "Parameter spread").
+(``vehicle-dcc spread``; docs/corner-results.md "Parameter spread").
 
 What is drawn, per draw, uniformly and independently (``SPREAD``):
 - effective bulk modulus and valve flow gain, +/- 30 %: the plant's true values (config.tolerances);

@@ -1,6 +1,6 @@
 """A study specification (YAML): what to run, validated in full before anything runs, and expanded lazily.
 
-This module owns the spec format (docs/studies.md has it with an example per use)::
+This module owns the spec format (docs/study-spec.md has it with an example per use)::
 
     name: iso_grid                  # optional; the file's stem by default
     description: "..."
@@ -184,7 +184,7 @@ def _variants(raw: Any, spec_dir: Path) -> list[tuple[str, tuple[str, ...]]]:
 def _known_path(path: Any, where: str, specs: Mapping[str, Any]) -> str:
     if not isinstance(path, str) or path not in specs:
         close = difflib.get_close_matches(str(path), list(specs), n=1)
-        hint = f" (did you mean {close[0]}?)" if close else " (see docs/studies.md: section.name of the parameter files)"
+        hint = f" (did you mean {close[0]}?)" if close else " (see docs/study-spec.md: section.name of the parameter files)"
         fail(where, f"unknown parameter path {path!r}{hint}")
     return path
 
