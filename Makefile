@@ -16,7 +16,7 @@ PKG_FILES := $(addprefix $(ROS_PKG)/,setup.py setup.cfg package.xml) $(wildcard 
 help:
 	@echo "make demo   set up .venv and run the HPS / M-PID / DCC comparison on the ROS 2 graph"
 	@echo "make test   set up .venv and run the test suite"
-	@echo "make bench  print the speed benchmarks"
+	@echo "make bench  run the speed benchmarks, then say which speed targets are met or missed"
 	@echo "make colcon-check  build this repository in a scratch colcon workspace and run nodes from it"
 	@echo "make venv   only build the environment (.venv with ROS 2 Jazzy, messages, package)"
 
@@ -64,6 +64,8 @@ demo: venv
 	rm -rf out/convex10  # the bags of an earlier demo: a recording never adds a run to an existing bag
 	$(VENV)/bin/vehicle-dcc compare --engine ros --scenario convex10 $(DEMO_PARAMS) --record out/convex10 --plots out/plots --json out/compare_convex10.json
 
+# Every benchmark of bench/ (minutes of CPU), then one line per speed target: met or missed, with the figure
+# (bench/run_benchmarks.py; `$(PY) bench/run_benchmarks.py --targets-only` reads the published JSONs only).
 bench: venv
 	$(VENV)/bin/python bench/run_benchmarks.py
 
