@@ -31,12 +31,12 @@ import math
 import re
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import yaml
 
 from .corners import MAX_AXLES, MIN_AXLES, CornerGeometry
-from .errors import ConfigError
+from .errors import ConfigError, VehicleDccError
 
 
 def _param(default: Any, description: str, *, low: float | None = None, high: float | None = None,
@@ -529,32 +529,127 @@ class ProjectConfig:
 SHIPPED_INTEGRATION_STEP_S = 0.0004   # 4 ms / 10 sub-steps (SimulationParams' defaults)
 
 
-# What each node reads of the schema: the names it declares as ROS parameters, so `ros2 param list`
-# on a corner shows the corner's parameters and not the M-PID gains. Whole sections or single
-# ``section.field`` names. The lists are what the core objects each node builds actually read (in
-# every mode and inner loop); test/ros/test_node_parameters.py traces those reads and checks the lists
-# against them in both directions. The logger declares everything: it writes the run's whole
-# parameter set into the bag's metadata, from which `report` and `replay` rebuild the configuration.
-NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
-    # the plant and a corner also read mpid.reference_latency_steps: the CAN timing of the references
-    "plant_sim": ("vehicle", "actuator", "passive", "simulation", "sensors", "tolerances",
-                  "mpid.reference_latency_steps"),
-    "corner_controller": (
-        "vehicle.axle_positions_m", "actuator.cap_area_m2", "actuator.rod_area_m2", "actuator.supply_pressure_pa",
-        "actuator.flow_gain_m3_s_a_sqrt_pa", "actuator.rated_current_a", "actuator.stroke_min_m",
-        "actuator.stroke_max_m", "simulation.control_period_s", "sensors.stroke_rate_output", "dcc", "servo",
-        "mpid.reference_latency_steps",
-        # the velocity-compensated loop: the oil-column stiffness K_h, and its own section
-        "actuator.bulk_modulus_pa", "actuator.cap_volume_m3", "actuator.rod_volume_m3", "force_loop",
-        # the valve-gain estimate's model of the valve: the return pressure and the datasheet spool
-        "actuator.return_pressure_pa", "actuator.spool_model", "actuator.spool_time_constant_s",
-        "actuator.spool_natural_frequency_hz", "actuator.spool_damping_ratio"),
-    "mpid_controller": (
-        "vehicle.axle_positions_m", "vehicle.track_width_m", "vehicle.gravity_m_s2", "actuator.stroke_min_m",
-        "actuator.stroke_max_m", "simulation.control_period_s", "dcc.reference_filter_rad_s", "dcc.stroke_margin_m",
-        "mpid.kp_pitch", "mpid.ki_pitch", "mpid.kp_roll", "mpid.ki_roll"),
-    "imu_logger": tuple(ALL_SECTIONS),
+# What each node reads of the schema is what it declares as ROS parameters, so `ros2 param list` on a corner
+# shows the corner's parameters and not the M-PID gains. It is derived, not listed: vehicle_dcc.sim.batch
+# (NODE_PARAMETERS there) traces what each role's laws or plant read (:func:`traced_reads`) over every
+# registered law and every choice that changes what they read, and adds what the node itself reads besides
+# its law (below). The logger declares everything: it writes the run's whole parameter set into the bag's
+# metadata, from which `report` and `replay` rebuild the configuration.
+NODE_OWN_READS: dict[str, tuple[str, ...]] = {
+    # which step's reference a servo answer applied: the CAN timing of the references (plant_sim.py,
+    # corner_controller.py); the M-PID node turns the IMU's specific force back into acceleration
+    "plant_sim": ("mpid.reference_latency_steps",),
+    "corner_controller": ("mpid.reference_latency_steps",),
+    "mpid_controller": ("vehicle.gravity_m_s2",),
 }
+LOGGER_READS_EVERYTHING = "imu_logger"
+
+
+class _TracedSection:
+    """A section that records every field read (a property's reads through its own field reads)."""
+
+    def __init__(self, name: str, real: Any, reads: set[str]) -> None:
+        object.__setattr__(self, "_name", name)
+        object.__setattr__(self, "_real", real)
+        object.__setattr__(self, "_reads", reads)
+        object.__setattr__(self, "_fields", {f.name for f in fields(real)})
+
+    def __getattr__(self, attr: str) -> Any:
+        prop = getattr(type(self._real), attr, None)
+        if isinstance(prop, property):
+            return prop.fget(self)
+        if attr in self._fields:
+            self._reads.add(f"{self._name}.{attr}")
+        elif callable(prop):  # a method sees the whole section
+            self._reads.update(f"{self._name}.{f}" for f in self._fields)
+        return getattr(self._real, attr)
+
+    def __setattr__(self, attr: str, value: Any) -> None:
+        raise AttributeError(f"{self._name} is frozen")
+
+
+class TracedConfig:
+    """A :class:`ProjectConfig` stand-in that records every ``section.field`` read through it into ``reads``.
+
+    Properties (``vehicle.geometry``, ``config.axles``) are resolved to the fields they read. Anything else
+    asked of the whole configuration (a method, ``to_flat()``) counts as reading every parameter: a law
+    that hands its configuration on whole is taken to read it all."""
+
+    def __init__(self, config: "ProjectConfig", reads: set[str]) -> None:
+        object.__setattr__(self, "_real", config)
+        object.__setattr__(self, "_reads", reads)
+
+    def __getattr__(self, attr: str) -> Any:
+        if attr in ALL_SECTIONS:
+            return _TracedSection(attr, getattr(self._real, attr), self._reads)
+        prop = getattr(type(self._real), attr, None)
+        if isinstance(prop, property):
+            return prop.fget(self)
+        self._reads.update(parameter_specs())
+        return getattr(self._real, attr)
+
+    def __setattr__(self, attr: str, value: Any) -> None:
+        raise AttributeError("the configuration is frozen")
+
+
+def traced_reads(exercise: "Callable[[Any], None]", config: "ProjectConfig",
+                 variants: "Sequence[Mapping[str, Mapping[str, Any]]]" = ()) -> frozenset[str]:
+    """Every dotted parameter ``exercise(traced_config)`` reads: over ``config``, over each of ``variants``
+    (``{"servo": {"compliance_damping_n_s_m": 0.0}}``: numeric switches a trace cannot guess), and over
+    every other value of each choice or true/false parameter read, where that choice is first read
+    (a variant that makes new choices matter is varied along those too, so a branch's own switches are
+    covered without the product of all of them). An exercise that fails on the base configuration raises;
+    one that a variant makes fail (a law refusing a combination) still contributes what it read."""
+    specs = parameter_specs()
+    reads: set[str] = set()
+    seen: set[str] = set()
+
+    def run(cfg: "ProjectConfig", *, required: bool) -> set[str]:
+        here: set[str] = set()
+        try:
+            exercise(TracedConfig(cfg, here))
+        except VehicleDccError:
+            if required:
+                raise
+        reads.update(here)
+        return here
+
+    def others(cfg: "ProjectConfig", name: str) -> list["ProjectConfig"]:
+        spec = specs[name]
+        section, key = name.split(".", 1)
+        current = getattr(getattr(cfg, section), key)
+        values = [c for c in spec.choices if c != current] if spec.choices else \
+            [not current] if spec.kind is bool else []
+        return [cfg.replace(**{section: {key: v}}) for v in values]
+
+    def switches(read: set[str]) -> set[str]:
+        return {n for n in read if specs[n].choices or specs[n].kind is bool}
+
+    def explore(cfg: "ProjectConfig", known: set[str], *, required: bool) -> None:
+        fingerprint = repr(sorted(cfg.to_flat().items()))
+        if fingerprint in seen:
+            return
+        seen.add(fingerprint)
+        new = switches(run(cfg, required=required)) - known
+        for name in sorted(new):
+            for other in others(cfg, name):
+                explore(other, known | new, required=False)
+
+    explore(config, set(), required=True)
+    for variant in variants:
+        explore(config.replace(**variant), set(), required=False)
+    return frozenset(reads)
+
+
+def in_schema_order(names: "Iterable[str]") -> tuple[str, ...]:
+    """Dotted names (or whole sections) as the schema orders them; a name outside the schema is an error."""
+    wanted = set(names)
+    specs = parameter_specs()
+    unknown = sorted(n for n in wanted if n not in specs and n not in ALL_SECTIONS)
+    if unknown:
+        raise ConfigError(f"not in the parameter schema: {', '.join(unknown)}")
+    return tuple(name for name in specs if name in wanted or name.split(".", 1)[0] in wanted)
+
 
 # What a node may change while it runs (set_parameters), each applied between two control steps; every
 # other project parameter is read-only. A DCC corner's impedance gains only scale terms of a first-order
@@ -800,18 +895,9 @@ def parameter_specs() -> dict[str, ParameterSpec]:
     return specs
 
 
-def node_parameter_names(node: str) -> tuple[str, ...]:
-    """The dotted schema names node ``node`` (a key of NODE_PARAMETERS) declares, in schema order."""
-    if node not in NODE_PARAMETERS:
-        raise ConfigError(f"node {node!r}: no parameter set (known: {', '.join(NODE_PARAMETERS)})")
-    wanted = NODE_PARAMETERS[node]
-    return tuple(name for name in parameter_specs()
-                 if name in wanted or name.split(".", 1)[0] in wanted)
-
-
 def config_for_node(values: Mapping[str, Any], *, source: str) -> ProjectConfig:
     """The configuration of a node that declares only some parameters: its ``values`` (dotted names)
-    over the built-in file. What the node does not declare it does not read (NODE_PARAMETERS), so those
+    over the built-in file. What the node does not declare it does not read (sim.batch.NODE_PARAMETERS), so those
     built-in values only complete the dataclasses and their checks."""
     flat = load_config().to_flat()
     flat.update(values)
@@ -1075,6 +1161,7 @@ def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
 __all__ = [
     "ActuatorParams", "ConfigError", "ForceLoopParams", "SensorParams", "ToleranceParams", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
     "ServoParams", "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
-    "NODE_PARAMETERS", "ParameterSpec", "builtin_overlay", "ideal_actuator_config", "plant_profile", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
-    "node_parameter_names", "parameter_schema", "parameter_specs",
+    "NODE_LOCAL_GROUPS", "NODE_LOCAL_PARAMETERS", "NODE_OWN_READS", "ParameterSpec", "TracedConfig",
+    "in_schema_order", "node_local_specs", "traced_reads", "builtin_overlay", "ideal_actuator_config", "plant_profile", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
+    "parameter_schema", "parameter_specs",
 ]

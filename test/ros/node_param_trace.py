@@ -1,46 +1,17 @@
 """What the core objects of each node read from the configuration, traced attribute by attribute.
 
-A node declares the parameters of ``vehicle_dcc.params.NODE_PARAMETERS``; this module builds what
-each node builds from its configuration (the plant for every controller, a corner in every mode, inner
-loop and force loop, the M-PID law), runs a few steps of each, and records every ``section.field`` read on the
-way, properties (``vehicle.geometry``) resolved to the fields they read.
+A node declares the parameters of ``vehicle_dcc.sim.batch.NODE_PARAMETERS``, which traces the registered
+laws and the plant itself, varying every choice it sees read. This module is the independent check: it
+builds by hand what each node builds from its configuration (the plant for every controller, a corner in
+every mode, inner loop and force loop, the M-PID law), in the variants a reader of the code lists, runs a
+few steps of each, and records every ``section.field`` read on the way (params.TracedConfig, properties
+such as ``vehicle.geometry`` resolved to the fields they read).
 """
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 
-from vehicle_dcc.params import ALL_SECTIONS, INNER_LOOPS, load_config
-
-
-class _Section:
-    def __init__(self, name, real, reads):
-        object.__setattr__(self, "_name", name)
-        object.__setattr__(self, "_real", real)
-        object.__setattr__(self, "_reads", reads)
-
-    def __getattr__(self, attr):
-        prop = getattr(type(self._real), attr, None)
-        if isinstance(prop, property):
-            return prop.fget(self)  # the fields the property reads are traced through self
-        if attr in {f.name for f in fields(self._real)}:
-            self._reads.add(f"{self._name}.{attr}")
-        return getattr(self._real, attr)
-
-
-class TracedConfig:
-    def __init__(self, config, reads):
-        object.__setattr__(self, "_real", config)
-        object.__setattr__(self, "_reads", reads)
-
-    def __getattr__(self, attr):
-        if attr in ALL_SECTIONS:
-            return _Section(attr, getattr(self._real, attr), self._reads)
-        prop = getattr(type(self._real), attr, None)
-        if isinstance(prop, property):
-            return prop.fget(self)
-        raise AttributeError(f"the traced configuration does not offer {attr!r}")
+from vehicle_dcc.params import INNER_LOOPS, TracedConfig, load_config
 
 
 def _corner_reads(config, mode):

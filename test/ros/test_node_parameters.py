@@ -20,7 +20,8 @@ import pytest
 from node_param_trace import traced_reads
 
 from vehicle_dcc import topics
-from vehicle_dcc.params import RUNTIME_PARAMETERS, load_config, node_parameter_names, parameter_specs
+from vehicle_dcc.params import RUNTIME_PARAMETERS, load_config, parameter_specs
+from vehicle_dcc.sim.batch import node_parameter_names
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "config" / "vehicle_dcc.yaml"
@@ -29,8 +30,10 @@ WAIT_S = 120.0  # a node's start on a loaded 2-core machine (imports, the compil
 
 
 def test_each_node_declares_exactly_what_its_core_objects_read():
-    """NODE_PARAMETERS against a trace of every field the plant, a corner (each mode and inner loop)
-    and the M-PID law read: nothing read is undeclared, nothing declared is unread."""
+    """The derived NODE_PARAMETERS against a trace, by hand, of every field the plant, a corner (each mode,
+    inner loop and force loop) and the M-PID law read: nothing read is undeclared, nothing declared is unread.
+    (Mutation: params.traced_reads no longer varies a choice it sees read -> the corner misses the
+    stroke-servo cascade's servo.* gains.)"""
     reads = traced_reads()
     for node, read in reads.items():
         declared = set(node_parameter_names(node))

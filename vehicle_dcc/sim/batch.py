@@ -12,8 +12,15 @@ hands a worker: several runs one after the other in one task, each with its own 
 The key (:func:`run_key`) is a SHA-256 of the fully resolved configuration (every dotted parameter),
 the whole scenario (road components included) and the controller: two tasks with the same key are the
 same run, bit for bit, so a study skips a key it already holds. An HPS run reads only the plant's
-parameters (``params.NODE_PARAMETERS["plant_sim"]``), so its key covers only those: an impedance
+parameters (``NODE_PARAMETERS["plant_sim"]``), so its key covers only those: an impedance
 sweep needs one HPS run per road, not one per grid point.
+
+Which parameters each part of a run reads (:data:`NODE_PARAMETERS`) is derived here, where the laws and
+the plant are in reach (params, a kernel module, cannot import them): a trace of the plant under each
+suspension, of every registered corner law and of every registered central law, a few steps each over a
+configuration that records every field read (``params.traced_reads``, which also varies every choice
+that changes what is read), plus what each node reads itself (``params.NODE_OWN_READS``). The ROS
+nodes declare exactly these names (ros/nodes/common.py); the run key of an HPS run covers the plant's.
 """
 from __future__ import annotations
 
@@ -22,11 +29,13 @@ import hashlib
 import json
 import time
 import traceback
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from ..errors import ConfigError, VehicleDccError
-from ..params import NODE_PARAMETERS, ProjectConfig, config_from_flat
+from ..params import (ALL_SECTIONS, LOGGER_READS_EVERYTHING, NODE_OWN_READS, ProjectConfig, config_from_flat,
+                      in_schema_order, load_config, traced_reads)
 
 RUN_CONTROLLERS = ("hps", "mpid", "dcc", "ideal")   # ideal: run_ideal, the impedance the DCC emulates
 
@@ -36,10 +45,124 @@ RUN_CONTROLLERS = ("hps", "mpid", "dcc", "ideal")   # ideal: run_ideal, the impe
 SUMMARIES = {"impedance_design": "vehicle_dcc.sim.impedance_design:road_summary"}
 
 
+# Numeric switches a trace cannot find by itself (params.traced_reads varies the choices and true/false
+# parameters it sees read): servo mode without the base impedance, the rigid position servo.
+CORNER_VARIANTS = ({"servo": {"compliance_damping_n_s_m": 0.0}},)
+EXERCISE_STEPS = 5
+
+
+def _exercise_plant(config) -> None:
+    """The plant as plant_sim runs it: each suspension, a few steps of every output it publishes."""
+    import numpy as np  # noqa: PLC0415
+
+    from ..architectures import SUSPENSIONS  # noqa: PLC0415
+    from ..model.plant import Plant  # noqa: PLC0415
+
+    scenario = _exercise_scenario()
+    for suspension in SUSPENSIONS:
+        plant = Plant(config, scenario, suspension=suspension)
+        for _ in range(3):
+            plant.imu_sample()
+            plant.log_row()
+            plant.corner_measurements()
+            plant.sensor_lists()
+            plant.log_vector()
+            plant.advance(np.zeros(len(plant.geometry.ids)))
+
+
+def _exercise_corner_laws(config) -> None:
+    """Every registered corner law, as a corner node runs it: a few steps of made-up samples (and references)."""
+    from ..control.registry import corner_law_names, corner_law_spec, make_corner_law  # noqa: PLC0415
+    from ..signals import StrokeReferenceSample  # noqa: PLC0415
+
+    for name in corner_law_names():
+        follows = corner_law_spec(name).takes_reference
+        law = make_corner_law(name, "l1", config)
+        for step in range(EXERCISE_STEPS):
+            law.update_values(step, 6.0e6 + 1.0e4 * step, 2.0e6, 0.001 * step, 0.01,
+                              StrokeReferenceSample(step, 0.001, 0.0, 0.0) if follows else None)
+
+
+def _exercise_central_laws(config) -> None:
+    """Every registered central law on the IMU samples of a standing plant (itself not traced)."""
+    import numpy as np  # noqa: PLC0415
+
+    from ..control.registry import central_law_names, make_central_law  # noqa: PLC0415
+    from ..model.plant import Plant  # noqa: PLC0415
+
+    plant = Plant(load_config(), _exercise_scenario(), suspension="active")
+    laws = [make_central_law(name, config) for name in central_law_names()]
+    for _ in range(3):
+        imu = plant.imu_sample()
+        for law in laws:
+            law.update(imu)
+        plant.advance(np.zeros(len(plant.geometry.ids)))
+
+
+@functools.lru_cache(maxsize=1)
+def _exercise_scenario():
+    from ..model.scenarios import load_scenario  # noqa: PLC0415
+
+    return load_scenario("convex10")
+
+
+EXERCISES: dict[str, tuple[Callable[[Any], None], tuple[Mapping[str, Mapping[str, Any]], ...]]] = {
+    "plant_sim": (_exercise_plant, ()),
+    "corner_controller": (_exercise_corner_laws, CORNER_VARIANTS),
+    "mpid_controller": (_exercise_central_laws, ()),
+}
+
+
+@functools.lru_cache(maxsize=None)
+def _derived(role: str, laws: tuple[tuple[str, ...], tuple[str, ...]]) -> tuple[str, ...]:
+    """``role``'s names, traced once per set of registered laws (``laws`` is only the cache's key)."""
+    if role == LOGGER_READS_EVERYTHING:
+        return in_schema_order(ALL_SECTIONS)
+    exercise, variants = EXERCISES[role]
+    reads = traced_reads(exercise, load_config(), variants)
+    return in_schema_order({*reads, *NODE_OWN_READS.get(role, ())})
+
+
+class _NodeParameters(Mapping):
+    """role -> the dotted parameters that node reads, in schema order: derived on first use (module
+    docstring), again when a law is registered later (a user's laws read what they read)."""
+
+    ROLES = (*EXERCISES, LOGGER_READS_EVERYTHING)
+
+    def __getitem__(self, role: str) -> tuple[str, ...]:
+        if role not in self.ROLES:
+            raise ConfigError(f"node {role!r}: no parameter set (known: {', '.join(self.ROLES)})")
+        if role in ("plant_sim", LOGGER_READS_EVERYTHING):
+            return _derived(role, ((), ()))   # the plant runs no law
+        from ..architectures import load_user_modules  # noqa: PLC0415
+        from ..control.registry import central_law_names, corner_law_names  # noqa: PLC0415
+
+        load_user_modules()
+        return _derived(role, (corner_law_names(), central_law_names()))
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.ROLES)
+
+    def __len__(self) -> int:
+        return len(self.ROLES)
+
+
+NODE_PARAMETERS: Mapping[str, tuple[str, ...]] = _NodeParameters()
+
+
+def node_parameter_names(role: str) -> tuple[str, ...]:
+    """The dotted schema names node ``role`` (a key of :data:`NODE_PARAMETERS`) declares, in schema order."""
+    return NODE_PARAMETERS[role]
+
+
 @functools.lru_cache(maxsize=None)
 def _plant_parameter(name: str) -> bool:
-    wanted = NODE_PARAMETERS["plant_sim"]
-    return name in wanted or name.split(".", 1)[0] in wanted
+    return name in _plant_names()
+
+
+@functools.lru_cache(maxsize=1)
+def _plant_names() -> frozenset[str]:
+    return frozenset(NODE_PARAMETERS["plant_sim"])
 
 
 def key_config(flat: Mapping[str, Any], controller: str) -> dict[str, Any]:
@@ -188,5 +311,5 @@ def require_success(outcomes: Iterable[dict[str, Any]], tasks: Iterable[RunTask]
     return outcomes
 
 
-__all__ = ["RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "empty_outcome", "error_text", "key_config",
-           "require_success", "run_chunk", "run_key", "run_serial", "run_task"]
+__all__ = ["NODE_PARAMETERS", "RUN_CONTROLLERS", "RunMany", "RunTask", "SUMMARIES", "empty_outcome", "error_text",
+           "key_config", "node_parameter_names", "require_success", "run_chunk", "run_key", "run_serial", "run_task"]

@@ -1,12 +1,14 @@
 """What every node of the graph shares: parameter declaration from the one schema, QoS, the
 executor loop, time stamps of control steps, and the start-up/shut-down frame of ``main()``.
 
-Each node declares the schema parameters it reads (:data:`vehicle_dcc.params.NODE_PARAMETERS`;
-the built-in values as defaults, with descriptions and the loader's bounds as ranges), lets rclpy
+Each node declares the schema parameters it reads (:data:`vehicle_dcc.sim.batch.NODE_PARAMETERS`, traced
+from its laws; the built-in values as defaults, with descriptions and the loader's bounds as ranges), lets rclpy
 apply ``--params-file``/``-p`` overrides (overrides of names a node does not declare are ignored,
 as rclpy does for any node without ``allow_undeclared_parameters``), and hands the values to
 :func:`vehicle_dcc.params.config_for_node`: the same loader the in-process engine uses. A change
 at run time (``set_parameters``) goes through that loader too (:func:`declare_project_parameters`).
+Its own parameters (a corner's ``mode``, the plant's ``timing`` ...) come from the same kind of schema,
+:data:`vehicle_dcc.params.NODE_LOCAL_PARAMETERS`, declared and checked by :func:`declare_node_parameters`.
 """
 from __future__ import annotations
 
@@ -28,7 +30,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ...errors import ConfigError, VehicleDccError
 from ...params import (RUNTIME_PARAMETERS, ParameterSpec, ProjectConfig, config_for_node, load_config,
-                       node_local_specs, node_parameter_names, parameter_specs)
+                       node_local_specs, parameter_specs)
+from ...sim.batch import node_parameter_names
 from ..env import READY_LOG_MARK
 
 # Control traffic is reliable with a deep history: a lockstep step must never lose a sample, and
