@@ -7,7 +7,7 @@ What it owns:
   central controller's per-corner stroke-reference frames with a SecOC-style truncated freshness
   value and truncated authenticator;
 - the frame length of a CAN 2.0A (11-bit id) frame, nominal and with worst-case bit stuffing
-  (Davis, Burns, Bril, Lukkien 2007; reading.md section 7);
+  (Davis, Burns, Bril, Lukkien 2007; docs/paper.md §8);
 - the per-cycle frame schedule of each architecture, the resulting bus load at 500 kbit/s, and
   the largest axle count the centralized scheme fits under a load limit.
 

@@ -221,7 +221,8 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
                                      expected_publications=full(topics.corner_valve_current(corner))))
     if arch.centralized:
         nodes.append(NodeProcess(topics.MPID_NODE, "mpid", "mpid",
-                                 argv("mpid_controller", topics.MPID_NODE, params, *delays.get("mpid", ()),
+                                 argv("mpid_controller", topics.MPID_NODE, params, f"law:={arch.central_law}",
+                                      *delays.get("mpid", ()),
                                       *(["newest_sample_only:=true"] if timing == "realtime" else []),
                                       *sched("mpid", topics.MPID_NODE),
                                             f"recorders:={recorders}", f"observers:={int(observers)}", *bus_params,

@@ -7,7 +7,7 @@ from rclpy.node import Node
 
 from ...errors import ConfigError
 from .. import rt_sched
-from .common import declare
+from .common import declare_node_parameters
 
 
 class RtScheduling:
@@ -19,22 +19,18 @@ class RtScheduling:
         """``sending``: the node (the plant) also declares ``rt_sending_priority``, its main thread's
         priority while it sends a step's samples (:meth:`raise_for_sending`)."""
         self.node = node
-        self.priority = rt_sched.check_priority(declare(
-            node, "rt_priority", 0, "SCHED_FIFO priority applied to every thread once the graph is up "
-            "(0: ordinary scheduling)"))
+        own = declare_node_parameters(node, "rt_scheduling")   # rt_priority, cpu_affinity, rt_report_file
+        self.priority = rt_sched.check_priority(own.rt_priority)
         self.sending_priority = 0
         if sending:
-            self.sending_priority = rt_sched.check_priority(declare(
-                node, "rt_sending_priority", 0, "SCHED_FIFO priority of the main thread while it sends a "
-                "real-time step's samples (0: rt_priority throughout; else above rt_priority)"), "rt_sending_priority")
+            self.sending_priority = rt_sched.check_priority(
+                declare_node_parameters(node, "rt_sending").rt_sending_priority, "rt_sending_priority")
             if self.sending_priority and self.sending_priority <= self.priority:
                 raise ConfigError(f"rt_sending_priority = {self.sending_priority}: 0 (off) or above rt_priority "
                                   f"({self.priority})")
         self._sending_active = False  # whether raise_for_sending changes anything (applied and granted)
-        self.cpus = rt_sched.parse_affinity(declare(
-            node, "cpu_affinity", "", "CPUs this process is pinned to once the graph is up, e.g. 0,1 or 1 "
-            "('': unchanged)"))
-        self.report_file = declare(node, "rt_report_file", "", "write the scheduling outcome as JSON here")
+        self.cpus = rt_sched.parse_affinity(own.cpu_affinity)
+        self.report_file = own.rt_report_file
         self.requested = bool(self.priority or self.cpus)
         self.done = False
 
