@@ -1,4 +1,4 @@
-"""The study engine's figures (issue 23 item 2): driver memory over a 10 000-run study, throughput on 2 Dask
+"""Benchmark: the study engine's figures (issue 23 item 2): driver memory over a 10 000-run study, throughput on 2 Dask
 workers against 1, and the engine's overhead per run. Writes docs/data/study_bench.json.
 
 Run alone from the repository root, on a machine with nothing else running (a few minutes on two cores):

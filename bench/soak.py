@@ -1,4 +1,4 @@
-"""Soak: a long lockstep graph run at full rate with recording, sampling every process's resident memory.
+"""Benchmark (soak): a long lockstep graph run at full rate with recording, sampling every process's resident memory.
 
 Runs ``run_ros`` (DCC by default, unpaved30 stretched to --duration simulated seconds, recording into
 a bag) in a background thread while the main thread samples the RSS of every process of the run
