@@ -86,7 +86,7 @@ def test_a_servo_corner_that_is_behind_accepts_the_reference_of_the_newest_senso
     (the defect of issue 12 item 4) it was rejected as stale. With the CAN timing the reference
     tagged k is applied at step k + 1 (mpid.reference_latency_steps = 1)."""
     node = servo_corner
-    assert node._latency == 1
+    assert node._policy.latency == 1
     sensors(node, 0)
     reference(node, 0, freshness=1)
     assert node._last_step == 0  # answered step 0 (the initial reference; reference 0 was the handshake)
@@ -124,7 +124,7 @@ def test_the_last_step_waits_for_its_own_reference_so_the_plant_knows_all_were_s
     """With run_steps known, the last answer waits for the reference tagged with the last step (never
     applied): the closing handshake that lets the plant wait for a recorder to have every reference."""
     node = servo_corner
-    node.run_steps = 3
+    node.run_steps = node._policy.run_steps = 3
     sensors(node, 0)
     reference(node, 0, freshness=1)
     sensors(node, 1)
@@ -183,24 +183,24 @@ def test_in_real_time_a_step_whose_reference_is_late_applies_the_newest_one_and_
     expected = {0: law.update(_measurement(0), initial_reference(0)).current_a}
     sensors(node, 1)  # reference 0 is here: on time
     expected[1] = law.update(_measurement(1), StrokeReferenceSample(0, 0.0, 0.0, 0.0)).current_a
-    assert (node._last_step, node.late_references) == (1, 0)
+    assert (node._last_step, node._policy.late_references) == (1, 0)
     sensors(node, 2)  # reference 1 is late: reference 0 is held
-    assert node._last_step == 2 and node.late_references == 1 and node.late_reference_steps == [2]
+    assert node._last_step == 2 and node._policy.late_references == 1 and node._policy.late_reference_steps == [2]
     expected[2] = law.update(_measurement(2), StrokeReferenceSample(0, 0.0, 0.0, 0.0)).current_a
     assert node._last_answer[2].current_a == expected[2]
     published = []
     node.valve_pub.publish = published.append  # what the corner sends from here on
     reference(node, 1, freshness=2)  # too late for step 2: kept, not answered with
-    assert published == [] and node.references_after_answer == 1
+    assert published == [] and node._policy.references_after_answer == 1
     sensors(node, 3)  # reference 2 late as well: reference 1 is the newest now
     expected[3] = law.update(_measurement(3), StrokeReferenceSample(1, 0.001, 0.0, 0.0)).current_a
-    assert (node._last_step, node.late_references, node.late_reference_steps) == (3, 2, [2, 3])
+    assert (node._last_step, node._policy.late_references, node._policy.late_reference_steps) == (3, 2, [2, 3])
     assert node._last_answer[2].current_a == expected[3]
     reference(node, 2, freshness=3)  # too late for step 3: counted too
     reference(node, 3, freshness=4)
     sensors(node, 4)  # on time again
     expected[4] = law.update(_measurement(4), StrokeReferenceSample(3, 0.003, 0.0, 0.0)).current_a
-    assert (node._last_step, node.late_references) == (4, 2)
+    assert (node._last_step, node._policy.late_references) == (4, 2)
     assert node._last_answer[2].current_a == expected[4]
     assert len(published) == 2  # one answer per step, none for a late reference
     assert node.verifier.counts == {ACCEPTED: 4, "forged": 0, "replayed": 0, STALE: 0}
@@ -221,7 +221,7 @@ def test_holding_never_lets_an_old_or_replayed_reference_in(holding_corner):
     reference(node, 1, freshness=5)  # a replay of freshness 5: rejected, nothing stored
     assert node.verifier.counts["replayed"] == 1 and 1 not in node._references
     sensors(node, 2)  # holds reference 0 (the replayed 1 is not the newest: it was never accepted)
-    assert node._last_step == 2 and node._applied_reference.step == 0
+    assert node._last_step == 2 and node._policy.applied_reference.step == 0
     assert node._last_answer[2].faults & FAULT_REFERENCE_LOST == 0
     steps_in_timeout = round(node.reference_timeout_s * 1e9 / node._period_ns)
     late = steps_in_timeout + 2  # reference 0 is then older than reference_timeout_s
@@ -238,6 +238,6 @@ def test_in_lockstep_a_late_reference_is_waited_for_not_held(servo_corner):
     reference(node, 0, freshness=1)
     sensors(node, 1)
     sensors(node, 2)
-    assert node._last_step == 1 and node.late_references == 0
+    assert node._last_step == 1 and node._policy.late_references == 0
     reference(node, 1, freshness=2)
     assert node._last_step == 2
