@@ -3,7 +3,7 @@
 - the README stays a front page (at most 150 lines);
 - a reference doc (docs/*.md) describes one part in at most about 300 lines; dated logs go to
   docs/journal/, which is exempt;
-- no file of the repository points outside it (``../shared``);
+- no file of the repository points outside it (at the session's shared folder beside the checkout);
 - every relative Markdown link in the README and docs/ names a file that exists;
 - every generated-table block sits in a file tools/results_tables.py renders, so none goes stale unseen;
 - bench/ holds benchmarks only: each script there is run by ``make bench`` (bench/run_benchmarks.py) or
@@ -23,6 +23,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# Spelled in two parts so that this file does not contain the pointer it looks for.
+OUTSIDE = "../" + "shared"
 README_MAX_LINES = 150
 REFERENCE_MAX_LINES = 300
 
@@ -73,7 +75,7 @@ def outside_pointers(paths: list[str], root: Path = ROOT) -> list[str]:
             text = path.read_text()
         except UnicodeDecodeError:
             continue
-        if "../shared" in text:
+        if OUTSIDE in text:
             hits.append(name)
     return hits
 
@@ -114,7 +116,7 @@ def test_the_journal_has_its_rule_and_the_reference_docs_hold_no_dated_session_h
 
 def test_no_file_points_outside_the_repository():
     hits = outside_pointers(_tracked())
-    assert not hits, f"these files point at ../shared, which a clone does not have: {hits}"
+    assert not hits, f"these files point at {OUTSIDE}, which a clone does not have: {hits}"
 
 
 @pytest.mark.parametrize("path", markdown_files(), ids=lambda p: str(p.relative_to(ROOT)))
@@ -144,7 +146,7 @@ def test_the_rule_checks_can_fail(tmp_path):
     page = tmp_path / "docs" / "a.md"
     page.write_text("[ok](a.md) [gone](b.md#x) [web](https://example.org) [here](#top)\n```\n[code](nope.md)\n```\n")
     assert broken_links(page) == ["b.md#x"]
-    (tmp_path / "x.py").write_text('"""see ../shared/paper"""\n')
+    (tmp_path / "x.py").write_text(f'"""see {OUTSIDE}/paper"""\n')
     assert outside_pointers(["x.py"], tmp_path) == ["x.py"]
     bench = tmp_path / "bench"
     bench.mkdir()
