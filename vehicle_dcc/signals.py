@@ -100,13 +100,3 @@ def pitch_roll_from_quaternion(q_xyzw: tuple[float, float, float, float]) -> tup
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     return -ry, roll
 
-
-def guard_command(command: CornerCommand) -> CornerCommand:
-    """The last line before a valve: a non-finite current (a law that overflowed on absurd but finite
-    input, e.g. a stroke rate near 1e308 m/s) becomes valve null with fallback and FAULT_NONFINITE_INPUT."""
-    if math.isfinite(command.current_a):
-        return command
-    from dataclasses import replace  # noqa: PLC0415
-
-    return replace(command, current_a=0.0, saturated=False, fallback=True,
-                   faults=command.faults | FAULT_NONFINITE_INPUT)
