@@ -1,4 +1,4 @@
-"""The published comparison numbers: run them, pin them, and write the tables of README.md and docs/results.md.
+"""The published comparison numbers: run them, pin them, and write every generated table of README.md and docs/.
 
 Run from the repository root:
 
@@ -659,7 +659,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", action="store_true", help="fresh runs into docs/data/results.json")
     parser.add_argument("--run-sweep", action="store_true", help="fresh ISO sweep runs into the JSON's sweep part")
-    parser.add_argument("--write", action="store_true", help="regenerate the tables in README.md and docs/results.md")
+    parser.add_argument("--write", action="store_true", help="regenerate the tables in README.md and docs/ (the files in DOCS)")
     parser.add_argument("--check", action="store_true", help="exit 1 if a table in the docs differs from the JSON")
     args = parser.parse_args(argv)
     if args.run:
