@@ -86,9 +86,16 @@ def _sample(layout, i: int) -> dict:
     out = {}
     for j, (name, kind) in enumerate(layout.fields):
         k = i + j
-        out[name] = (VALUES[k % len(VALUES)] if kind == "float64" else bool(k % 2) if kind == "bool" else
-                     bytes(range(k % 5)) if kind == "uint8[]" else (k * 7919) % (256 if kind == "uint8" else 65536)
-                     if kind in ("uint8", "uint16") else 2**40 + k)
+        if kind == "float64":
+            out[name] = VALUES[k % len(VALUES)]
+        elif kind == "bool":
+            out[name] = bool(k % 2)
+        elif kind == "uint8[]":
+            out[name] = bytes(range(3 * (k % 5)))
+        elif kind in ("uint8", "uint16"):
+            out[name] = (k * 7919) % (256 if kind == "uint8" else 65536)
+        else:
+            out[name] = 2**40 + k
     return out
 
 
