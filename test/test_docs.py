@@ -3,7 +3,8 @@
 - the README stays a front page (at most 150 lines);
 - a reference doc (docs/*.md) describes one part in at most about 300 lines; dated logs go to
   docs/journal/, which is exempt;
-- no file of the repository points outside it (at the session's shared folder beside the checkout);
+- no file of the repository points outside it (at the session's shared folder beside the checkout), and the
+  docs cite docs/paper.md, not the outside reading notes;
 - every relative Markdown link in the README and docs/ names a file that exists;
 - every generated-table block sits in a file tools/results_tables.py renders, so none goes stale unseen;
 - bench/ holds benchmarks only: each script there is run by ``make bench`` (bench/run_benchmarks.py) or
@@ -117,6 +118,13 @@ def test_the_journal_has_its_rule_and_the_reference_docs_hold_no_dated_session_h
 def test_no_file_points_outside_the_repository():
     hits = outside_pointers(_tracked())
     assert not hits, f"these files point at {OUTSIDE}, which a clone does not have: {hits}"
+
+
+def test_the_docs_cite_the_repositorys_own_reading_of_the_paper():
+    """The paper's reading lives in docs/paper.md; the outside notes it was first taken from are not cited."""
+    assert (ROOT / "docs" / "paper.md").is_file()
+    citing = [str(p.relative_to(ROOT)) for p in markdown_files() if "reading.md" in p.read_text()]
+    assert not citing, f"cite docs/paper.md instead of the outside reading.md: {citing}"
 
 
 @pytest.mark.parametrize("path", markdown_files(), ids=lambda p: str(p.relative_to(ROOT)))
