@@ -39,7 +39,13 @@ def _load(name: str, path: Path):
 
 
 def _tracked() -> list[str]:
-    return subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    """The repository's files: git's list, or (a copy without .git) every file outside the build folders."""
+    listed = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if listed.returncode == 0 and listed.stdout.strip():
+        return listed.stdout.split()
+    skip = {".git", ".venv", "build", "install", "log", "out", "__pycache__", ".pytest_cache"}
+    return [str(p.relative_to(ROOT)) for p in ROOT.rglob("*")
+            if p.is_file() and not skip.intersection(p.relative_to(ROOT).parts)]
 
 
 def reference_docs(root: Path = ROOT) -> list[Path]:
