@@ -457,6 +457,12 @@ class ForceLoopParams:
         1, "command delay the estimate's valve model assumes (the board's own, not the plant's) [samples]",
         low=0, high=10)
 
+    def __post_init__(self) -> None:
+        for name in ("adaptation_band_rad_s", "adaptation_gain_bounds"):
+            pair = list(getattr(self, name))
+            if len(pair) != 2 or not 0.0 < pair[0] < pair[1] or not math.isfinite(pair[1]):
+                raise ConfigError(f"force_loop.{name} = {pair}: needs [low, high] with 0 < low < high")
+
 
 SHARED_SECTIONS: dict[str, type] = {
     "vehicle": VehicleParams,
@@ -488,6 +494,53 @@ class ProjectConfig:
     servo: ServoParams = field(default_factory=ServoParams)
     mpid: MpidParams = field(default_factory=MpidParams)
     force_loop: ForceLoopParams = field(default_factory=ForceLoopParams)
+
+    def __post_init__(self) -> None:
+        """The checks between sections (one error line each, naming both sides).
+
+        * The DCC's force target within :data:`FORCE_TARGET_BAND` of the corner's static force m_s g: a
+          corner programmed for a somewhat other load is a study (a heavier truck, studies' uncalibrated
+          mass axes); a factor beyond is a unit or a typo.
+        * The actuator holds that force and the target: m_s g and the target below the largest force the
+          cylinder makes, supply pressure on the cap side and return pressure on the rod side.
+        * The stroke set-points' margin leaves the rest position inside the end stops.
+        * The velocity-compensated loops' crossovers, the notch and the flow-gain estimate's band below the
+          control period's Nyquist frequency pi / Ts (a sampled loop cannot realise them above it); checked
+          where they are used.
+        """
+        v, a, dcc, fl = self.vehicle, self.actuator, self.dcc, self.force_loop
+        static = v.corner_static_force_n
+        static_force = (f"vehicle.corner_static_mass_kg * vehicle.gravity_m_s2 = {v.corner_static_mass_kg:g} * "
+                        f"{v.gravity_m_s2:g} = {static:g} N")
+        low, high = FORCE_TARGET_BAND
+        if not low * static <= dcc.force_target_n <= high * static:
+            raise ConfigError(f"dcc.force_target_n = {dcc.force_target_n:g}: must lie within [{low:g}, {high:g}] "
+                              f"times the corner's static force {static_force}")
+        capacity = a.supply_pressure_pa * a.cap_area_m2 - a.return_pressure_pa * a.rod_area_m2
+        capacity_text = (f"the actuator's largest force actuator.supply_pressure_pa * cap_area_m2 - "
+                         f"return_pressure_pa * rod_area_m2 = {capacity:g} N")
+        if not static < capacity:
+            raise ConfigError(f"{static_force}: more than {capacity_text}")
+        if not dcc.force_target_n < capacity:
+            raise ConfigError(f"dcc.force_target_n = {dcc.force_target_n:g}: more than {capacity_text}")
+        if not a.stroke_min_m + dcc.stroke_margin_m < 0.0 < a.stroke_max_m - dcc.stroke_margin_m:
+            raise ConfigError(f"dcc.stroke_margin_m = {dcc.stroke_margin_m:g}: leaves no stroke set-point range around "
+                              f"rest inside actuator.stroke_min_m = {a.stroke_min_m:g}, stroke_max_m = "
+                              f"{a.stroke_max_m:g}")
+        nyquist = math.pi / self.simulation.control_period_s
+        vc = "velocity_compensated"
+        used = [("crossover_rad_s", fl.crossover_rad_s, fl.dcc_corner_loop == vc),
+                ("servo_crossover_rad_s", fl.servo_crossover_rad_s, fl.servo_corner_loop == vc),
+                ("notch_frequency_rad_s", fl.notch_frequency_rad_s,
+                 fl.notch_frequency_rad_s > 0.0 and vc in (fl.dcc_corner_loop, fl.servo_corner_loop)),
+                ("adaptation_band_rad_s", fl.adaptation_band_rad_s[1],
+                 fl.valve_gain_adaptation_s > 0.0 and vc in (fl.dcc_corner_loop, fl.servo_corner_loop))]
+        for name, value, in_use in used:
+            if in_use and not value < nyquist:
+                shown = list(fl.adaptation_band_rad_s) if name == "adaptation_band_rad_s" else f"{value:g}"
+                raise ConfigError(f"force_loop.{name} = {shown}: must be below the Nyquist frequency pi / "
+                                  f"simulation.control_period_s = pi / {self.simulation.control_period_s:g} = "
+                                  f"{nyquist:.4g} rad/s")
 
     @property
     def axles(self) -> int:
@@ -527,6 +580,8 @@ class ProjectConfig:
 
 
 SHIPPED_INTEGRATION_STEP_S = 0.0004   # 4 ms / 10 sub-steps (SimulationParams' defaults)
+# How far the DCC's force target may be from the corner's static force m_s g, as factors (ProjectConfig).
+FORCE_TARGET_BAND = (0.5, 2.0)
 
 
 # What each node reads of the schema is what it declares as ROS parameters, so `ros2 param list` on a corner
