@@ -14,6 +14,7 @@ from dataclasses import fields, replace
 import numpy as np
 
 from ...signals import CornerCommand
+from .timing import OVER, RESEND, TIMED_OUT
 
 _NAN = math.nan
 
@@ -150,3 +151,38 @@ class AnswerTable:
             self.lost[i] = False
         self.rejoining, self.rejoined = set(), set()
         return back
+
+
+class Rejoin:
+    """A lockstep hold's wait for the corners restarted there (:mod:`.timing`): over once this plant has heard
+    each of them answer the samples re-sent in the hold (``table.accept`` says REJOINED) and ``foreign(i)``
+    no longer holds its writer for foreign (a new writer is nameless for a moment); RESEND at once and every
+    ``keepalive_s``; TIMED_OUT | OVER after ``timeout_s`` (``table.rejoin_pending`` then names the missing)."""
+
+    def __init__(self, table: AnswerTable, corners, foreign, *, timeout_s: float, keepalive_s: float) -> None:
+        self.table, self.corners, self.foreign = table, tuple(corners), foreign
+        self.timeout_s, self.keepalive_s = timeout_s, keepalive_s
+        self.started = self.next_keepalive = math.nan
+
+    def start_wait(self, now: float) -> None:
+        self.table.begin_rejoin(self.corners)
+        self.started = self.next_keepalive = now
+
+    def pending(self) -> list[int]:
+        return self.table.rejoin_pending(self.foreign)
+
+    def poll(self, now: float) -> int:
+        if not self.pending():
+            return OVER
+        if now - self.started > self.timeout_s:
+            return TIMED_OUT | OVER
+        if now >= self.next_keepalive:
+            self.next_keepalive = now + self.keepalive_s
+            return RESEND
+        return 0
+
+    def spin_s(self, now: float) -> float:
+        return 0.05
+
+    def end_wait(self, now: float) -> None:
+        pass

@@ -45,3 +45,10 @@ class IntruderGuard:
             self.steps[i] = 0
             commands.append(applied_command(answer) if answer is not None else null_command(step))
         return commands
+
+    def take_reports(self) -> list[tuple[int, list[str]]]:
+        """The intrusions to report since the last call: (corner, its foreign publishers)."""
+        if not self.to_report:
+            return ()
+        reports, self.to_report = self.to_report, []
+        return reports

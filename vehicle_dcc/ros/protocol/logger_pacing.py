@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+from .lockstep import GRAPH_CHECK_AFTER_S, KEEPALIVE_S
 from .timing import CHECK_GRAPH, OVER, RESEND, TIMED_OUT
 
 # The plant publishes step k only once the logger has written every step topic up to step
@@ -29,8 +30,8 @@ class LoggerPacing:
     ``newest`` is the newest step the plant knows was published on it (recording.completeness.StepLog)."""
 
     def __init__(self, topics, logs, *, attached: bool, lockstep: bool, timeout_s: float,
-                 window: int = LOGGER_WINDOW_STEPS, graph_check_after_s: float = 0.05,
-                 keepalive_s: float = 0.2) -> None:
+                 window: int = LOGGER_WINDOW_STEPS, graph_check_after_s: float = GRAPH_CHECK_AFTER_S,
+                 keepalive_s: float = KEEPALIVE_S) -> None:
         self.topics = list(topics)
         self._logs = list(logs)
         self._telemetry = [t.endswith("/telemetry") for t in self.topics]
@@ -49,6 +50,9 @@ class LoggerPacing:
         self._deadline = math.nan
         self._next_keepalive = math.nan
         self._graph_checked = False
+        self._first = False
+        self._step, self._final = 0, False
+        self.lagging_now: list[str] = []
 
     def report(self, newest: list[int], now: float, step: int) -> bool | None:
         """The logger's report at ``now`` while step ``step`` is in progress. None: refused (not one step
@@ -80,6 +84,8 @@ class LoggerPacing:
         return lagging
 
     def must_wait(self, step: int, *, final: bool) -> bool:
+        """Whether the plant waits before step ``step`` (``final``: at the end); if so, the wait is for that."""
+        self._step, self._final = step, final
         return self.in_flow and bool(self.lagging(step, final=final))
 
     def start_wait(self, now: float) -> None:
@@ -87,11 +93,17 @@ class LoggerPacing:
         self._deadline = now + self.timeout_s
         self._next_keepalive = now + self.keepalive_s
         self._graph_checked = False
+        self._first = True
 
-    def poll(self, now: float, lagging: list[str], *, final: bool) -> int:
-        """What is due at ``now`` with ``lagging`` the topics still lagging: OVER alone when nothing lags (the
-        wait is done); else CHECK_GRAPH (once, after graph_check_after_s), then TIMED_OUT (no progress for
-        timeout_s: give it up), or else RESEND every keepalive_s (not at the end: nothing is in flight)."""
+    def poll(self, now: float) -> int:
+        """What is due at ``now``: nothing at the first pass (lagging was just seen: the node spins first);
+        then OVER when nothing lags (the wait is done), else CHECK_GRAPH (once, after graph_check_after_s),
+        TIMED_OUT | OVER (no progress for timeout_s: give it up; ``lagging_now`` says what lagged), or RESEND
+        every keepalive_s (not at the end: nothing is in flight then)."""
+        if self._first:
+            self._first = False
+            return 0
+        lagging = self.lagging_now = self.lagging(self._step, final=self._final)
         if not lagging:
             self.longest_wait_s = max(self.longest_wait_s, now - self._started)
             return OVER
@@ -100,11 +112,17 @@ class LoggerPacing:
             self._graph_checked = True
             due = CHECK_GRAPH
         if self.timed_out(now):
-            return due | TIMED_OUT
-        if now >= self._next_keepalive and not final:
+            return due | TIMED_OUT | OVER
+        if now >= self._next_keepalive and not self._final:
             self._next_keepalive = now + self.keepalive_s
             due |= RESEND
         return due
+
+    def spin_s(self, now: float) -> float:
+        return 0.01
+
+    def end_wait(self, now: float) -> None:
+        pass
 
     def timed_out(self, now: float) -> bool:
         """No progress for timeout_s, in this wait or since the last report that showed some."""

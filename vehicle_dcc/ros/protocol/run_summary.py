@@ -41,3 +41,23 @@ def run_summary(*, steps: int, completed: bool, wall_time_s: float, timing: str,
     """The summary's sections, in the order the orchestrator and the tests read them."""
     return {"steps": steps, "completed": completed, "wall_time_s": wall_time_s, "timing": timing, "phases": phases,
             "faults": faults, "lockstep": lockstep, "published": published, "realtime": realtime}
+
+
+def plant_summary(*, steps: int, completed: bool, wall_time_s: float, timing: str, phases: dict, faults: list,
+                  clock, logger, answers, holds_held: list, step_timeout_s: float, published: dict | None,
+                  period_ns: int) -> dict:
+    """The plant's summary from its protocol objects: ``clock`` (lockstep.LockstepTiming or
+    realtime_clock.RealtimeClock), ``logger`` (logger_pacing.LoggerPacing), ``answers`` (answers.AnswerTable).
+    ``published``: per step topic the steps the plant knows were published, None without a logger."""
+    return run_summary(
+        steps=steps, completed=completed, wall_time_s=wall_time_s, timing=timing, phases=phases, faults=faults,
+        lockstep=None if clock.realtime else {
+            "step_timeout_s": step_timeout_s,
+            "longest_answer_wait_s": clock.longest_wait_s,
+            "longest_answer_wait_step": clock.longest_wait_step,
+            "longest_logger_wait_s": logger.longest_wait_s,
+            # the holds for process faults (nodes.holds): wall time inside the steady phase, not stepping
+            "fault_holds": holds_held},
+        published=published,
+        realtime=None if not clock.realtime else clock.summary(
+            steps=steps, period_ns=period_ns, lost_after=answers.lost_after_steps, late_answers=answers.late_answers))

@@ -1,13 +1,26 @@
-"""What a wait for answers may do at a given moment: the flags both timing modes' ``poll(now)`` return.
+"""The waits of a node protocol: one interface, and the flags its ``poll`` returns.
 
-The plant's one step routine gathers the corners' answers in one loop for both timing modes; each
-pass it asks the mode's object (:class:`.lockstep.LockstepTiming`, :class:`.realtime_clock.RealtimeClock`)
-what is due at the time it read, and spins for at most ``spin_s(now)``.
+A wait object (the answer wait of each timing mode, the start handshake, the logger's pacing, a restart
+hold) is driven by one loop in the node: ``start_wait(now)``, then each pass ``poll(now)`` with the wall
+time the node read, the node doing what the flags say, and spinning its executor for at most
+``spin_s(now)``, until a poll says OVER; then ``end_wait(now)``. The object decides; the node only reads
+the clock, spins, publishes and asks the graph.
 """
 from __future__ import annotations
 
-RESEND = 1       # re-send the step's samples (the keep-alive of a waiting plant)
-CHECK_GRAPH = 2  # an answer is overdue: ask the graph whether its controller left
-OVER = 4         # stop waiting for this step's answers
-LOSE = 8         # ... and hold every corner still pending at null (a timeout)
-TIMED_OUT = 16   # the logger showed no progress for its timeout (logger_pacing)
+RESEND = 1        # re-send the step's samples (the keep-alive of a waiting plant)
+CHECK_GRAPH = 2   # ask the graph whether the peer waited for left (once, when an answer is overdue)
+OVER = 4          # the wait is over
+LOSE = 8          # ... by a timeout: every corner still pending is lost (its valve held at null)
+TIMED_OUT = 16    # ... by a timeout of the peer as a whole (the logger, a start handshake, a restart hold)
+PUBLISH = 32      # publish the step's samples anew (the start handshake)
+DEPARTED = 64     # (the node's) the graph check found the peer gone, which ended the wait
+
+
+class SendTimes:
+    """When the step's samples went out, as the node read its clock: ``published_at`` (the last corner's)
+    and ``sample_sent[i]`` (corner i's own), the starts of the real-time latencies."""
+
+    def __init__(self, corners: int) -> None:
+        self.published_at = 0.0
+        self.sample_sent = [float("nan")] * corners
