@@ -458,10 +458,15 @@ class ForceLoopParams:
         low=0, high=10)
 
     def __post_init__(self) -> None:
-        for name in ("adaptation_band_rad_s", "adaptation_gain_bounds"):
-            pair = list(getattr(self, name))
-            if len(pair) != 2 or not 0.0 < pair[0] < pair[1] or not math.isfinite(pair[1]):
-                raise ConfigError(f"force_loop.{name} = {pair}: needs [low, high] with 0 < low < high")
+        # (the estimate, control/force_loop.ValveGainEstimator, asks the same of them when it is built)
+        band, bounds = list(self.adaptation_band_rad_s), list(self.adaptation_gain_bounds)
+        for name, pair in (("adaptation_band_rad_s", band), ("adaptation_gain_bounds", bounds)):
+            if len(pair) != 2:
+                raise ConfigError(f"force_loop.{name} = {pair}: needs [low, high]")
+        if not (0.0 < band[0] < band[1] and math.isfinite(band[1])):
+            raise ConfigError(f"force_loop.adaptation_band_rad_s = {band}: needs 0 < low < high")
+        if not (0.0 < bounds[0] <= 1.0 <= bounds[1] and math.isfinite(bounds[1])):
+            raise ConfigError(f"force_loop.adaptation_gain_bounds = {bounds}: needs 0 < low <= 1 <= high")
 
 
 SHARED_SECTIONS: dict[str, type] = {

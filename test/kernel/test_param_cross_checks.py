@@ -33,7 +33,9 @@ BASE = load_config()
     ({"force_loop": {"adaptation_band_rad_s": [2.0, 800.0]}},
      "force_loop.adaptation_band_rad_s = [2.0, 800.0]: must be below the Nyquist frequency"),
     ({"force_loop": {"adaptation_band_rad_s": [30.0, 2.0]}},
-     "force_loop.adaptation_band_rad_s = [30.0, 2.0]: needs [low, high] with 0 < low < high"),
+     "force_loop.adaptation_band_rad_s = [30.0, 2.0]: needs 0 < low < high"),
+    ({"force_loop": {"adaptation_gain_bounds": [1.2, 3.0]}},
+     "force_loop.adaptation_gain_bounds = [1.2, 3.0]: needs 0 < low <= 1 <= high"),
     ({"force_loop": {"adaptation_gain_bounds": [0.5]}},
      "force_loop.adaptation_gain_bounds = [0.5]: needs [low, high]"),
 ])
