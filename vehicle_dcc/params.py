@@ -768,7 +768,7 @@ class ParameterSpec:
         suffix = f" ({where})" if where else ""
         if self.kind is tuple:
             if not isinstance(value, (list, tuple)):
-                raise ConfigError(f"{self.name} = {value!r}: expected a list of {_KIND_WORDS[self.item_kind]}s"
+                raise ConfigError(f"{self.name} = {value!r}: expected a list of {_KIND_PLURALS[self.item_kind]}"
                                   f"{suffix}")
             return [self._scalar(item, self.item_kind, value, suffix) for item in value]
         value = self._scalar(value, self.kind, value, suffix)
@@ -784,12 +784,13 @@ class ParameterSpec:
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
         if type(value) is not kind:
-            what = _KIND_WORDS[kind] if whole is value else f"a list of {_KIND_WORDS[kind]}s"
+            what = _KIND_WORDS[kind] if whole is value else f"a list of {_KIND_PLURALS[kind]}"
             raise ConfigError(f"{self.name} = {whole!r}: expected {what}{suffix}")
         return value
 
 
 _KIND_WORDS = {bool: "true or false", int: "a whole number", float: "a number", str: "a string"}
+_KIND_PLURALS = {bool: "true or false values", int: "whole numbers", float: "numbers", str: "strings"}
 
 
 def _unit_of(description: str) -> str:
