@@ -30,6 +30,7 @@ from .road import RoadSpec, components_from_list
 
 SCENARIO_KEYS = ("name", "description", "speed_km_h", "speed_m_s", "duration_s", "road")
 ROAD_KEYS = ("resolution_m", "components")
+SOURCE_PREFIX = "scenario file "   # how load_scenario's Scenario.source names the file it read
 
 
 @dataclass(frozen=True)
@@ -116,8 +117,15 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         text = path.read_text()
     except OSError as err:
         raise ConfigError(f"scenario file {path}: cannot read it ({err.strerror})") from err
-    doc = load_yaml(text, where=f"scenario file {path}")
-    return scenario_from_mapping(doc, default_name=path.stem, where=f"scenario file {path}")
+    where = f"{SOURCE_PREFIX}{path}"
+    return scenario_from_mapping(load_yaml(text, where=where), default_name=path.stem, where=where)
+
+
+def source_path(scenario: Scenario) -> Path | None:
+    """The file ``scenario`` was loaded from (its ``source`` names it), or None for one built in code."""
+    if not scenario.source.startswith(SOURCE_PREFIX):
+        return None
+    return Path(scenario.source.removeprefix(SOURCE_PREFIX))
 
 
 def scenario_to_mapping(scenario: Scenario) -> dict:
@@ -167,4 +175,4 @@ def with_duration(scenario: Scenario, duration_s: float, control_period_s: float
 
 
 __all__ = ["Scenario", "list_scenarios", "load_scenario", "scenario_from_mapping", "scenario_to_mapping",
-           "scenario_yaml", "with_duration"]
+           "scenario_yaml", "source_path", "with_duration"]
