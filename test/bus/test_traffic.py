@@ -78,11 +78,15 @@ def test_bus_traffic_on_the_graph_with_one_namespace_per_ecu(tmp_path):
     from vehicle_dcc.bus import can as can_bus
     from vehicle_dcc.bus import netns
     from vehicle_dcc.commands import bus_traffic
+    from vehicle_dcc.model.scenarios import load_scenario, with_duration
+    from vehicle_dcc.ros import traffic_runs
 
     assert netns.available() is None
-    scenario = bus_traffic.scenario_with_duration("unpaved30", 0.8, tmp_path)
-    measured = bus_traffic.measure_run(2, "centralized", scenario, timing="lockstep", wire=True, netns_mode=True,
-                                       run_dir=tmp_path / "run", warmup_s=0.4)
+    environ = dict(os.environ)
+    scenario = traffic_runs.scenario_file(with_duration(load_scenario("unpaved30"), 0.8, 0.004), tmp_path)
+    measured = traffic_runs.measure_run(2, "centralized", scenario, timing="lockstep", wire=True, netns_mode=True,
+                                        run_dir=tmp_path / "run", warmup_s=0.4)
+    assert dict(os.environ) == environ  # the wire settings went to the worker's environment, not into this one
     entry = bus_traffic.run_entry(2, "centralized", measured, cycle_s=0.004, bitrate=500_000)
     assert entry["steps"] == 200
     per_topic = entry["per_topic"]
@@ -120,7 +124,7 @@ def _layout_result() -> dict:
 
 
 def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and_a_named_100_percent_line():
-    from vehicle_dcc.commands.bus_traffic import bus_figure
+    from vehicle_dcc.report.traffic import bus_figure
 
     fig = bus_figure(_layout_result())
     try:
@@ -141,7 +145,7 @@ def test_bus_figure_has_whole_axle_ticks_axes_from_zero_legends_off_the_data_and
 
 
 def test_bus_figure_is_written_in_the_format_asked_for_and_a_bad_format_is_named(tmp_path):
-    from vehicle_dcc.commands.bus_traffic import plot
+    from vehicle_dcc.report.traffic import plot
     from vehicle_dcc.errors import ConfigError
 
     svg = plot(_layout_result(), tmp_path, "svg")
