@@ -28,24 +28,14 @@ from .safety import SafeCornerLaw
 
 
 class CornerLaw(Protocol):
-    """What a corner law is to the engines and the node (duck-typed; :class:`CornerLawBase` gives defaults).
+    """What a corner law is to the engines and the node (duck-typed).
 
-    After each :meth:`update_values` the attributes hold that step's command (``current_a``, ``saturated``,
-    ``fallback``, ``faults``: ``vehicle_dcc.signals`` FAULT_* bits) and telemetry (``actuator_force_n``,
+    After each :meth:`update_values` the law's attributes hold that step's command and telemetry under
+    the names of :class:`vehicle_dcc.signals.CornerCommand` (and msg_defs/msg/CornerTelemetry.msg):
+    ``current_a``, ``saturated``, ``fallback``, ``faults`` (the FAULT_* bits), then ``actuator_force_n``,
     ``force_error_n``, ``stroke_reference_m``, ``stroke_reference_rate_m_s``, ``sliding_variable``,
-    ``disturbance_estimate``; the names of msg_defs/msg/CornerTelemetry.msg).
+    ``disturbance_estimate``. :class:`CornerLawBase` starts them all at zero.
     """
-
-    current_a: float
-    saturated: bool
-    fallback: bool
-    faults: int
-    actuator_force_n: float
-    force_error_n: float
-    stroke_reference_m: float
-    stroke_reference_rate_m_s: float
-    sliding_variable: float
-    disturbance_estimate: float
 
     def update_values(self, step: int, cap_pressure_pa: float, rod_pressure_pa: float, stroke_m: float,
                       stroke_rate_m_s: float, reference: StrokeReferenceSample | None = None) -> float:
@@ -119,30 +109,27 @@ def register_corner_law(name: str, factory: Callable[[str, ProjectConfig], Corne
                         replace: bool = False) -> CornerLawSpec:
     """Register a corner law under ``name``; returns its spec. Registering the same name again with the same
     factory is a no-op (a user's file imported twice); another factory needs ``replace``."""
-    _check_name("corner law", name)
-    spec = CornerLawSpec(name, factory, bool(takes_reference), bool(live_gains), description)
-    known = _CORNER_LAWS.get(name)
-    if known is not None and not replace:
-        if known.factory is factory or _same_origin(known.factory, factory):
-            return known
-        raise ConfigError(f"corner law {name!r} is already registered")
-    _CORNER_LAWS[name] = spec
-    _note_origin()
-    return spec
+    return _register(_CORNER_LAWS, "corner law",
+                     CornerLawSpec(name, factory, bool(takes_reference), bool(live_gains), description), replace)
 
 
 def register_central_law(name: str, factory: Callable[[ProjectConfig], CentralLaw], *, description: str = "",
                          replace: bool = False) -> CentralLawSpec:
     """Register a central law under ``name`` (as :func:`register_corner_law`)."""
-    _check_name("central law", name)
-    spec = CentralLawSpec(name, factory, description)
-    known = _CENTRAL_LAWS.get(name)
+    return _register(_CENTRAL_LAWS, "central law", CentralLawSpec(name, factory, description), replace)
+
+
+def _register(table: dict, kind: str, spec, replace: bool):
+    _check_name(kind, spec.name)
+    known = table.get(spec.name)
     if known is not None and not replace:
-        if known.factory is factory or _same_origin(known.factory, factory):
+        if known.factory is spec.factory or _same_origin(known.factory, spec.factory):
             return known
-        raise ConfigError(f"central law {name!r} is already registered")
-    _CENTRAL_LAWS[name] = spec
-    _note_origin()
+        raise ConfigError(f"{kind} {spec.name!r} is already registered")
+    table[spec.name] = spec
+    origin = architectures.caller_file()
+    if origin is not None:
+        architectures.note_law_origin(origin)
     return spec
 
 
@@ -153,31 +140,25 @@ def _same_origin(a, b) -> bool:
             and code_a.co_firstlineno == code_b.co_firstlineno and a.__qualname__ == b.__qualname__)
 
 
-def _note_origin() -> None:
-    origin = architectures.caller_file()
-    if origin is not None:
-        architectures.note_law_origin(origin)
+def _lookup(table: dict, kind: str, name: str):
+    """``table[name]``; the user modules of the environment are imported first if the name is unknown."""
+    spec = table.get(name)
+    if spec is None:
+        architectures.load_user_modules()
+        spec = table.get(name)
+    if spec is None:
+        raise ConfigError(f"{kind} = {name!r}: one of {', '.join(table)}")
+    return spec
 
 
 def corner_law_spec(name: str) -> CornerLawSpec:
-    """The registered corner law ``name`` (user modules of the environment imported first if unknown)."""
-    spec = _CORNER_LAWS.get(name)
-    if spec is None:
-        architectures.load_user_modules()
-        spec = _CORNER_LAWS.get(name)
-    if spec is None:
-        raise ConfigError(f"corner law = {name!r}: one of {', '.join(_CORNER_LAWS)}")
-    return spec
+    """The registered corner law ``name``."""
+    return _lookup(_CORNER_LAWS, "corner law", name)
 
 
 def central_law_spec(name: str) -> CentralLawSpec:
-    spec = _CENTRAL_LAWS.get(name)
-    if spec is None:
-        architectures.load_user_modules()
-        spec = _CENTRAL_LAWS.get(name)
-    if spec is None:
-        raise ConfigError(f"central law = {name!r}: one of {', '.join(_CENTRAL_LAWS)}")
-    return spec
+    """The registered central law ``name``."""
+    return _lookup(_CENTRAL_LAWS, "central law", name)
 
 
 def corner_law_names() -> tuple[str, ...]:
