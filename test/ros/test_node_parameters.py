@@ -20,13 +20,35 @@ import pytest
 from node_param_trace import traced_reads
 
 from vehicle_dcc import topics
-from vehicle_dcc.params import RUNTIME_PARAMETERS, load_config, parameter_specs
+from vehicle_dcc.params import NODE_LOCAL_GROUPS, RUNTIME_PARAMETERS, load_config, node_local_specs, parameter_specs
 from vehicle_dcc.sim.batch import node_parameter_names
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS_FILE = ROOT / "config" / "vehicle_dcc.yaml"
 STROKE_SERVO = ROOT / "config" / "stroke_servo_corners.yaml"
 WAIT_S = 120.0  # a node's start on a loaded 2-core machine (imports, the compiled kernels of the plant)
+# rclpy's own parameters on every node (not the project's)
+ROS_OWN = {"use_sim_time", "start_type_description_service"}
+# node-local groups a role declares only in some modes: a corner receives a shared-bus stream in servo mode only
+ONLY_SOMETIMES = {"corner_controller": {"bus_impairment"}}
+
+
+def check_own_parameters(client: "Client", role: str, names: set[str], overridden: dict[str, object]) -> None:
+    """The node's non-project parameters are exactly params.NODE_LOCAL_PARAMETERS[role] and its groups (those
+    declared only in some modes may be missing), each at its schema default unless ``overridden``."""
+    from rclpy.parameter import parameter_value_to_python
+
+    own = {n for n in names if "." not in n} - ROS_OWN
+    always = {n for key in (role, *NODE_LOCAL_GROUPS[role]) if key not in ONLY_SOMETIMES.get(role, ())
+              for n in node_local_specs(key)}
+    every = set(node_local_specs(role, with_groups=True))
+    assert always <= own <= every, (sorted(always - own), sorted(own - every))
+    listed = sorted(own)
+    values = client.call(lambda: client.params.get_parameters(listed)).values
+    specs = node_local_specs(role, with_groups=True)
+    got = {n: parameter_value_to_python(v) for n, v in zip(listed, values)}
+    want = {n: overridden.get(n, specs[n].default) for n in listed}
+    assert got == want
 
 
 def test_each_node_declares_exactly_what_its_core_objects_read():
@@ -140,6 +162,8 @@ def test_a_corner_lists_only_its_own_parameters(corner):
     assert project == set(node_parameter_names("corner_controller"))
     assert "mpid.kp_pitch" not in names and "passive.damping_n_s_m" not in names
     assert {"corner", "mode", "sensor_timeout_s"} <= names
+    # every own parameter is the schema's (mutation: a node declaring one by hand that the schema lacks)
+    check_own_parameters(client, "corner_controller", names, {"corner": "l1"})
 
 
 def test_descriptors_carry_the_loaders_description_range_and_writability(corner):
@@ -272,6 +296,8 @@ def test_every_node_starts_with_the_whole_parameter_file_and_declares_its_own_pa
         names = set(client.call(client.params.list_parameters).result.names)
         assert {n for n in names if "." in n} == set(node_parameter_names(role))
         assert client.get(name) == value
+        overridden = {"controller": "dcc", "output": f"{tmp_path}/bag"}
+        check_own_parameters(client, role, names, {k: v for k, v in overridden.items() if f"{k}:=" in " ".join(extra)})
     finally:
         client.close()
         out = _stop(proc)
