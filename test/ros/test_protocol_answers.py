@@ -39,9 +39,9 @@ def test_a_lost_corner_is_not_pending_and_its_next_answer_in_time_brings_it_back
 def test_real_time_counts_late_answers_and_keeps_the_newest_finite_current():
     table = AnswerTable(2, realtime=True, lost_after_steps=5)
     assert table.accept(0, answer(3, 0.3), in_progress=5) == LATE and table.late_answers == 1
-    assert table.accept(0, answer(4, math.nan), in_progress=5) == LATE  # a NaN is no current to apply
     assert table.accept(0, answer(0, 0.7), in_progress=5) == IGNORED     # step 0 is the handshake: not late
-    assert table.latest_current[0] == 0.7
+    assert table.accept(0, answer(4, math.nan), in_progress=5) == LATE  # a NaN is no current to apply
+    assert table.latest_current[0] == 0.7 and table.late_answers == 2
     currents, commands = table.realtime_commands(5)
     assert currents[0] == 0.7 and commands[0].current_a == 0.7 and not commands[0].fallback  # silent, not lost
 

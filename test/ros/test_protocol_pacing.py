@@ -69,6 +69,10 @@ def test_a_logger_that_makes_progress_is_waited_for_past_the_timeout_and_the_wai
     assert p.poll(11.9) == OVER and math.isclose(p.longest_wait_s, 1.9)
     p.report([11, 11, 11], now=20.0, step=20)  # the same report again: no progress
     assert p.heard == 11.85
+    assert p.must_wait(21, final=False)
+    p.start_wait(21.0)
+    p.report([12, 12, 12], now=21.0, step=21)  # caught up before the wait looked: it still spins once first
+    assert p.poll(21.0) == 0 and p.poll(21.01) == OVER
 
 
 def test_at_the_end_a_wait_does_not_resend_and_a_bad_report_is_refused():
