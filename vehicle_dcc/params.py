@@ -9,7 +9,7 @@ Parameter file layout (as ``--params-file`` expects)::
 
     /**:
       ros__parameters:
-        vehicle: {...}       # each node declares the part it reads (NODE_PARAMETERS)
+        vehicle: {...}       # each node declares the part its laws read (sim.batch.NODE_PARAMETERS)
         actuator: {...}
         passive: {...}
         simulation: {...}
@@ -19,6 +19,11 @@ Parameter file layout (as ``--params-file`` expects)::
 Node-name keys (``corner_controller:``, ``mpid_controller:`` ...) are accepted by the loader as
 well and merged in file order; the orchestrator hands every node one resolved ``/**`` file, so a
 node run by ``vehicle-dcc`` sees exactly what the in-process engine sees.
+
+The defaults live here, once: config/vehicle_dcc.yaml lists every one with the same value (a test checks
+it) and the other base files name only what differs. The nodes' own parameters (a corner's ``mode``, the
+plant's ``timing`` ...) are specs of the same shape in :data:`NODE_LOCAL_PARAMETERS`. docs/parameters.md
+is this schema rendered (test/kernel/test_parameters_doc.py).
 
 Why one module: this is the project's one validating loader (one concept, one place). A parameter's
 name, unit, bounds, description and the code that checks a file against them are read together
@@ -206,7 +211,7 @@ class SimulationParams:
     command_delay_samples: int = _param(
         1, "extra control periods between a corner's command and its valve (0 = the prototype's timing: "
         "u[k] from sample k held over [k, k+1]; 1 = a servo module that answers one sample late)",
-        low=0, high=40, unit="samples")   # 40: room for the margins' delay scan at a 1 ms corner period (docs/margins.md)
+        low=0, high=40, unit="samples")   # 40: room for the margins' delay scan at 1 ms (docs/margins.md)
 
     @property
     def integration_step_s(self) -> float:
@@ -503,7 +508,7 @@ class ProjectConfig:
     def __post_init__(self) -> None:
         """The checks between sections (one error line each, naming both sides).
 
-        * The DCC's force target within :data:`FORCE_TARGET_BAND` of the corner's static force m_s g: a
+        * The DCC's force target within the factors :data:`FORCE_TARGET_BAND` of the corner's static force m_s g: a
           corner programmed for a somewhat other load is a study (a heavier truck, studies' uncalibrated
           mass axes); a factor beyond is a unit or a typo.
         * The actuator holds that force and the target: m_s g and the target below the largest force the
@@ -1220,9 +1225,10 @@ def load_config(*paths: Path | str, axles: int | None = None) -> ProjectConfig:
 
 
 __all__ = [
-    "ActuatorParams", "ConfigError", "ForceLoopParams", "SensorParams", "ToleranceParams", "DccParams", "MpidParams", "PassiveParams", "ProjectConfig",
-    "ServoParams", "SimulationParams", "VehicleParams", "build_section", "config_from_flat", "config_from_nested",
-    "NODE_LOCAL_GROUPS", "NODE_LOCAL_PARAMETERS", "NODE_OWN_READS", "ParameterSpec", "TracedConfig",
-    "in_schema_order", "node_local_specs", "traced_reads", "builtin_overlay", "ideal_actuator_config", "plant_profile", "RUNTIME_PARAMETERS", "config_for_node", "default_params_file", "load_config",
-    "parameter_schema", "parameter_specs",
+    "ActuatorParams", "ConfigError", "DccParams", "FORCE_TARGET_BAND", "ForceLoopParams", "LOGGER_READS_EVERYTHING",
+    "MpidParams", "NODE_LOCAL_GROUPS", "NODE_LOCAL_PARAMETERS", "NODE_OWN_READS", "ParameterSpec", "PassiveParams",
+    "ProjectConfig", "RUNTIME_PARAMETERS", "SensorParams", "ServoParams", "SimulationParams", "ToleranceParams",
+    "TracedConfig", "VehicleParams", "build_section", "builtin_overlay", "config_for_node", "config_from_flat",
+    "config_from_nested", "default_params_file", "ideal_actuator_config", "in_schema_order", "load_config",
+    "node_local_specs", "parameter_schema", "parameter_specs", "plant_profile", "traced_reads",
 ]
