@@ -124,7 +124,7 @@ def test_the_last_step_waits_for_its_own_reference_so_the_plant_knows_all_were_s
     """With run_steps known, the last answer waits for the reference tagged with the last step (never
     applied): the closing handshake that lets the plant wait for a recorder to have every reference."""
     node = servo_corner
-    node.run_steps = node._policy.run_steps = 3
+    node._policy.run_steps = node._intake.run_steps = 3
     sensors(node, 0)
     reference(node, 0, freshness=1)
     sensors(node, 1)

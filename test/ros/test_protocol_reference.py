@@ -173,3 +173,14 @@ def test_secoc_judges_every_reference_and_a_stale_authentic_one_ends_the_silence
 def test_an_unknown_late_reference_mode_is_refused_by_name():
     with pytest.raises(ValueError, match="late_reference = 'later'"):
         policy("later")
+
+
+def test_the_totals_report_what_was_counted_under_the_same_names_as_without_a_policy():
+    p, *_ = policy("hold")
+    give(p, 0)
+    answer(p, 0)
+    answer(p, 1)
+    answer(p, 2)
+    assert p.totals() == {"late_reference": "hold", "late_references": 1, "late_reference_steps": [2],
+                          "references_after_answer": 0, "newest_reference_step": 0}
+    assert set(p.totals()) == set(ReferencePolicy.NO_TOTALS)

@@ -1,21 +1,17 @@
 """corner_controller: one corner's servo module (the prototype's STM32 board) as a ROS 2 node.
 
-It reads only its own corner's pressure and stroke topics and publishes its own valve current and
-telemetry. ``mode`` names its corner law (control/registry.py: "dcc", "servo" or a user's); a law that
-``takes_reference`` also reads its corner's stroke reference, and the reference policy decides which one
-each step applies and when a step waits (ros/protocol/reference_policy.py; docs/node-protocols.md,
-"Reference policy (corner)"). Each answer carries the step of the sample it answers; a re-sent sample of
-a step already answered gets the same answer again, so the law runs once per step, as in process. The
-first answer waits until every reader matched this node's writers. The output guards are the law
-wrapper's (control/safety.SafeCornerLaw). A sensor watchdog (steady clock): no sensor sample for
-``sensor_timeout_s`` after the run started sends one null valve command (FAULT_STALE_INPUT) for the step
-already answered, then nothing until sensors return.
+A shell around plain objects: it reads its own corner's pressure and stroke samples (nodes.wire) into the
+sensor intake and watchdog (ros/protocol/corner_intake.py), runs the corner law named by ``mode`` behind
+its output guard (control/registry.py, control/safety.py), and publishes the valve command and telemetry
+packed from the law's attributes by name (nodes.layouts). A law that ``takes_reference`` also reads its
+corner's stroke reference; which one each step applies and when it waits is the reference policy's
+(ros/protocol/reference_policy.py). docs/node-protocols.md, "Reference policy (corner)", tells the
+protocol; a step builds no message or dataclass object.
 
 ``main`` spins it on a wait-set loop (nodes/waitset.py): each wait is for the sensor reader whose sample
 completes the next step (learnt from the wake-ups), plus the reference reader while a step waits (in real
-time always); after a wake-up every reader is emptied, references first. Samples are read into plain
-tuples and the answer packed from the law's attributes by name (nodes.wire, nodes.layouts): a step builds
-no message or dataclass object. An executor spinning the node works too, through the raw callbacks.
+time always); after a wake-up every reader is emptied, references first. An executor spinning the node
+works too, through the raw subscriptions' callbacks.
 
 Run alone:  corner_controller --ros-args -p corner:=l1 --params-file config/vehicle_dcc.yaml
 """
@@ -38,6 +34,7 @@ from ...control.registry import corner_law_spec, make_corner_law
 from ...corners import corner_index
 from ...errors import ConfigError
 from ...signals import FAULT_FOREIGN_PUBLISHER, FAULT_REFERENCE_REJECTED, FAULT_STALE_INPUT, CornerCommand
+from ..protocol.corner_intake import CornerIntake
 from ..protocol.reference_policy import DUPLICATE, WAIT, ReferencePolicy
 from .common import (CONTROL_QOS, CONTROL_READER_QOS, NEWEST_SAMPLE_QOS, BusLink, FileWriter, PublisherGuard,
                      declare_bus_impairment, declare_node_parameters, declare_outside_readers,
@@ -77,18 +74,10 @@ class CornerControllerNode(Node):
         self.law = make_corner_law(self.mode, self.corner, self.config)  # behind the output guard
         self._inner = self.law.law  # whose own telemetry attributes the answer reads
         self._period_ns = period_ns(self.config)
-        # The per-step buffers hold plain tuples: step -> (stamp sec, nanosec, a, b), a and b being cap and
-        # rod pressure, or stroke and stroke rate.
-        self._pressures: dict[int, tuple[int, int, float, float]] = {}
-        self._strokes: dict[int, tuple[int, int, float, float]] = {}
+        # the samples by step and the sensor watchdog (time.monotonic(): one clock for all processes)
+        self._intake = CornerIntake(self._period_ns, self.sensor_timeout_s, self.run_steps)
         self._last_step = -1
-        self._newest_sensor_step = -1  # the newest step any sensor sample carried (ahead of _last_step in real time)
-        self._newest_pressure_step = self._newest_stroke_step = -1
         self._answer: tuple[int, int, int, int, bytes] | None = None  # (step, sec, nanosec, sampled step, valve)
-        self._last_sensor_wall: float | None = None
-        self._watchdog_tripped = False
-        self.watchdog_trips = 0
-        self.watchdog_trip_times: list[float] = []  # time.monotonic() of each trip (one clock for all processes)
         self._delayed = False
         self._pack_valve = command_valve_packer(self.corner)
         self._pack_telemetry = command_telemetry_packer(self.corner, self.spec.mode_code)
@@ -140,10 +129,6 @@ class CornerControllerNode(Node):
         self.get_logger().info(f"corner {self.corner} in {self.mode} mode")
 
     @property
-    def reference_policy(self) -> ReferencePolicy | None:
-        return self._policy
-
-    @property
     def _references(self) -> dict:
         """The accepted references not yet done with, by step (empty without a reference policy)."""
         return self._policy.references if self._policy is not None else {}
@@ -162,23 +147,9 @@ class CornerControllerNode(Node):
         self.get_logger().info("from the next step on: " + ", ".join(
             f"{name} = {getattr(config.dcc, name.split('.', 1)[1])}" for name in changed))
 
-    def _sensor_arrived(self) -> None:
-        self._last_sensor_wall = time.monotonic()
-        if self._watchdog_tripped:
-            self._watchdog_tripped = False
-            self.get_logger().info("sensors are back: the law is in control again")
-
     def _check_sensor_watchdog(self) -> None:
-        # Armed once the plant has stepped: before step 1 it may be compiling or waiting for the graph.
-        if self._watchdog_tripped or self._last_step < 1 or self._last_sensor_wall is None:
+        if not self._intake.watchdog_trips(time.monotonic(), self._last_step):
             return
-        if time.monotonic() - self._last_sensor_wall < self.sensor_timeout_s:
-            return
-        if 0 < self.run_steps <= self._last_step + 1:
-            return  # the run is over: the plant has nothing more to send
-        self._watchdog_tripped = True
-        self.watchdog_trips += 1
-        self.watchdog_trip_times.append(time.monotonic())
         step, sec, nanosec, sampled, _ = self._answer
         # The step already answered, its telemetry with the valve at null: a plant that is alive but waiting
         # ignores it, a valve driver applies it.
@@ -203,14 +174,10 @@ class CornerControllerNode(Node):
         """What this corner counted over its life: for tests, the fault campaign and the shutdown log."""
         p = self._policy
         return {"corner": self.corner, "mode": self.mode, "last_step": self._last_step,
-                "watchdog_trips": self.watchdog_trips, "watchdog_trip_monotonic_s": self.watchdog_trip_times,
+                "watchdog_trips": self._intake.trips, "watchdog_trip_monotonic_s": self._intake.trip_times,
                 "foreign_publisher_detections": sum(g.detections for g in self.publisher_guards),
                 "references": dict(self.verifier.counts) if self.verifier is not None else None,
-                "late_reference": p.late_reference if p else None, "late_references": p.late_references if p else 0,
-                "late_reference_steps": p.late_reference_steps if p else [],
-                "references_after_answer": p.references_after_answer if p else 0,
-                # with references: what a restarted central node's hold waits for (ros/watch.wait_for_restarted)
-                "newest_reference_step": p.newest_reference_step if p else None,
+                **(p.totals() if p else ReferencePolicy.NO_TOTALS),
                 "reference_writers_named": self._reference_writers_named() if p else None}
 
     def _reference_writers_named(self) -> bool | None:
@@ -241,34 +208,24 @@ class CornerControllerNode(Node):
     # --- samples in: the raw subscriptions' callbacks (and spin()'s takes) call these with plain values
 
     def _pressure(self, step: int, sec: int, nanosec: int, cap: float, rod: float) -> None:
-        self._sensor_arrived()
-        if step > self._newest_pressure_step:
-            self._newest_pressure_step = step
-            if step > self._newest_sensor_step:
-                self._newest_sensor_step = step
-        self._pressures[step] = (sec, nanosec, cap, rod)
+        if self._intake.pressure(step, sec, nanosec, cap, rod, time.monotonic()):
+            self.get_logger().info("sensors are back: the law is in control again")
         self._try_answer(step)
 
     def _stroke(self, step: int, sec: int, nanosec: int, stroke: float, stroke_rate: float) -> None:
-        self._sensor_arrived()
-        if step > self._newest_stroke_step:
-            self._newest_stroke_step = step
-            if step > self._newest_sensor_step:
-                self._newest_sensor_step = step
-        self._strokes[step] = (sec, nanosec, stroke, stroke_rate)
+        if self._intake.stroke(step, sec, nanosec, stroke, stroke_rate, time.monotonic()):
+            self.get_logger().info("sensors are back: the law is in control again")
         self._try_answer(step)
 
+    # message objects (or anything with their fields), as an executor would deliver them: for tests
     def _on_pressure(self, msg) -> None:
-        """A ChamberPressures message object (or anything with its fields), as an executor would deliver it."""
         self._pressure(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.cap_pressure,
                        msg.rod_pressure)
 
     def _on_stroke(self, msg) -> None:
-        """A StrokeState message object, as :meth:`_on_pressure`."""
         self._stroke(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.stroke, msg.stroke_rate)
 
     def _on_reference(self, msg: StrokeReference) -> None:
-        """A StrokeReference message object, as :meth:`_on_pressure`."""
         self._reference(int(msg.step), msg.header.stamp.sec, msg.header.stamp.nanosec, msg.stroke, msg.stroke_rate,
                         msg.stroke_acceleration, int(msg.freshness), bytes(msg.mac))
 
@@ -278,7 +235,7 @@ class CornerControllerNode(Node):
             self._trace.add("ref", step)
         policy = self._policy
         verdict = policy.receive(step, stroke, stroke_rate, stroke_acceleration, freshness, mac,
-                                 self._newest_sensor_step)
+                                 self._intake.newest_sensor_step)
         if verdict != ACCEPTED:
             if verdict != DUPLICATE:
                 self.get_logger().warning(f"rejected a {verdict} stroke reference for step {step} "
@@ -306,9 +263,8 @@ class CornerControllerNode(Node):
             if step == self._last_step and self._answer is not None:
                 self.valve_pub.publish(self._answer[4])  # a re-sent sample: the same answer again
             return
-        pressures = self._pressures.get(step)
-        strokes = self._strokes.get(step)
-        if pressures is None or strokes is None:
+        inputs = self._intake.inputs(step)
+        if inputs is None:
             return
         if self._answer is None and not self._readers_matched():
             return  # the plant re-sends the step's sensors while it waits, which retries this
@@ -318,13 +274,7 @@ class CornerControllerNode(Node):
             reference = policy.reference_for(step, give_up_on_reference)
             if reference is WAIT:
                 return
-        sec, nanosec, cap, rod = pressures
-        stroke_sec, stroke_nanosec, stroke, stroke_rate = strokes
-        # The law sees the step at which the sensors sampled (from their stamps), so a frozen sensor shows up
-        # as a step that stops advancing; the answer carries the lockstep step it answers.
-        period = self._period_ns
-        sampled = min((sec * 1_000_000_000 + nanosec) // period,
-                      (stroke_sec * 1_000_000_000 + stroke_nanosec) // period)
+        sampled, sec, nanosec, cap, rod, stroke, stroke_rate = inputs  # sampled: the step the stamps say
         law = self.law
         law.update_values(sampled, cap, rod, stroke, stroke_rate, reference)  # a non-finite current: null
         if policy is not None and policy.rejected:
@@ -351,12 +301,7 @@ class CornerControllerNode(Node):
             self.telemetry_pub.publish(self._pack_telemetry(step, sec, nanosec, self._inner, law))
         self._last_step = step
         self._answer = (step, sec, nanosec, sampled, valve)
-        # What this step used is done with; in real time the sensors may be ahead (later steps stay).
-        for buffer in (self._pressures, self._strokes):
-            buffer.pop(step, None)
-            if buffer:
-                for old in [k for k in buffer if k < step]:
-                    del buffer[old]
+        self._intake.answered(step)  # in real time the sensors may be ahead: later steps stay
         if policy is not None:
             policy.answered(step)
 
@@ -366,7 +311,7 @@ class CornerControllerNode(Node):
         cost a few us of a step's ~100)."""
         if self.recorders:
             return True
-        now = self._last_sensor_wall
+        now = self._intake.last_sample_at
         if now - self._telemetry_checked_at >= TELEMETRY_READERS_CHECK_S:
             self._telemetry_checked_at = now
             self._telemetry_readers = self.telemetry_pub.get_subscription_count()
@@ -387,15 +332,15 @@ class CornerControllerNode(Node):
         pressure, stroke, references = self.pressure_sub, self.stroke_sub, self.reference_sub
         take_pressure, take_stroke = pressure.handle.take_message, stroke.handle.take_message
         take_reference = references.handle.take_message if references is not None else None
-        policy = self._policy
+        policy, intake = self._policy, self._intake
         waiting = policy.waiting_since if policy is not None else {}
         # Real time (hold): a reference comes in the slack after the corners answered, the cycle before the one
         # that applies it; taken then, its check (SecOC, 25-40 us) is off the path the next step's sample starts.
         wake_on_references = policy is not None and policy.hold_late
         while not loop.stopped:
-            if self._newest_stroke_step > self._newest_pressure_step:
+            if intake.newest_stroke_step > intake.newest_pressure_step:
                 waited = pressure
-            elif self._newest_pressure_step > self._newest_stroke_step:
+            elif intake.newest_pressure_step > intake.newest_stroke_step:
                 waited = stroke
             else:
                 waited = self._completing_sub

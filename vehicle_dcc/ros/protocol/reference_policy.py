@@ -63,6 +63,10 @@ class ReferencePolicy:
     none). ``verifier``: SecOC's ``check_values(step, stroke, rate, acceleration, freshness, mac, newest)``
     (None: authentication off). ``clock()``: seconds, for when a wait starts."""
 
+    # What a corner without a reference policy reports in place of totals().
+    NO_TOTALS = {"late_reference": None, "late_references": 0, "late_reference_steps": [],
+                 "references_after_answer": 0, "newest_reference_step": None}
+
     def __init__(self, *, latency_steps: int, period_ns: int, reference_timeout_s: float, late_reference: str = "wait",
                  run_steps: int = 0, central_present: Callable[[], bool] = lambda: True, link=None, verifier=None,
                  clock: Callable[[], float] = lambda: 0.0, trace=None) -> None:
@@ -202,6 +206,14 @@ class ReferencePolicy:
             done = step - self.latency
             for old in [k for k in references if k <= done]:
                 del references[old]
+
+    def totals(self) -> dict:
+        """What it counted, for the corner's stats (newest_reference_step: what a restarted central node's hold
+        waits for, ros/watch.wait_for_restarted)."""
+        return {"late_reference": self.late_reference, "late_references": self.late_references,
+                "late_reference_steps": self.late_reference_steps,
+                "references_after_answer": self.references_after_answer,
+                "newest_reference_step": self.newest_reference_step}
 
     # --- the reference timeout
 
