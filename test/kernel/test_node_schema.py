@@ -63,8 +63,12 @@ def test_an_integer_for_a_number_is_that_number_and_a_tuple_a_list():
 
 
 def test_project_specs_carry_the_unit_their_description_states():
-    """Mutation: _unit_of takes the first bracket (the command delay's "u[k]") or keeps a list's [low, high]."""
+    """Mutation: _unit_of reads an index ("u[k]") as a unit, or keeps a list's [low, high]."""
+    from vehicle_dcc.params import _unit_of
+
+    assert _unit_of("delay [s] of u[k]") == "s" and _unit_of("band [low, high]") == ""
     specs = parameter_specs()
+    assert specs["sensors.pressure_adc_bits"].unit == "bit"
     assert specs["vehicle.body_mass_kg"].unit == "kg"
     assert specs["vehicle.axle_positions_m"].unit == "m"
     assert specs["force_loop.adaptation_band_rad_s"].unit == "rad/s"
