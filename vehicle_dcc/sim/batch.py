@@ -84,19 +84,19 @@ def _exercise_corner_laws(config) -> None:
 
 
 def _exercise_central_laws(config) -> None:
-    """Every registered central law on the IMU samples of a standing plant (itself not traced)."""
-    import numpy as np  # noqa: PLC0415
+    """Every registered central law on a few IMU samples of a body pitching and rolling a little."""
+    import math  # noqa: PLC0415
 
     from ..control.registry import central_law_names, make_central_law  # noqa: PLC0415
-    from ..model.plant import Plant  # noqa: PLC0415
+    from ..signals import ImuSample  # noqa: PLC0415
 
-    plant = Plant(load_config(), _exercise_scenario(), suspension="active")
     laws = [make_central_law(name, config) for name in central_law_names()]
-    for _ in range(3):
-        imu = plant.imu_sample()
+    for step in range(EXERCISE_STEPS):
+        pitch, roll = 0.001 * step, -0.0005 * step   # small angles: the quaternion of roll then pitch
+        cp, sp, cr, sr = math.cos(pitch / 2), math.sin(pitch / 2), math.cos(roll / 2), math.sin(roll / 2)
+        imu = ImuSample(step, (sr * cp, cr * sp, -sr * sp, cr * cp), (0.01, 0.02, 0.0), (0.0, 0.0, 0.1))
         for law in laws:
             law.update(imu)
-        plant.advance(np.zeros(len(plant.geometry.ids)))
 
 
 @functools.lru_cache(maxsize=1)
