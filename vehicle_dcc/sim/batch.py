@@ -33,11 +33,13 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
+from .. import architectures
 from ..errors import ConfigError, VehicleDccError
 from ..params import (ALL_SECTIONS, LOGGER_READS_EVERYTHING, NODE_OWN_READS, ProjectConfig, config_from_flat,
                       in_schema_order, load_config, traced_reads)
 
-RUN_CONTROLLERS = ("hps", "mpid", "dcc", "ideal")   # ideal: run_ideal, the impedance the DCC emulates
+# the built-in architectures and the runs beside them (ideal: run_ideal, the impedance the DCC emulates)
+RUN_CONTROLLERS = (*architectures.builtin_names(), *architectures.REFERENCE_RUNS)
 
 # Record summaries a task may ask for besides the metrics: name -> "module:function", each called as
 # function(result, config) -> {name: number}. Named rather than passed as callables so a task stays a
@@ -55,11 +57,10 @@ def _exercise_plant(config) -> None:
     """The plant as plant_sim runs it: each suspension, a few steps of every output it publishes."""
     import numpy as np  # noqa: PLC0415
 
-    from ..architectures import SUSPENSIONS  # noqa: PLC0415
     from ..model.plant import Plant  # noqa: PLC0415
 
     scenario = _exercise_scenario()
-    for suspension in SUSPENSIONS:
+    for suspension in architectures.SUSPENSIONS:
         plant = Plant(config, scenario, suspension=suspension)
         for _ in range(3):
             plant.imu_sample()
@@ -166,8 +167,9 @@ def _plant_names() -> frozenset[str]:
 
 
 def key_config(flat: Mapping[str, Any], controller: str) -> dict[str, Any]:
-    """The part of a flat configuration a ``controller`` run reads (all of it, or the plant's for HPS)."""
-    if controller == "hps":
+    """The part of a flat configuration a ``controller`` run reads: all of it, or the plant's for a passive run
+    (HPS: no corner controllers)."""
+    if controller not in architectures.REFERENCE_RUNS and not architectures.architecture(controller).active:
         return {name: value for name, value in flat.items() if _plant_parameter(name)}
     return dict(flat)
 
