@@ -3,6 +3,8 @@ declares of the project schema (params.traced_reads, sim.batch.NODE_PARAMETERS).
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vehicle_dcc.errors import ConfigError
 from vehicle_dcc.params import (ALL_SECTIONS, NODE_LOCAL_GROUPS, NODE_LOCAL_PARAMETERS, NODE_OWN_READS, ParameterSpec,
@@ -141,3 +143,31 @@ def test_the_derived_node_parameters():
     assert set(NODE_OWN_READS["plant_sim"]) <= plant and not any(n.startswith(("dcc.", "servo.")) for n in plant)
     with pytest.raises(ConfigError, match="no parameter set"):
         NODE_PARAMETERS["plant"]
+
+
+LOCAL_SPECS = [s for specs in NODE_LOCAL_PARAMETERS.values() for s in specs]
+
+
+@settings(max_examples=300, deadline=None)
+@given(spec=st.sampled_from(LOCAL_SPECS),
+       value=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-2**40, 2**40), st.booleans(),
+                       st.text(max_size=5), st.none(), st.lists(st.one_of(st.integers(-5, 5), st.text(max_size=3)),
+                                                                max_size=3)))
+def test_any_value_for_any_node_local_parameter_is_taken_validly_or_refused_by_name(spec, value):
+    """Property: what a check lets through has the parameter's type and lies in its range or choices; a refusal
+    is one line that names the parameter. Mutation: ParameterSpec._scalar without its type check."""
+    try:
+        checked = spec.check(value)
+    except ConfigError as err:
+        assert str(err).startswith(f"{spec.name} = ") and "\n" not in str(err)
+        return
+    if spec.kind is tuple:
+        assert isinstance(checked, list) and all(type(v) is spec.item_kind for v in checked)
+        return
+    assert type(checked) is spec.kind
+    if spec.choices:
+        assert checked in spec.choices
+    if spec.low is not None:
+        assert checked > spec.low if spec.low_open else checked >= spec.low
+    if spec.high is not None:
+        assert checked < spec.high if spec.high_open else checked <= spec.high
