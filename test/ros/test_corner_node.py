@@ -241,3 +241,99 @@ def test_in_lockstep_a_late_reference_is_waited_for_not_held(servo_corner):
     assert node._last_step == 1 and node._policy.late_references == 0
     reference(node, 1, freshness=2)
     assert node._last_step == 2
+
+
+def test_a_rejected_reference_flags_the_next_answer_only(servo_corner):
+    """SecOC rejects a forged reference; the answer after it carries FAULT_REFERENCE_REJECTED (through the law's
+    output guard, SafeCornerLaw.flag) and the one after that does not."""
+    from vehicle_dcc.signals import FAULT_REFERENCE_REJECTED
+
+    node = servo_corner
+    sensors(node, 0)
+    forged = reference_message(StrokeReferenceSample(0, 0.0, 0.0, 0.0), "l1", stamp((0, 0)), 1)
+    forged.mac = [0] * len(reference_mac(KEY, "l1", StrokeReferenceSample(0, 0.0, 0.0, 0.0), 1))
+    node._on_reference(forged)
+    assert node.verifier.counts["forged"] == 1 and node._last_step == -1
+    reference(node, 0, freshness=2)
+    assert node._last_step == 0 and node._last_answer[2].faults & FAULT_REFERENCE_REJECTED
+    sensors(node, 1)
+    assert node._last_step == 1 and node._last_answer[2].faults & FAULT_REFERENCE_REJECTED == 0
+
+
+def _law_corner(rclpy_context, mode: str):
+    """A corner running law ``mode``, a plant reading its valve and someone reading its telemetry."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from vehicle_dcc_msgs.msg import CornerTelemetry, ValveCommand
+
+    from vehicle_dcc import topics
+    from vehicle_dcc.ros.nodes.common import CONTROL_QOS
+    from vehicle_dcc.ros.nodes.corner_controller import CornerControllerNode
+
+    node = CornerControllerNode("l1", context=rclpy_context,
+                                parameter_overrides=[Parameter("corner", value="l1"), Parameter("mode", value=mode)])
+    plant = rclpy.create_node("plant_sim", context=rclpy_context)
+    plant.create_subscription(ValveCommand, topics.corner_valve_current("l1"), lambda _: None, CONTROL_QOS)
+    plant.create_subscription(CornerTelemetry, topics.corner_telemetry("l1"), lambda _: None, CONTROL_QOS)
+    return node, plant
+
+
+class _Constant:
+    """A user's corner law: a fixed current, NaN from step 2 on (the output guard's case), telemetry by name."""
+
+    saturated = fallback = False
+    faults = 0
+    actuator_force_n, force_error_n, stroke_reference_m = 1.0, 2.0, 3.0
+    stroke_reference_rate_m_s, sliding_variable, disturbance_estimate = 4.0, 5.0, 6.0
+
+    def __init__(self, corner, config) -> None:
+        self.references = []
+
+    def update_values(self, step, cap, rod, stroke, rate, reference=None):
+        self.references.append(reference)
+        return 0.25 if step < 2 else float("nan")
+
+
+def test_mode_names_any_registered_corner_law_and_its_spec_decides_the_reference_and_the_telemetry(rclpy_context,
+                                                                                                    monkeypatch):
+    """The node's ``mode`` is a corner law's name (control/registry.py): a user's law runs by it; without
+    ``takes_reference`` there is no reference reader, with it there is; telemetry carries the spec's mode code;
+    a non-finite current goes to the valve as null with fallback and FAULT_NONFINITE_INPUT (SafeCornerLaw)."""
+    from vehicle_dcc import architectures
+    from vehicle_dcc.control import initial_reference, registry
+    from vehicle_dcc.ros.nodes import wire
+    from vehicle_dcc.signals import FAULT_NONFINITE_INPUT, MODE_DCC, MODE_SERVO
+
+    # registered for this test only (and this file not noted as a law module for later graph runs)
+    monkeypatch.setattr(registry, "_CORNER_LAWS", dict(registry._CORNER_LAWS))
+    monkeypatch.setattr(architectures, "_LAW_ORIGINS", list(architectures._LAW_ORIGINS))
+    register_corner_law = registry.register_corner_law
+    register_corner_law("test_constant", _Constant, replace=True)
+    register_corner_law("test_constant_ref", _Constant, takes_reference=True, replace=True)
+    for mode, code in (("test_constant", MODE_DCC), ("test_constant_ref", MODE_SERVO)):
+        node, plant = _law_corner(rclpy_context, mode)
+        try:
+            assert (node.reference_sub is not None) == (mode == "test_constant_ref")
+            assert isinstance(node.law.law, _Constant)
+            valves, telemetry = [], []
+            node.valve_pub.publish, node.telemetry_pub.publish = valves.append, telemetry.append
+            for k in (0, 1, 2):  # no central node in the graph: a reference law applies none, and never waits
+                sensors(node, k)
+            answers = [wire.read_valve_answer(v) for v in valves]
+            assert [(a.step, a.current, a.fallback) for a in answers] == [(0, 0.25, False), (1, 0.25, False),
+                                                                          (2, 0.0, True)]
+            assert answers[2].faults & FAULT_NONFINITE_INPUT
+            applied = node.law.law.references
+            assert applied == ([initial_reference(0), None, None] if mode == "test_constant_ref" else [None] * 3)
+            body = wire.read_body(wire.TELEMETRY, telemetry[0])
+            assert (body.mode, body.actuator_force, body.disturbance_estimate, body.current) == (code, 1.0, 6.0, 0.25)
+        finally:
+            plant.destroy_node()
+            node.destroy_node()
+
+
+def test_an_unknown_mode_is_one_error_line_naming_it(rclpy_context):
+    from vehicle_dcc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="mode = 'no_such_law': not a registered corner law"):
+        _law_corner(rclpy_context, "no_such_law")
