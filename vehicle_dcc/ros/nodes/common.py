@@ -220,11 +220,11 @@ def declare_node_parameters(node: Node, key: str, **defaults) -> SimpleNamespace
     return SimpleNamespace(**values)
 
 
-def declare_outside_readers(node: Node, writers: str = "") -> tuple[int, int]:
-    """(recorders, observers) of a controller node: the readers outside the control loop (the logger, a
-    traffic meter) its writers must have matched before its first answer, and the observers among
-    them (a traffic meter), for whose acknowledgements it waits on SIGTERM (:func:`drain_publishers`).
-    ``writers`` is no longer used (the parameters' descriptions are the schema's)."""
+def declare_outside_readers(node: Node) -> tuple[int, int]:
+    """(recorders, observers) of a controller node (the schema's group ``outside_readers``): the readers
+    outside the control loop (the logger, a traffic meter) its writers must have matched before its first
+    answer, and the observers among them (a traffic meter), for whose acknowledgements it waits on SIGTERM
+    (:func:`drain_publishers`)."""
     readers = declare_node_parameters(node, "outside_readers")
     return readers.recorders, readers.observers
 

@@ -75,7 +75,7 @@ class MpidControllerNode(Node):
         self.imu_guard = PublisherGuard(self, imu_sub, topics.IMU, topics.PLANT_NODE)
         self.key = key_from_environment()
         self._signers = [ReferenceSigner(self.key, c) for c in self.corners] if self.key is not None else None
-        self.recorders, self.observers = declare_outside_readers(self, "every reference writer")
+        self.recorders, self.observers = declare_outside_readers(self)
         self.delay_at_s, self.delay_s = own.delay_at_s, own.delay_s
         self._delayed = False
         self.rt = RtScheduling(self)
