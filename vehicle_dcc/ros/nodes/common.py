@@ -230,7 +230,9 @@ def declare_outside_readers(node: Node) -> tuple[int, int]:
 
 
 def declare(node: Node, name: str, default, description: str, *, read_only: bool = True):
-    """Declare one node-specific parameter and return its value, of the default's type.
+    """Declare one parameter outside the schema and return its value, of the default's type: for a node that is
+    not the package's (a user's own). The package's nodes declare theirs from the schema
+    (:func:`declare_node_parameters`), which also carries unit and range; a test checks they declare nothing else.
 
     Read-only unless asked otherwise: the node reads it once, at start."""
     node.declare_parameter(name, default, ParameterDescriptor(description=description, dynamic_typing=True,
