@@ -46,7 +46,11 @@ class CornerIntake:
             if step > self.newest_sensor_step:
                 self.newest_sensor_step = step
         self.pressures[step] = (sec, nanosec, cap, rod)
-        return self._arrived(now)
+        self.last_sample_at = now
+        if self.tripped:  # (inline, not a shared method: two calls a sample cost more than this line)
+            self.tripped = False
+            return True
+        return False
 
     def stroke(self, step: int, sec: int, nanosec: int, stroke: float, stroke_rate: float, now: float) -> bool:
         """A stroke sample at ``now``; True if it ended a watchdog trip."""
@@ -55,9 +59,6 @@ class CornerIntake:
             if step > self.newest_sensor_step:
                 self.newest_sensor_step = step
         self.strokes[step] = (sec, nanosec, stroke, stroke_rate)
-        return self._arrived(now)
-
-    def _arrived(self, now: float) -> bool:
         self.last_sample_at = now
         if self.tripped:
             self.tripped = False
