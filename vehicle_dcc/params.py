@@ -767,8 +767,9 @@ class ParameterSpec:
         return ", ".join(parts)
 
     def check(self, value: Any, *, where: str = "") -> Any:
-        """``value`` as this parameter holds it (an integer given for a number becomes that number, a tuple a
-        list), or one ConfigError line naming parameter and value: the type, then the bounds or choices.
+        """``value`` as this parameter holds it (an integer given for a number becomes that number, for a string
+        its text; a tuple a list), or one ConfigError line naming parameter and value: the type, then the bounds
+        or choices.
         ``where`` ("parameter of node corner_controller_l1") is added to a type error."""
         suffix = f" ({where})" if where else ""
         if self.kind is tuple:
@@ -788,6 +789,8 @@ class ParameterSpec:
     def _scalar(self, value: Any, kind: type, whole: Any, suffix: str) -> Any:
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             return float(value)
+        if kind is str and isinstance(value, int) and not isinstance(value, bool):
+            return str(value)  # `-p cpu_affinity:=1`: ROS reads the 1 as a number, the user meant its text
         if type(value) is not kind:
             what = _KIND_WORDS[kind] if whole is value else f"a list of {_KIND_PLURALS[kind]}"
             raise ConfigError(f"{self.name} = {whole!r}: expected {what}{suffix}")

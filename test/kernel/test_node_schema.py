@@ -36,11 +36,12 @@ def test_every_node_local_default_passes_its_own_check(spec):
     ("corner_controller", "reference_timeout_s", 0.0, "reference_timeout_s = 0.0: must be > 0"),
     ("corner_controller", "delay_s", -1.0, "delay_s = -1.0: must be >= 0"),
     ("corner_controller", "late_reference", "soon", "late_reference = 'soon': must be one of wait, hold"),
-    ("corner_controller", "corner", 3, "corner = 3: expected a string (parameter of node n)"),
+    ("corner_controller", "corner", 3.0, "corner = 3.0: expected a string (parameter of node n)"),
+    ("corner_controller", "mode", True, "mode = True: expected a string (parameter of node n)"),
     ("corner_controller", "newest_sample_only", 1, "newest_sample_only = 1: expected true or false"),
     ("plant_sim", "timing", "fast", "timing = 'fast': must be one of lockstep, realtime"),
     ("plant_sim", "faults", "nan:l1@1", "faults = 'nan:l1@1': expected a list of strings"),
-    ("plant_sim", "faults", ["nan:l1@1", 2], "faults = ['nan:l1@1', 2]: expected a list of strings"),
+    ("plant_sim", "faults", ["nan:l1@1", True], "faults = ['nan:l1@1', True]: expected a list of strings"),
     ("imu_logger", "receive_time", "wall", "receive_time = 'wall': must be one of node, clock"),
     ("imu_logger", "max_bag_size_bytes", 1.5, "max_bag_size_bytes = 1.5: expected a whole number"),
     ("outside_readers", "observers", -1, "observers = -1: must be >= 0"),
@@ -55,7 +56,10 @@ def test_a_bad_node_local_value_is_one_line_naming_it(key, name, value, words):
     assert words in str(err.value) and "\n" not in str(err.value)
 
 
-def test_an_integer_for_a_number_is_that_number_and_a_tuple_a_list():
+def test_an_integer_for_a_number_is_that_number_for_a_string_its_text_and_a_tuple_a_list():
+    """`-p cpu_affinity:=1` reaches the node as the integer 1 (ROS reads the value as YAML). Mutation: the
+    integer refused (as before: every single-CPU affinity stopped the node)."""
+    assert node_local_specs("rt_scheduling")["cpu_affinity"].check(1) == "1"
     assert node_local_specs("corner_controller")["sensor_timeout_s"].check(2) == 2.0
     assert isinstance(node_local_specs("corner_controller")["sensor_timeout_s"].check(2), float)
     assert node_local_specs("fault_holds")["hold_at_steps"].check((3, 5)) == [3, 5]

@@ -339,3 +339,41 @@ def test_the_shipped_velocity_compensated_corner_refuses_live_impedance_gains():
         client.close()
         proc.terminate()
         proc.wait()
+
+
+ROLE_OF_KIND = {"plant": "plant_sim", "corner": "corner_controller", "mpid": "mpid_controller", "logger": "imu_logger"}
+
+
+@pytest.mark.parametrize("controller, timing", [("hps", "lockstep"), ("dcc", "realtime"), ("mpid", "lockstep"),
+                                                ("mpid", "realtime")])
+def test_every_parameter_the_launch_code_passes_is_one_its_node_declares(controller, timing, tmp_path):
+    """rclpy ignores an override of a name a node does not declare, so a misspelt `-p name:=value` in the launch
+    code would go unseen: every one it passes (with every option on) names a parameter of that node's schema, and
+    each node-local value passes its spec. No process starts. Mutation: launch passes late_references:=hold."""
+    import yaml
+
+    from vehicle_dcc.bus.impairment import BusImpairment
+    from vehicle_dcc.reliability.faults import parse_faults
+    from vehicle_dcc.ros.launch import bus_params, plan_nodes
+
+    config = load_config()
+    faults = parse_faults(["nan:l1@1.0", "delay:l1@2.0", "delay:mpid@2.0"] if controller == "mpid"
+                          else ["nan:l1@1.0", "delay:l1@2.0"], config.axles)
+    nodes = plan_nodes(config, "convex10", controller, tmp_path, record=str(tmp_path / "bag"), timing=timing,
+                       step_timeout_s=5.0, sensor_faults=[f for f in faults if f.is_sensor_fault],
+                       delay_faults=[f for f in faults if f.kind == "delay"], run_steps=100,
+                       bus_params=bus_params(BusImpairment(1, 1, 0.1, 3)), observers=1, rt_scheduling=True,
+                       cpu_affinity={"plant": "0", "corner": "1", "mpid": "1"},
+                       hold_steps=[5] if timing == "lockstep" else [],
+                       corner_kills=[("l1", 5)] if timing == "lockstep" else [])
+    assert {n.kind for n in nodes} >= {"plant", "logger"}
+    for node in nodes:
+        role = ROLE_OF_KIND[node.kind]
+        local = node_local_specs(role, with_groups=True)
+        known = set(local) | set(node_parameter_names(role)) | ROS_OWN
+        passed = [node.argv[i + 1] for i, a in enumerate(node.argv) if a == "-p"]
+        for item in passed:
+            name, _, text = item.partition(":=")
+            assert name in known, f"{node.name}: -p {item} names no parameter the node declares"
+            if name in local:
+                local[name].check(yaml.safe_load(text))
