@@ -236,8 +236,7 @@ class PlantSimNode(Node):
         self._next_progress_wall = now + PROGRESS_PERIOD_S
         self.progress_pub.publish(Clock(clock=stamp(step_stamp(self.plant.step, self.period_ns))))
 
-    def _mark(self, name: str) -> None:
-        """Note (wall, CPU, step) at a phase boundary of the run (protocol.run_summary.PhaseMarks)."""
+    def _mark(self, name: str) -> None:  # a phase boundary of the run (protocol.run_summary.PhaseMarks)
         self.phases.mark(name, time.monotonic(), time.process_time(), self.plant.step)
 
     def wait_for_graph(self, executor) -> None:
@@ -272,11 +271,9 @@ class PlantSimNode(Node):
                 self._trace.close()
 
     def _run_steps(self, executor) -> None:
-        """The step sequence of both timing modes: sample and publish step k, gather the answers under the
-        mode's timing (self.clock), record, advance. Step 0 is the start handshake (re-sent until every
-        controller answered). Lockstep holds before a step for process faults and for the logger, and keeps
-        step k's record (and the progress report) until step k + 1's samples are out, so the critical path
-        from the last answer of k to the samples of k + 1 carries only the commands and the integration."""
+        """Both timing modes' step: publish step k, gather its answers under the mode's timing (self.clock),
+        apply and record, advance (docs/node-protocols.md, "The plant's step"). Lockstep records step k once
+        k + 1's samples are out: the path from the last answer of k to them carries only the integration."""
         executor.add_node(self)
         self.wait_for_graph(executor)
         self.rt.apply_once()  # the graph is up (rt_sched: never at start)
@@ -448,8 +445,7 @@ class PlantSimNode(Node):
             self.answers.begin_rejoin(())
 
     def _wait_for_acks(self) -> None:
-        """Before the plant leaves, with observers only (a traffic meter; it costs about 2 s): every reliable
-        reader acknowledged every sample it was sent (nodes.common.drain_publishers)."""
+        """With observers (a traffic meter) only: every reliable reader acknowledged (common.drain_publishers)."""
         publishers = [self.clock_pub, self.imu_pub, *self.pressure_pubs, *self.stroke_pubs, self.state_pub]
         drain_publishers(self, [p for p in publishers if p is not None], self.observers, timeout_s=self.step_timeout_s)
 
