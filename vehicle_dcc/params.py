@@ -514,9 +514,10 @@ class ProjectConfig:
         * The actuator holds that force and the target: m_s g and the target below the largest force the
           cylinder makes, supply pressure on the cap side and return pressure on the rod side.
         * The stroke set-points' margin leaves the rest position inside the end stops.
-        * The velocity-compensated loops' crossovers, the notch and the flow-gain estimate's band below the
-          control period's Nyquist frequency pi / Ts (a sampled loop cannot realise them above it); checked
-          where they are used.
+        * The force notch and the flow-gain estimate's band below the control period's Nyquist frequency
+          pi / Ts, where the velocity-compensated loop that runs them is used: a sampled filter tuned above it
+          acts at an aliased frequency. (The loops' crossovers are not held to it: the gain-margin search
+          scales them up on purpose, and the sampled law stays defined there.)
         """
         v, a, dcc, fl = self.vehicle, self.actuator, self.dcc, self.force_loop
         static = v.corner_static_force_n
@@ -539,12 +540,9 @@ class ProjectConfig:
                               f"{a.stroke_max_m:g}")
         nyquist = math.pi / self.simulation.control_period_s
         vc = "velocity_compensated"
-        used = [("crossover_rad_s", fl.crossover_rad_s, fl.dcc_corner_loop == vc),
-                ("servo_crossover_rad_s", fl.servo_crossover_rad_s, fl.servo_corner_loop == vc),
-                ("notch_frequency_rad_s", fl.notch_frequency_rad_s,
-                 fl.notch_frequency_rad_s > 0.0 and vc in (fl.dcc_corner_loop, fl.servo_corner_loop)),
-                ("adaptation_band_rad_s", fl.adaptation_band_rad_s[1],
-                 fl.valve_gain_adaptation_s > 0.0 and vc in (fl.dcc_corner_loop, fl.servo_corner_loop))]
+        runs = vc in (fl.dcc_corner_loop, fl.servo_corner_loop)
+        used = [("notch_frequency_rad_s", fl.notch_frequency_rad_s, runs and fl.notch_frequency_rad_s > 0.0),
+                ("adaptation_band_rad_s", fl.adaptation_band_rad_s[1], runs and fl.valve_gain_adaptation_s > 0.0)]
         for name, value, in_use in used:
             if in_use and not value < nyquist:
                 shown = list(fl.adaptation_band_rad_s) if name == "adaptation_band_rad_s" else f"{value:g}"

@@ -25,9 +25,12 @@ BASE = load_config()
     ({"actuator": {"stroke_max_m": 0.04}, "dcc": {"stroke_margin_m": 0.05}},
      "dcc.stroke_margin_m = 0.05: leaves no stroke set-point range around rest inside actuator.stroke_min_m = "
      "-0.18, stroke_max_m = 0.04"),
-    ({"simulation": {"control_period_s": 0.05, "substeps": 125}},
-     "force_loop.crossover_rad_s = 112: must be below the Nyquist frequency pi / simulation.control_period_s = "
-     "pi / 0.05 = 62.83 rad/s"),
+    ({"simulation": {"control_period_s": 0.05, "substeps": 125}, "force_loop": {"adaptation_band_rad_s": [2.0, 80.0]}},
+     "force_loop.adaptation_band_rad_s = [2.0, 80.0]: must be below the Nyquist frequency pi / "
+     "simulation.control_period_s = pi / 0.05 = 62.83 rad/s"),
+    ({"simulation": {"control_period_s": 0.02, "substeps": 50}, "force_loop": {"notch_frequency_rad_s": 200.0}},
+     "force_loop.notch_frequency_rad_s = 200: must be below the Nyquist frequency pi / simulation.control_period_s = "
+     "pi / 0.02 = 157.1 rad/s"),
     ({"force_loop": {"notch_frequency_rad_s": 900.0}},
      "force_loop.notch_frequency_rad_s = 900: must be below the Nyquist frequency"),
     ({"force_loop": {"adaptation_band_rad_s": [2.0, 800.0]}},
@@ -55,19 +58,24 @@ def test_a_corner_programmed_for_another_load_is_a_study_not_an_error():
         BASE.replace(dcc={"force_target_n": 55000.0 * factor})
 
 
-def test_the_nyquist_limit_binds_only_the_loops_a_corner_runs():
-    """Stroke-servo corners at a 50 ms period: the velocity-compensated gains (and the flow-gain estimate, which
-    only that loop runs) are not used, so they do not stop the configuration. Mutation: check them always."""
+def test_the_nyquist_limit_binds_only_the_filters_a_corner_runs():
+    """Stroke-servo corners at a 50 ms period: the velocity-compensated loop's notch and flow-gain estimate are not
+    run, so they do not stop the configuration; nor does a crossover the gain-margin search scaled past Nyquist.
+    Mutation: check them whatever the loop (or hold the crossover to Nyquist too)."""
     config = BASE.replace(simulation={"control_period_s": 0.05, "substeps": 125},
-                          force_loop={"dcc_corner_loop": "stroke_servo", "servo_corner_loop": "stroke_servo"})
-    assert config.force_loop.crossover_rad_s > 3.1416 / 0.05
+                          force_loop={"dcc_corner_loop": "stroke_servo", "servo_corner_loop": "stroke_servo",
+                                      "notch_frequency_rad_s": 200.0, "adaptation_band_rad_s": [2.0, 80.0]})
+    assert 3.1416 / 0.05 < config.force_loop.adaptation_band_rad_s[1] < config.force_loop.notch_frequency_rad_s
+    from vehicle_dcc.control.force_loop import scale_force_loop_gain
+
+    assert scale_force_loop_gain(BASE, 16.0).force_loop.crossover_rad_s > 3.1416 / 0.004
 
 
 @pytest.mark.parametrize("path", sorted(p.name for p in CONFIG_DIR.glob("*.yaml")))
 def test_every_shipped_parameter_file_loads_over_every_base(path):
     """Every file in config/ over the built-in 3-axle parameters, and each base file alone (and over the paper's
-    simulation set the experiment set needs). Mutation: the Nyquist limit at pi / (10 Ts) -> the shipped 112 rad/s
-    crossover at 4 ms is refused."""
+    simulation set the experiment set needs). Mutation: the Nyquist limit at pi / (30 Ts) -> the shipped estimate's
+    30 rad/s band at 4 ms (26 rad/s) is refused."""
     if path.startswith("vehicle_dcc"):
         axles = 3 if path == "vehicle_dcc.yaml" else int(path.removeprefix("vehicle_dcc_").removesuffix("axle.yaml"))
         assert load_config(axles=axles).axles == axles
