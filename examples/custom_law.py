@@ -17,7 +17,8 @@ Nothing in the vehicle_dcc package changes for it. This file:
    it at every corner with ``vehicle_dcc.architectures.register_architecture``;
 3. runs it in process (``run_inproc``) and, with ``--ros``, on the ROS graph (``run_ros``: six
    corner_controller processes, each importing this file again to find the law), and checks that both
-   records are the same bit for bit.
+   records are the same bit for bit (every signal the plant records; the corners' own telemetry goes to
+   their telemetry topics, not to the plant).
 
     python examples/custom_law.py                 # in process, convex10 for 2 s
     python examples/custom_law.py --ros           # also on the ROS graph, compared bit for bit
@@ -105,9 +106,14 @@ def main(argv=None) -> int:
     except VehicleDccError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    from vehicle_dcc.sim.engine import TELEMETRY_ONLY_FIELDS  # noqa: PLC0415
+
+    # Every signal the plant records, byte for byte. The corners' internal telemetry (TELEMETRY_ONLY_FIELDS)
+    # never reaches the plant on the graph: it travels on each corner's telemetry topic (a bag has it).
     ours, theirs = runs[LAW].record.signals, graph.record.signals
-    differing = sorted(k for k in ours if k not in theirs or ours[k].shape != theirs[k].shape
-                       or not np.array_equal(ours[k].view(np.uint8), theirs[k].view(np.uint8)))
+    differing = sorted(k for k in ours if k not in TELEMETRY_ONLY_FIELDS and (
+        k not in theirs or ours[k].shape != theirs[k].shape
+        or not np.array_equal(ours[k].view(np.uint8), theirs[k].view(np.uint8))))
     print(f"on the ROS graph, {LAW}: {graph.steps} steps, {graph.real_time_factor:.2f}x real time; "
           + ("the record is bit-identical to the in-process run" if not differing
              else f"signals differ from the in-process run: {', '.join(differing)}"))

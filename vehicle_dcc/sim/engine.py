@@ -43,6 +43,9 @@ COMMAND_FIELDS = (
 )
 
 _COMMAND_GETTER = operator.attrgetter(*(attr for _, attr, _ in COMMAND_FIELDS))
+# The COMMAND_FIELDS a ROS plant never receives: they travel on each corner's own telemetry topic (into a bag,
+# when one is recorded), not on its valve link, so a graph run's record holds NaN there.
+TELEMETRY_ONLY_FIELDS = ("force_error_n", "stroke_reference_m", "sliding_variable", "disturbance_estimate")
 
 
 @dataclass(frozen=True)
