@@ -21,7 +21,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vehicle_dcc.recording import plant_state
-from vehicle_dcc.control import CornerController
+from vehicle_dcc.control.registry import make_corner_law
 from vehicle_dcc.sim.engine import COMMAND_FIELDS
 from vehicle_dcc.ros.nodes.recording import plant_state_message
 from vehicle_dcc.params import load_config
@@ -52,7 +52,7 @@ def _steps():
     config = load_config()
     plant = Plant(config, load_scenario("convex10"), suspension="active")
     corners = config.vehicle.geometry.ids
-    laws = [CornerController(c, config, "dcc") for c in corners]
+    laws = [make_corner_law("dcc", c, config) for c in corners]
     out = []
     for _ in range(STEPS):
         commands = [law.update(m) for law, m in zip(laws, plant.corner_measurements())]
