@@ -26,7 +26,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Int64MultiArray
 from vehicle_dcc_msgs.msg import ChamberPressures, PlantState, StrokeState, ValveCommand
 
-from ... import topics
+from ... import architectures, topics
 from ...errors import ConfigError
 from ...model.plant import Plant
 from ...model.scenarios import load_scenario
@@ -62,6 +62,7 @@ class PlantSimNode(Node):
         # the node's own parameters (params.NODE_LOCAL_PARAMETERS["plant_sim"]: type, unit, range, checked there)
         own = self.params = declare_node_parameters(self, "plant_sim")
         self.controller = check_controller(own.controller)
+        self.architecture = architectures.architecture(self.controller)   # what the name runs where
         self.timing, self.step_timeout_s, self.startup_timeout_s = own.timing, own.step_timeout_s, own.startup_timeout_s
         self.result_path, self.logger_attached, self.observers = own.result_path, own.logger_attached, own.observers
         self.logger_timeout_s = own.logger_timeout_s  # long (30 s): a starved logger may not write for seconds
@@ -72,7 +73,7 @@ class PlantSimNode(Node):
         self._kills = declare_corner_kills(self, hold_steps, self.config.vehicle.geometry.ids)
         self._restarts = declare_corner_restarts(self, hold_steps, self.config.vehicle.geometry.ids)
         self.scenario = load_scenario(own.scenario)
-        suspension = "passive" if self.controller == "hps" else "active"
+        suspension = self.architecture.suspension
         self.plant = Plant(self.config, self.scenario, suspension=suspension)
         self.corners = corners = self.config.vehicle.geometry.ids
         # Load the compiled kernels now, while the other nodes start, not inside step 0 (seconds).
@@ -94,7 +95,7 @@ class PlantSimNode(Node):
             if self.logger_attached else None
         # With a logger: what went out per step topic (for the bag's check), and the logger's pacing.
         self.step_topics = step_topics(self.config.axles)
-        latency = self.config.mpid.reference_latency_steps if self.controller == "mpid" else None
+        latency = self.config.mpid.reference_latency_steps if self.architecture.centralized else None
         self.published = PublishedSteps(self.step_topics, corners, total_steps=self.plant.total_steps,
                                         references_latency=latency)
         self._state_log = self.published.logs.get(topics.PLANT_STATE)
@@ -118,7 +119,7 @@ class PlantSimNode(Node):
         self._clock_readers, self._imu_readers = self.clock_pub.handle.get_subscription_count, \
             self.imu_pub.handle.get_subscription_count
         self._sensor_faults_armed, self._unrecorded = bool(self.sensor_faults.specs), None
-        self.expects_answers = self.controller != "hps"
+        self.expects_answers = self.architecture.active
         self.valve_subs = [self.create_subscription(ValveCommand, topics.corner_valve_current(c),
                                                     lambda data, i=i: self._on_valve(i, read_valve_answer(data)),
                                                     CONTROL_READER_QOS, raw=True)
@@ -177,7 +178,7 @@ class PlantSimNode(Node):
             imu = imu_bytes(self.plant.imu_sample(), self.config.vehicle.gravity_m_s2, step_t)
             self.imu_pub.publish(imu)
             sent.append(topics.IMU)
-            if self.controller == "mpid":
+            if self.architecture.centralized:
                 # re-sent by the keep-alive too: the M-PID node reads it best effort and answers a repeat from cache
                 self._last_sensor_messages.append((self.imu_pub, imu))
         if not self._sensor_faults_armed:
@@ -243,7 +244,7 @@ class PlantSimNode(Node):
         """Block until every subscriber and publisher this run needs is matched (no sleeping)."""
         deadline = time.monotonic() + self.startup_timeout_s
         recorder = int(self.logger_attached) + self.observers
-        sensor_readers, imu_readers = int(self.expects_answers) + recorder, int(self.controller == "mpid") + recorder
+        sensor_readers, imu_readers = int(self.expects_answers) + recorder, int(self.architecture.centralized) + recorder
         while rclpy.ok():
             if all(p.get_subscription_count() >= sensor_readers for p in self.pressure_pubs + self.stroke_pubs) \
                     and all(s.get_publisher_count() > 0 for s in self.valve_subs) \
