@@ -24,7 +24,7 @@ from .. import architectures, topics
 from ..control.registry import corner_law_spec
 from ..errors import GraphError
 from ..model.scenarios import scenario_to_mapping
-from ..params import ProjectConfig
+from ..params import ProjectConfig, node_local_specs
 from ..reliability.faults import FaultSpec
 from .env import READY_LOG_MARK
 
@@ -195,7 +195,9 @@ def plan_nodes(config: ProjectConfig, scenario_arg: str, controller: str, run_di
         # declares every corner lost while the central node is gone and then steps without waiting for any,
         # and a restarted central node's references reach corners that are steps behind: all "stale"
         # (the issue-8 leftover, measured in docs/reliability.md).
-        reference_timeout = [f"reference_timeout_s:={min(2.0, 0.5 * float(step_timeout_s))}"] if follows else []
+        corner_timeout_s = node_local_specs("corner_controller")["reference_timeout_s"].default
+        reference_timeout = ([f"reference_timeout_s:={min(corner_timeout_s, 0.5 * float(step_timeout_s))}"]
+                             if follows else [])
         # In real time the plant does not wait for a late answer, so a servo corner does not wait for a late
         # reference either: it applies the newest it has and counts it (corner_controller, late_reference).
         # In lockstep it waits, which keeps the run bit-identical to the in-process engine.

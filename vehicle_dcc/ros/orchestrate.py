@@ -36,7 +36,7 @@ import numpy as np
 from .. import architectures, topics
 from ..bus.secoc import KEY_ENV, new_run_key
 from ..errors import ConfigError, GraphError
-from ..params import ProjectConfig
+from ..params import ProjectConfig, node_local_specs
 from ..reliability.faults import fault_step, parse_faults, restart_step
 from ..sim.engine import RunRecord, RunResult, check_controller, recover_record
 from . import rt_sched
@@ -65,9 +65,12 @@ def _spilled_note(prefix: Path) -> str:
             "read it with vehicle_dcc.sim.engine.recover_record")
 
 
+STEP_TIMEOUT_S = node_local_specs("plant_sim")["step_timeout_s"].default   # the plant's own default
+
+
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
-            timing: str = "lockstep", step_timeout_s: float = 5.0, run_dir: str | os.PathLike | None = None,
+            timing: str = "lockstep", step_timeout_s: float = STEP_TIMEOUT_S, run_dir: str | os.PathLike | None = None,
             domain_id: int | None = None, authenticate: bool = True, impairment=None, process_env: Mapping[str, str] | None = None,
             process_prefix: Callable[[str, str], Sequence[str]] | None = None, observers: int = 0,
             rt_scheduling: bool = False, cpu_affinity: Mapping[str, str] | None = None,
