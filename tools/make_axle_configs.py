@@ -1,4 +1,4 @@
-"""Write config/vehicle_dcc_{2,4,5,6}axle.yaml from the 3-axle file (run from the repository root).
+"""Write config/vehicle_dcc_{2,4,5,6}axle.yaml: what differs from the 3-axle defaults (run from the repository root).
 
 Per-corner values (masses, tires, actuator, passive suspension) are the paper's 3-axle ones. What
 changes with the axle count, and why (docs/physics.md, "Multi-axle vehicles"):
@@ -11,8 +11,6 @@ changes with the axle count, and why (docs/physics.md, "Multi-axle vehicles"):
 """
 from __future__ import annotations
 
-import re
-import subprocess
 from pathlib import Path
 
 LAYOUTS = {
@@ -29,28 +27,40 @@ def mean_square(xs):
     return sum(x * x for x in xs) / len(xs)
 
 
+HEADER = """\
+# Built-in parameters of a {axles}-axle variant of the paper's truck: only what differs from the 3-axle defaults
+# (vehicle_dcc/params.py, listed in config/vehicle_dcc.yaml); every other parameter, per-corner values included,
+# is the 3-axle file's. The layout and the body's mass and inertias follow tools/make_axle_configs.py and
+# docs/physics.md ("Multi-axle vehicles"); test/kernel/test_param_defaults.py checks that this file restates no default.
+"""
+# The corner gains these files shipped with before the 3-axle corner was redesigned; kept as they were.
+KEPT_FORCE_LOOP = """\
+    force_loop:
+      # The corner gains these files shipped with before the 3-axle corner's redesign (w_f 112 rad/s, r_I
+      # 0.101806 1/s; docs/corner-design.md), which did not regenerate them. Kept, so that multi-axle runs stay
+      # what they were; whether they should follow the 3-axle design is an open question, not a decision.
+      crossover_rad_s: 128.0
+      integral_rate_1_s: 0.2
+"""
+
+
+def axle_file(axles: int, xs) -> str:
+    """The whole file of the ``axles``-axle variant: its layout and body, and the kept corner gains."""
+    mass = 2 * axles * CORNER_MASS
+    ix = BASE_IX * mass / BASE_MASS
+    iy = BASE_IY * (mass / BASE_MASS) * mean_square(xs) / mean_square(BASE_AXLES)
+    return (HEADER.format(axles=axles) + "/**:\n  ros__parameters:\n    vehicle:\n"
+            f"      axle_positions_m: [{', '.join(str(x) for x in xs)}]   # symmetric about the CG: sum x_i = 0\n"
+            f"      body_mass_kg: {mass:.1f}                           # 2N * 5500\n"
+            f"      pitch_inertia_kg_m2: {iy:.1f}                    # Iy scaled with mass and mean x_i^2\n"
+            f"      roll_inertia_kg_m2: {ix:.1f}                     # Ix scaled with mass\n"
+            + KEPT_FORCE_LOOP)
+
+
 def main() -> None:
-    base = subprocess.run(["git", "show", "HEAD:config/vehicle_dcc.yaml"], check=True, capture_output=True,
-                          text=True).stdout
     for axles, xs in LAYOUTS.items():
-        mass = 2 * axles * CORNER_MASS
-        ix = BASE_IX * mass / BASE_MASS
-        iy = BASE_IY * (mass / BASE_MASS) * mean_square(xs) / mean_square(BASE_AXLES)
-        text = base
-        header = (f"# Built-in parameters of a {axles}-axle variant of the paper's truck (written by "
-                  "tools/make_axle_configs.py;\n# per-corner values as the 3-axle file, layout and body "
-                  "inertias as documented there and in docs/physics.md).\n")
-        text = re.sub(r"\A(#.*\n)+", header, text)
-        text = re.sub(r"axle_positions_m: \[.*?\]\s*#.*", f"axle_positions_m: [{', '.join(str(x) for x in xs)}]"
-                      "   # symmetric about the CG: sum x_i = 0", text)
-        text = re.sub(r"body_mass_kg: [0-9.e+]+\s*#.*", f"body_mass_kg: {mass:.1f}                           "
-                      f"# 2N * 5500", text)
-        text = re.sub(r"pitch_inertia_kg_m2: [0-9.e+]+\s*#.*", f"pitch_inertia_kg_m2: {iy:.1f}                    "
-                      "# Iy scaled with mass and mean x_i^2", text)
-        text = re.sub(r"roll_inertia_kg_m2: [0-9.e+]+\s*#.*", f"roll_inertia_kg_m2: {ix:.1f}                     "
-                      "# Ix scaled with mass", text)
-        Path(f"config/vehicle_dcc_{axles}axle.yaml").write_text(text)
-        print(f"{axles} axles: M = {mass:.0f} kg, Ix = {ix:.0f}, Iy = {iy:.0f} kg m^2")
+        Path(f"config/vehicle_dcc_{axles}axle.yaml").write_text(axle_file(axles, xs))
+        print(f"{axles} axles: written config/vehicle_dcc_{axles}axle.yaml")
 
 
 if __name__ == "__main__":
