@@ -189,12 +189,13 @@ def load_user_modules() -> None:
         import_user_module(entry)
 
 
-def import_user_module(entry: str):
-    """Import a user's law file (a path ending in .py) or module (a dotted name); one error line if it fails."""
+def import_user_module(entry: str, *, flag: str = USER_MODULES_ENV):
+    """Import a user's law file (a path ending in .py) or module (a dotted name); one error line, naming
+    ``flag`` (where the name came from) and the entry, if it fails."""
     if entry.endswith(".py"):
         path = Path(entry)
         if not path.is_file():
-            raise ConfigError(f"{USER_MODULES_ENV}: {entry}: no such file")
+            raise ConfigError(f"{flag} {entry}: no such file")
         resolved = str(path.resolve())
         for module in list(sys.modules.values()):   # already imported here (the user's own script)
             if getattr(module, "__file__", None) and str(Path(module.__file__).resolve()) == resolved:
@@ -209,9 +210,9 @@ def import_user_module(entry: str):
             raise
         except Exception as exc:  # noqa: BLE001 - a user's file: say which one failed and why, in one line
             del sys.modules[name]
-            raise ConfigError(f"{USER_MODULES_ENV}: {entry}: {type(exc).__name__}: {exc}") from exc
+            raise ConfigError(f"{flag} {entry}: {type(exc).__name__}: {exc}") from exc
         return module
     try:
         return importlib.import_module(entry)
     except ImportError as exc:
-        raise ConfigError(f"{USER_MODULES_ENV}: {entry}: {exc}") from exc
+        raise ConfigError(f"{flag} {entry}: {exc}") from exc

@@ -2,10 +2,12 @@
 control/safety.py): laws and architectures by name, a user's own among them, and one guard before a valve."""
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,3 +188,19 @@ def test_a_law_registered_from_a_users_file_is_handed_to_the_node_processes():
     """This test file registered test_damper: the orchestrator's environment for its nodes names it."""
     env = architectures.user_modules_environment()
     assert __file__ in env[architectures.USER_MODULES_ENV].split(":")
+
+
+def test_simulate_runs_a_law_file_given_on_the_command_line():
+    """`vehicle-dcc simulate --law-module FILE --controller NAME`: the file's architecture by name; an unknown
+    name or a missing file is one error line."""
+    example = str(Path(__file__).resolve().parents[2] / "examples" / "custom_law.py")
+    base = [sys.executable, "-m", "vehicle_dcc.cli", "simulate", "--scenario", "convex10", "--duration", "0.2"]
+    out = subprocess.run([*base, "--law-module", example, "--controller", "stroke_hold"], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert doc["controller"] == "stroke_hold" and doc["steps"] == 50
+    for extra, words in ((["--controller", "stroke_hold"], "controller = 'stroke_hold': one of hps, mpid, dcc"),
+                         (["--law-module", "nope.py", "--controller", "dcc"], "--law-module nope.py: no such file")):
+        out = subprocess.run([*base, *extra], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 2 and words in out.stderr and "Traceback" not in out.stderr, out.stderr

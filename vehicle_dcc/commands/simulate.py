@@ -1,4 +1,4 @@
-"""Run one scenario with one controller (hps, mpid or dcc) and print its metrics.
+"""Run one scenario with one controller (hps, mpid, dcc, or one a --law-module file registers) and print its metrics.
 
 The in-process engine steps plant and controllers in one loop; the ROS engine runs the same core
 classes as a node graph in lockstep and gives bit-identical metrics. --json writes the run's
@@ -12,8 +12,9 @@ import argparse
 import json
 import sys
 
+from ..architectures import import_user_module
 from ..errors import ConfigError
-from ..sim.engine import CONTROLLERS
+from ..sim.engine import CONTROLLERS, check_controller
 from ._runner import (ENGINES, add_namespace_argument, add_run_options, apply_duration, load_run_inputs, recording_gaps,
                       run_one, write_json)
 
@@ -23,7 +24,11 @@ HELP = "run one scenario with one controller and print its metrics"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--engine", choices=ENGINES, default="inproc", help="where to run (default: inproc)")
-    parser.add_argument("--controller", choices=CONTROLLERS, required=True, help="suspension controller")
+    parser.add_argument("--controller", required=True, metavar="NAME",
+                        help=f"the architecture to run: {', '.join(CONTROLLERS)}, or one a --law-module file registers")
+    parser.add_argument("--law-module", action="append", default=[], metavar="FILE",
+                        help="a Python file (or module name) that registers corner/central laws and architectures "
+                             "when imported, e.g. examples/custom_law.py (repeatable; docs/laws.md)")
     parser.add_argument("--scenario", required=True, help="built-in scenario name or a scenario YAML path")
     parser.add_argument("--params", action="append", metavar="FILE",
                         help="parameter file layered over the built-in one (repeatable, later wins)")
@@ -47,6 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    for entry in args.law_module:
+        import_user_module(entry, flag="--law-module")
+    check_controller(args.controller)
     config, scenario = load_run_inputs(args.params, args.scenario)
     scenario = apply_duration(scenario, args.duration, config)
     affinity = {}
