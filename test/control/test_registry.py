@@ -184,10 +184,15 @@ def test_a_law_file_named_in_the_environment_is_imported_when_its_name_is_asked_
     assert out.returncode != 0 and "missing.py: no such file" in out.stderr
 
 
-def test_a_law_registered_from_a_users_file_is_handed_to_the_node_processes():
-    """This test file registered test_damper: the orchestrator's environment for its nodes names it."""
-    env = architectures.user_modules_environment()
-    assert __file__ in env[architectures.USER_MODULES_ENV].split(":")
+def test_a_law_registered_from_a_users_file_is_handed_to_the_node_processes_of_its_runs_only():
+    """This test file registered test_damper: the node environment of a test_damper run names this file; a
+    built-in architecture's nodes get none of it (they declare and run the package's laws alone)."""
+    from vehicle_dcc.ros.orchestrate import node_environment  # noqa: PLC0415
+
+    env = node_environment(7, "test_damper")
+    assert __file__ in env[architectures.USER_MODULES_ENV].split(":") and env["ROS_DOMAIN_ID"] == "7"
+    for builtin in ("hps", "mpid", "dcc"):
+        assert architectures.USER_MODULES_ENV not in node_environment(7, builtin)
 
 
 def test_simulate_runs_a_law_file_given_on_the_command_line():

@@ -68,6 +68,18 @@ def _spilled_note(prefix: Path) -> str:
 STEP_TIMEOUT_S = node_local_specs("plant_sim")["step_timeout_s"].default   # the plant's own default
 
 
+def node_environment(domain_id: int, controller: str) -> dict[str, str]:
+    """The environment of a run's node processes: its domain (ros.env.isolated_environment) and, for a user's
+    own architecture, the files that registered it.
+
+    A user's architecture (registered from the user's file in this process) is imported again by every node
+    process: the plant needs the architecture, the corners and the central node their laws. A built-in
+    architecture's nodes get no user file: what they declare and run stays the package's alone, whatever else
+    this process registered (a corner node derives its parameters from every law it knows)."""
+    user_files = {} if controller in architectures.builtin_names() else architectures.user_modules_environment()
+    return dict(isolated_environment(domain_id), **user_files)
+
+
 def run_ros(config: ProjectConfig, scenario, controller: str, *, record: str | os.PathLike | None = None,
             faults: Sequence[str] = (), progress: Callable[[float, float, float], None] | None = None,
             timing: str = "lockstep", step_timeout_s: float = STEP_TIMEOUT_S, run_dir: str | os.PathLike | None = None,
@@ -156,9 +168,7 @@ def _run_ros_on_domain(domain_id: int, config: ProjectConfig, scenario, controll
                        process_prefix, observers, namespace, rt_scheduling=False, cpu_affinity=None) -> RunResult:
     from ..sim.metrics import MetricContext, compute_metrics  # noqa: PLC0415
 
-    # A user's own laws (registered from the user's file in this process) are imported again by every node
-    # process: the plant needs the architecture, the corners and the central node their laws.
-    env = dict(isolated_environment(domain_id), **architectures.user_modules_environment())
+    env = node_environment(domain_id, controller)
     env.update(process_env or {})
     # The run's SecOC key reaches only the processes that sign or verify references.
     control_env = dict(env, **{KEY_ENV: new_run_key().hex()}) if authenticate else env
