@@ -78,7 +78,6 @@ BUILTIN = (
     Architecture("dcc", "DCC", "dcc", None, "active", "dcc"),
 )
 _TABLE: dict[str, Architecture] = {a.name: a for a in BUILTIN}
-_ORIGINS: dict[str, str] = {}   # architecture name -> the user file that registered it
 _LOADED_FROM_ENV: set[str] = set()
 
 
@@ -109,7 +108,7 @@ def register_architecture(arch: Architecture, *, origin: str | None = None, repl
         raise ConfigError(f"architecture {arch.name!r} is built in and cannot be replaced")
     _TABLE[arch.name] = arch
     if origin is not None:
-        _ORIGINS[arch.name] = str(Path(origin).resolve())
+        note_origin(origin)
     return arch
 
 
@@ -159,19 +158,19 @@ def controlled_names() -> tuple[str, ...]:
     return tuple(for_bus(bus).name for bus in BUS_SCHEMES)
 
 
+_ORIGINS: list[str] = []   # the user files that registered an architecture or a law, in order
+
+
 def user_module_files() -> tuple[str, ...]:
     """The user files that registered architectures or laws in this process (for the node processes)."""
-    return tuple(dict.fromkeys([*_ORIGINS.values(), *_LAW_ORIGINS]))
+    return tuple(_ORIGINS)
 
 
-_LAW_ORIGINS: list[str] = []
-
-
-def note_law_origin(path: str) -> None:
-    """The law registry's hook: a law registered from a user file makes that file one the nodes import."""
+def note_origin(path: str) -> None:
+    """A user file that registered an architecture or a law (the registry's hook too): one the nodes import."""
     resolved = str(Path(path).resolve())
-    if resolved not in _LAW_ORIGINS:
-        _LAW_ORIGINS.append(resolved)
+    if resolved not in _ORIGINS:
+        _ORIGINS.append(resolved)
 
 
 def user_modules_environment() -> dict[str, str]:

@@ -129,7 +129,7 @@ def _register(table: dict, kind: str, spec, replace: bool):
     table[spec.name] = spec
     origin = architectures.caller_file()
     if origin is not None:
-        architectures.note_law_origin(origin)
+        architectures.note_origin(origin)
     return spec
 
 

@@ -23,13 +23,6 @@ TELEMETRY_FIELDS = ("actuator_force_n", "force_error_n", "stroke_reference_m", "
                     "sliding_variable", "disturbance_estimate")
 
 
-def guard_output(current: float, saturated: bool, fallback: bool, faults: int) -> tuple[float, bool, bool, int]:
-    """The output guard on plain values: a non-finite current becomes null with fallback and the fault bit."""
-    if _isfinite(current):
-        return current, saturated, fallback, faults
-    return 0.0, False, True, faults | FAULT_NONFINITE_INPUT
-
-
 class SafeCornerLaw:
     """A corner law behind the output guard: the same interface, its command guarded.
 
