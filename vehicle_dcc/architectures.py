@@ -158,19 +158,19 @@ def controlled_names() -> tuple[str, ...]:
     return tuple(for_bus(bus).name for bus in BUS_SCHEMES)
 
 
-_ORIGINS: list[str] = []   # the user files that registered an architecture or a law, in order
+_LAW_ORIGINS: list[str] = []   # the user files that registered an architecture or a law, in order
 
 
 def user_module_files() -> tuple[str, ...]:
     """The user files that registered architectures or laws in this process (for the node processes)."""
-    return tuple(_ORIGINS)
+    return tuple(_LAW_ORIGINS)
 
 
 def note_origin(path: str) -> None:
     """A user file that registered an architecture or a law (the registry's hook too): one the nodes import."""
     resolved = str(Path(path).resolve())
-    if resolved not in _ORIGINS:
-        _ORIGINS.append(resolved)
+    if resolved not in _LAW_ORIGINS:
+        _LAW_ORIGINS.append(resolved)
 
 
 def user_modules_environment() -> dict[str, str]:
